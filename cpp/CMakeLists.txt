@@ -1,0 +1,49 @@
+# The C++ core: one static library, previo::core, with all layers.
+file(GLOB_RECURSE PREVIO_CORE_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc")
+add_library(previo_core STATIC ${PREVIO_CORE_SOURCES})
+add_library(previo::core ALIAS previo_core)
+set_target_properties(previo_core PROPERTIES EXPORT_NAME core OUTPUT_NAME previo_core)
+target_include_directories(previo_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(previo_core PUBLIC Eigen3::Eigen)
+target_compile_features(previo_core PUBLIC cxx_std_17)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(previo_core PRIVATE -Wall -Wextra)
+endif()
+
+if(NOT SKBUILD)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS previo_core EXPORT previoTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/previo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT previoTargets NAMESPACE previo::
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
+  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/previoConfig.cmake.in
+          ${CMAKE_CURRENT_BINARY_DIR}/previoConfig.cmake
+          INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/previoConfigVersion.cmake
+          COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/previoConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/previoConfigVersion.cmake
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
+endif()
+
+if(PREVIO_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  file(GLOB_RECURSE PREVIO_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cc")
+  add_executable(previo_tests ${PREVIO_TEST_SOURCES})
+  target_link_libraries(previo_tests PRIVATE previo::core GTest::gtest GTest::gtest_main)
+  include(GoogleTest)
+  gtest_discover_tests(previo_tests DISCOVERY_TIMEOUT 60)
+
+  # C++ benchmarks (bench/*_bench.cc) build beside the tests; run them by hand or via `previo bench`.
+  file(GLOB PREVIO_BENCH_SOURCES CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/bench/*_bench.cc")
+  foreach(src ${PREVIO_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE previo::core)
+  endforeach()
+endif()

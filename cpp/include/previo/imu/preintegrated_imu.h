@@ -1,0 +1,73 @@
+// On-manifold IMU preintegration, Forster et al. section V (eqs. 25-36).
+// Deltas Delta R_ij, Delta v_ij, Delta p_ij at the bias linearization point (b_a, b_g), the 9x9
+// covariance of the preintegration noise in error order [dphi, dp, dv] (frame-i additive errors,
+// eq. 31-32), and the bias Jacobians for the first-order update of eq. (36).
+// Derivation of both recursions: docs/preintegration.md.
+#pragma once
+#include <cstddef>
+
+#include "previo/geometry/nav_state.h"
+#include "previo/imu/imu_params.h"
+
+namespace previo {
+
+// Deltas after the first-order bias correction of eq. (36).
+struct ImuDeltas {
+  Mat3 R;
+  Vec3 v;
+  Vec3 p;
+};
+
+class PreintegratedImu {
+ public:
+  explicit PreintegratedImu(const ImuParams& params, const Vec3& bias_acc = Vec3::Zero(),
+                            const Vec3& bias_gyro = Vec3::Zero());
+
+  // One sample held over dt seconds (eq. 24's zero-order hold). Throws std::invalid_argument on
+  // dt <= 0 or non-finite input and leaves the object unchanged.
+  void integrate(const Vec3& acc, const Vec3& gyro, double dt);
+
+  // n samples, row-major (n x 3) acc and gyro; dt has n entries, or one if dt_count == 1. All input is
+  // checked before any sample is integrated, so a bad row leaves the object unchanged; the error
+  // names the row.
+  void integrateBatch(const double* acc, const double* gyro, const double* dt, std::size_t n,
+                      std::size_t dt_count);
+
+  // Empties the deltas and sets a new bias linearization point.
+  void reset(const Vec3& bias_acc, const Vec3& bias_gyro);
+
+  const ImuParams& params() const { return params_; }
+  const Vec3& biasAcc() const { return bias_acc_; }
+  const Vec3& biasGyro() const { return bias_gyro_; }
+  const Mat3& deltaR() const { return dR_; }
+  const Vec3& deltaV() const { return dv_; }
+  const Vec3& deltaP() const { return dp_; }
+  double deltaT() const { return dt_; }
+  const Mat9& covariance() const { return cov_; }
+  const Mat3& dR_dbg() const { return dR_dbg_; }
+  const Mat3& dv_dba() const { return dv_dba_; }
+  const Mat3& dv_dbg() const { return dv_dbg_; }
+  const Mat3& dp_dba() const { return dp_dba_; }
+  const Mat3& dp_dbg() const { return dp_dbg_; }
+  // 9x6, rows [rot, pos, vel], columns [b_a, b_g].
+  Mat96 biasJacobian() const;
+
+  // Deltas at bias (b_a, b_g) by the first-order update of eq. (36).
+  ImuDeltas corrected(const Vec3& bias_acc, const Vec3& bias_gyro) const;
+
+  // x_j from x_i (eq. 33 solved for x_j) with the bias-corrected deltas.
+  NavState predict(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro) const;
+
+ private:
+  void step(const Vec3& acc, const Vec3& gyro, double dt);
+
+  ImuParams params_;
+  Vec3 bias_acc_, bias_gyro_;
+  Mat3 dR_;
+  Vec3 dv_, dp_;
+  double dt_;
+  Mat9 cov_;
+  Mat3 dR_dbg_, dv_dba_, dv_dbg_, dp_dba_, dp_dbg_;
+};
+
+}  // namespace previo

@@ -1,0 +1,8 @@
+// One bind function per C++ layer; module.cc calls them in dependency order.
+#pragma once
+#include <nanobind/nanobind.h>
+
+namespace previo::py {
+void bindGeometry(nanobind::module_& m);
+void bindImu(nanobind::module_& m);
+}  // namespace previo::py

@@ -1,0 +1,7 @@
+#include "bindings.h"
+
+NB_MODULE(_core, m) {
+  m.doc() = "previo C++ core: SO(3), NavState, IMU preintegration";
+  previo::py::bindGeometry(m);
+  previo::py::bindImu(m);
+}

@@ -1,0 +1,10 @@
+"""previo: visual-inertial navigation.
+
+On-manifold IMU preintegration (Forster et al.), factor-graph smoothing, closed-form visual-inertial
+initialization (Martinelli), simulation, dataset readers and evaluation. Conventions: docs/conventions.md.
+"""
+
+from previo._core import ImuParams, NavState, PreintegratedImu
+
+__all__ = ["ImuParams", "NavState", "PreintegratedImu"]
+__version__ = "0.1.0"
