@@ -1,0 +1,1 @@
+"""Subcommands of the `previo` command line (see previo/cli.py)."""

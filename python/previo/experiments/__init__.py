@@ -1,0 +1,10 @@
+"""Reproductions of the seed papers' results, one module per result.
+
+Each module defines `add_arguments(parser)` and `run(args) -> int`; `previo reproduce NAME` runs it.
+It prints a table and writes its plots (PNG) under --out.
+"""
+
+# name -> module (imported only when run)
+EXPERIMENTS = {
+    "forster-fig10": "previo.experiments.forster_fig10",
+}
