@@ -13,6 +13,9 @@ endif()
 
 include(cmake/FindEigenAnywhere.cmake)
 
+if(PREVIO_BUILD_TESTS)
+  enable_testing()
+endif()
 add_subdirectory(cpp)
 
 if(PREVIO_BUILD_PYTHON)

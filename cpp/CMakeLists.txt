@@ -32,7 +32,6 @@ endif()
 
 if(PREVIO_BUILD_TESTS)
   find_package(GTest REQUIRED)
-  enable_testing()
   file(GLOB_RECURSE PREVIO_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cc")
   add_executable(previo_tests ${PREVIO_TEST_SOURCES})
   target_link_libraries(previo_tests PRIVATE previo::core GTest::gtest GTest::gtest_main)
