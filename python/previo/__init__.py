@@ -4,7 +4,8 @@ On-manifold IMU preintegration (Forster et al.), factor-graph smoothing, closed-
 initialization (Martinelli), simulation, dataset readers and evaluation. Conventions: docs/conventions.md.
 """
 
-from previo._core import ImuParams, NavState, PreintegratedImu
+from previo._core import NavState
+from previo.imu import ImuParams, PreintegratedImu
 
 __all__ = ["ImuParams", "NavState", "PreintegratedImu"]
 __version__ = "0.1.0"

@@ -1,0 +1,78 @@
+"""IMU noise model and on-manifold preintegration (Forster et al. section V), from the C++ core.
+
+`PreintegratedImu` here is the compiled class with argument normalization: anything numpy can read as
+a 3-vector (lists, int arrays, float32) is accepted, shapes are checked with a ValueError that names the
+argument, and every result is a new numpy array.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from previo import _core
+from previo._core import ImuParams
+
+__all__ = ["ImuParams", "PreintegratedImu"]
+
+
+def _vec3(x: Any, name: str) -> npt.NDArray[np.float64]:
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {a.shape}")
+    return a
+
+
+def _opt3(x: Any, name: str) -> npt.NDArray[np.float64] | None:
+    return None if x is None else _vec3(x, name)
+
+
+def _rows(x: Any, name: str) -> npt.NDArray[np.float64]:
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (N, 3), got {a.shape}")
+    return a
+
+
+class PreintegratedImu(_core.PreintegratedImu):
+    """Preintegrated IMU measurements between two keyframes (Forster eqs. 25-36).
+
+    Deltas are at the bias linearization point (bias_acc, bias_gyro); `covariance` is 9x9 in error
+    order [rot, pos, vel]; `bias_jacobian` is 9x6, rows [rot, pos, vel], columns [b_a, b_g].
+    """
+
+    def __init__(self, params: ImuParams, bias_acc: Any = None, bias_gyro: Any = None) -> None:
+        super().__init__(params, _opt3(bias_acc, "bias_acc"), _opt3(bias_gyro, "bias_gyro"))
+
+    def integrate(self, acc: Any, gyro: Any, dt: float) -> None:
+        """One sample (body-frame specific force, angular rate) held for dt seconds."""
+        super().integrate(_vec3(acc, "acc"), _vec3(gyro, "gyro"), float(dt))
+
+    def integrate_batch(self, acc: Any, gyro: Any, dt: Any) -> None:
+        """N samples: acc, gyro (N, 3); dt a scalar or (N,). All rows are checked before any is
+        integrated: a bad row raises ValueError naming it and leaves the object unchanged."""
+        a, g = _rows(acc, "acc"), _rows(gyro, "gyro")
+        d = np.asarray(dt, dtype=np.float64)
+        if d.ndim == 0:
+            super().integrate_batch(a, g, float(d))
+        else:
+            super().integrate_batch(a, g, np.ascontiguousarray(d))
+
+    def reset(self, bias_acc: Any = None, bias_gyro: Any = None) -> None:
+        """Empties the deltas; a bias given here becomes the new linearization point (None keeps it)."""
+        super().reset(_opt3(bias_acc, "bias_acc"), _opt3(bias_gyro, "bias_gyro"))
+
+    def corrected(self, bias_acc: Any, bias_gyro: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(dR, dv, dp) at another bias by the first-order update of eq. (36)."""
+        return super().corrected(_vec3(bias_acc, "bias_acc"), _vec3(bias_gyro, "bias_gyro"))
+
+    def predict(self, R: Any, p: Any, v: Any, bias_acc: Any, bias_gyro: Any
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(R_j, p_j, v_j) from state i and a bias, with the bias-corrected deltas."""
+        Rm = np.asarray(R, dtype=np.float64)
+        if Rm.shape != (3, 3):
+            raise ValueError(f"R must have shape (3, 3), got {Rm.shape}")
+        return super().predict(Rm, _vec3(p, "p"), _vec3(v, "v"), _vec3(bias_acc, "bias_acc"),
+                               _vec3(bias_gyro, "bias_gyro"))
