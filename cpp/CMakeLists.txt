@@ -8,8 +8,12 @@ target_include_directories(previo_core PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(previo_core PUBLIC Eigen3::Eigen)
 target_compile_features(previo_core PUBLIC cxx_std_17)
+option(PREVIO_NATIVE "Optimize for this machine's CPU (-march=native); not for wheels you distribute" OFF)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(previo_core PRIVATE -Wall -Wextra)
+  if(PREVIO_NATIVE)
+    target_compile_options(previo_core PUBLIC -march=native)
+  endif()
 endif()
 
 if(NOT SKBUILD)
