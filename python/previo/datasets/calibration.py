@@ -1,0 +1,193 @@
+"""Sensor calibration in memory (`Calibration`) and the Kalibr / EuRoC sensor.yaml reader and writer.
+
+EuRoC files start with the OpenCV header `%YAML:1.0`, which PyYAML rejects as a directive of an unknown
+version; it is dropped before parsing. Every missing or malformed field is reported with the file name.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+
+from previo import ImuParams
+from previo.datasets.camera import EUROC_CAM0, EUROC_CAMERA_RATE_HZ, EUROC_T_BC, CameraModel
+from previo.datasets.errors import DatasetError
+
+
+@dataclass
+class Calibration:
+    """camera: CameraModel (model name, intrinsics, distortion model and coefficients, resolution);
+    T_BC: 4x4 camera pose in the body (IMU) frame; camera_rate_hz; imu: ImuParams or None;
+    imu_rate_hz (None when unknown)."""
+
+    camera: CameraModel
+    T_BC: np.ndarray
+    camera_rate_hz: float | None = None
+    imu: ImuParams | None = None
+    imu_rate_hz: float | None = None
+
+    def __post_init__(self):
+        self.T_BC = np.asarray(self.T_BC, dtype=float)
+        if self.T_BC.shape != (4, 4):
+            raise ValueError(f"T_BC must be 4x4, got {self.T_BC.shape}")
+
+    @property
+    def R_BC(self) -> np.ndarray:
+        return self.T_BC[:3, :3]
+
+    @property
+    def t_BC(self) -> np.ndarray:
+        return self.T_BC[:3, 3]
+
+    @classmethod
+    def euroc_default(cls, imu: ImuParams | None = None) -> "Calibration":
+        """EuRoC cam0 intrinsics, distortion, resolution, rate and T_BC (cam0/sensor.yaml), IMU at 200 Hz."""
+        return cls(copy.deepcopy(EUROC_CAM0), EUROC_T_BC.copy(), EUROC_CAMERA_RATE_HZ, imu, 200.0)
+
+    def summary(self) -> str:
+        c = self.camera
+        res = f"{c.resolution[0]}x{c.resolution[1]}" if c.resolution else "unknown"
+        lines = [
+            f"camera: {c.model}, intrinsics fx fy cx cy = {', '.join(f'{x:g}' for x in c.intrinsics)}, "
+            f"distortion {c.distortion_model} [{', '.join(f'{x:g}' for x in c.distortion)}], resolution {res}",
+            f"camera rate: {self.camera_rate_hz:g} Hz" if self.camera_rate_hz else "camera rate: unknown",
+            "T_BC: t = [" + ", ".join(f"{x:.4f}" for x in self.t_BC) + "] m, R rows = "
+            + "; ".join(" ".join(f"{x:.4f}" for x in row) for row in self.R_BC),
+        ]
+        if self.imu is not None:
+            p = self.imu
+            lines.append(f"imu noise: gyro {p.gyro_noise_density:.4g} rad/s/sqrt(Hz), accel {p.accel_noise_density:.4g} "
+                         f"m/s^2/sqrt(Hz), gyro walk {p.gyro_random_walk:.4g} rad/s^2/sqrt(Hz), accel walk "
+                         f"{p.accel_random_walk:.4g} m/s^3/sqrt(Hz), g = {p.gravity:g}")
+        else:
+            lines.append("imu noise: unknown")
+        return "\n".join(lines)
+
+
+def read_yaml(path) -> dict:
+    """A sensor.yaml as a dict (the `%YAML:1.0` line of OpenCV/EuRoC files is dropped)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except FileNotFoundError:
+        raise DatasetError(path, "file not found") from None
+    offset = 0
+    if text.startswith("%YAML"):
+        text = text.split("\n", 1)[1] if "\n" in text else ""
+        offset = 1
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        line = mark.line + 1 + offset if mark is not None else None
+        raise DatasetError(path, f"invalid YAML: {getattr(e, 'problem', e)}", line=line) from None
+    if not isinstance(data, dict):
+        raise DatasetError(path, "expected a YAML mapping of sensor fields")
+    return data
+
+
+def _field(data: dict, path, name: str, n: int | None = None):
+    if name not in data:
+        raise DatasetError(path, "missing", field=name)
+    val = data[name]
+    if n is not None:
+        if not isinstance(val, (list, tuple)) or len(val) != n:
+            raise DatasetError(path, f"expected a list of {n} numbers, got {val!r}", field=name)
+        try:
+            val = [float(x) for x in val]
+        except (TypeError, ValueError):
+            raise DatasetError(path, f"expected numbers, got {val!r}", field=name) from None
+        if not np.all(np.isfinite(val)):
+            raise DatasetError(path, f"non-finite value in {val!r}", field=name)
+    return val
+
+
+def _matrix(data: dict, path, name: str) -> np.ndarray:
+    m = _field(data, path, name)
+    if not isinstance(m, dict) or "data" not in m:
+        raise DatasetError(path, "expected a mapping with rows, cols, data", field=name)
+    rows, cols = int(m.get("rows", 4)), int(m.get("cols", 4))
+    T = np.array(_field(m, path, "data", rows * cols)).reshape(rows, cols)
+    if T.shape == (4, 4):
+        R = T[:3, :3]
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+            raise DatasetError(path, "not a rigid transform (rotation block not orthonormal or last row not 0 0 0 1)",
+                               field=name)
+    return T
+
+
+def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
+    """(CameraModel, T_BS 4x4, rate_hz) of a Kalibr/EuRoC camera sensor.yaml."""
+    d = read_yaml(path)
+    model = _field(d, path, "camera_model")
+    dist_model = d.get("distortion_model", "none")
+    coeffs = d.get("distortion_coefficients", [])
+    try:
+        cam = CameraModel(
+            intrinsics=_field(d, path, "intrinsics", 4),
+            distortion_model=dist_model,
+            distortion=tuple(_field(d, path, "distortion_coefficients", len(coeffs))) if coeffs else (),
+            resolution=tuple(_field(d, path, "resolution", 2)),
+            model=model,
+        )
+    except ValueError as e:
+        if isinstance(e, DatasetError):
+            raise
+        raise DatasetError(path, str(e), field="camera_model/distortion_model") from None
+    rate = d.get("rate_hz")
+    return cam, _matrix(d, path, "T_BS"), (float(rate) if rate is not None else None)
+
+
+def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, float | None]:
+    """(ImuParams, T_BS 4x4, rate_hz) of a Kalibr/EuRoC imu sensor.yaml."""
+    d = read_yaml(path)
+    vals = {}
+    for name in ("gyroscope_noise_density", "accelerometer_noise_density", "gyroscope_random_walk",
+                 "accelerometer_random_walk"):
+        v = _field(d, path, name)
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise DatasetError(path, f"expected a number, got {v!r}", field=name) from None
+        if not np.isfinite(v) or v < 0:
+            raise DatasetError(path, f"must be a finite non-negative density, got {v!r}", field=name)
+        vals[name] = v
+    params = ImuParams(vals["gyroscope_noise_density"], vals["accelerometer_noise_density"],
+                       vals["gyroscope_random_walk"], vals["accelerometer_random_walk"], gravity)
+    T = _matrix(d, path, "T_BS") if "T_BS" in d else np.eye(4)
+    rate = d.get("rate_hz")
+    return params, T, (float(rate) if rate is not None else None)
+
+
+def _matrix_yaml(T: np.ndarray) -> str:
+    rows = [", ".join(repr(float(x)) for x in row) for row in np.asarray(T)]
+    return "  cols: 4\n  rows: 4\n  data: [" + ",\n         ".join(rows) + "]\n"
+
+
+def write_camera_yaml(path, cam: CameraModel, T_BS: np.ndarray, rate_hz: float | None) -> None:
+    os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
+    text = ("%YAML:1.0\nsensor_type: camera\ncomment: previo\n\nT_BS:\n" + _matrix_yaml(T_BS)
+            + (f"\nrate_hz: {rate_hz!r}\n" if rate_hz is not None else "\n")
+            + (f"resolution: [{cam.resolution[0]}, {cam.resolution[1]}]\n" if cam.resolution else "")
+            + f"camera_model: {cam.model}\n"
+            + "intrinsics: [" + ", ".join(repr(x) for x in cam.intrinsics) + "] #fu, fv, cu, cv\n"
+            + f"distortion_model: {cam.distortion_model}\n"
+            + "distortion_coefficients: [" + ", ".join(repr(x) for x in cam.distortion) + "]\n")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+
+
+def write_imu_yaml(path, params: ImuParams, rate_hz: float | None, T_BS: np.ndarray | None = None) -> None:
+    os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
+    text = ("%YAML:1.0\nsensor_type: imu\ncomment: previo\n\nT_BS:\n" + _matrix_yaml(np.eye(4) if T_BS is None else T_BS)
+            + (f"rate_hz: {rate_hz!r}\n" if rate_hz is not None else "")
+            + f"\ngyroscope_noise_density: {params.gyro_noise_density!r}\n"
+            + f"gyroscope_random_walk: {params.gyro_random_walk!r}\n"
+            + f"accelerometer_noise_density: {params.accel_noise_density!r}\n"
+            + f"accelerometer_random_walk: {params.accel_random_walk!r}\n")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)

@@ -1,0 +1,103 @@
+"""Strict CSV tables: an int64 nanosecond timestamp column followed by float columns.
+
+`read_table` reports truncated lines, non-numbers and NaN/inf with file, line and field; `write_table`
+writes floats as the shortest text that reads back bit for bit."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from previo.datasets.errors import DatasetError
+
+
+def _data_lines(path) -> tuple[list[int], list[str]]:
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except FileNotFoundError:
+        raise DatasetError(path, "file not found") from None
+    numbers, lines = [], []
+    for i, ln in enumerate(text.splitlines(), start=1):
+        s = ln.strip()
+        if s and not s.startswith("#"):
+            numbers.append(i)
+            lines.append(s)
+    return numbers, lines
+
+
+def read_table(path, fields: list[str], optional_from: int | None = None, allow_empty: bool = False):
+    """Reads rows `t_ns, f1, ..., fk` (fields names all k+1 columns, the first the timestamp).
+
+    Returns (t_ns int64 (N,), values float (N, k), line numbers (N,)). Columns from index
+    `optional_from` on may be empty strings (read as NaN, not an error); all others must be finite numbers.
+    A header line starting with '#' is skipped; a first line that is not numeric is treated as a header too.
+    """
+    numbers, lines = _data_lines(path)
+    if lines and not _is_int(lines[0].split(",")[0].strip()):
+        numbers, lines = numbers[1:], lines[1:]  # header without '#'
+    ncol = len(fields)
+    rows = [ln.split(",") for ln in lines]
+    for num, r in zip(numbers, rows):
+        if len(r) != ncol:
+            field = fields[len(r)] if len(r) < ncol else None
+            raise DatasetError(
+                path, f"expected {ncol} comma-separated values ({', '.join(fields)}), found {len(r)}"
+                + (" (truncated line)" if len(r) < ncol else ""), line=num, field=field)
+    if not rows:
+        if allow_empty:
+            return np.zeros(0, np.int64), np.zeros((0, ncol - 1)), np.zeros(0, int)
+        raise DatasetError(path, "no data rows")
+    stamps = [r[0].strip() for r in rows]
+    try:
+        t = np.array(stamps, dtype=np.int64)
+    except (ValueError, OverflowError):
+        for num, s in zip(numbers, stamps):
+            if not _is_int(s):
+                raise DatasetError(path, f"timestamp must be an integer [ns], got '{s}'", line=num, field=fields[0]) from None
+        raise
+    cells = np.array([r[1:] for r in rows], dtype=object)
+    vals = np.empty(cells.shape)
+    for j in range(ncol - 1):
+        col = np.char.strip(cells[:, j].astype(str))
+        optional = optional_from is not None and j + 1 >= optional_from
+        if optional:
+            col = np.where(col == "", "nan", col)
+        try:
+            vals[:, j] = col.astype(float)
+        except ValueError:
+            for num, s in zip(numbers, col):
+                try:
+                    float(s)
+                except ValueError:
+                    raise DatasetError(path, f"not a number: '{s}'", line=num, field=fields[j + 1]) from None
+        bad = ~np.isfinite(vals[:, j]) & ~(optional & (col == "nan"))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DatasetError(path, f"value is not finite: '{col[i]}'", line=numbers[i], field=fields[j + 1])
+    return t, vals, np.asarray(numbers)
+
+
+def _is_int(s: str) -> bool:
+    s = s.strip()
+    return s.lstrip("-").isdigit()
+
+
+def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_nan: bool = False,
+                int_cols: tuple = ()) -> None:
+    """Writes `#header` then rows `t_ns,v1,...` with exact float text (columns int_cols of values as
+    integers); NaN becomes an empty cell if blank_nan."""
+    os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    values = np.asarray(values, dtype=float).reshape(len(t_ns), -1)
+    text = values.astype(str) if values.size else np.zeros((len(t_ns), 0), dtype=str)
+    # numpy's str() of a float64 is the shortest round-trip repr
+    for c in int_cols:
+        finite = np.isfinite(values[:, c])
+        text[finite, c] = values[finite, c].astype(np.int64).astype(str)
+    if blank_nan:
+        text = np.where(np.isnan(values), "", text)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("#" + header + "\n")
+        f.writelines(f"{t}," + ",".join(row) + "\n" for t, row in zip(t_ns.tolist(), text.tolist()))

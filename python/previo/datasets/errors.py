@@ -1,0 +1,22 @@
+"""Errors and warnings of the dataset readers: every message names the file, and the line and field
+when there is one, so that `previo info` and the tests can point at the bad byte."""
+
+from __future__ import annotations
+
+import os
+
+
+class DatasetError(ValueError):
+    """Bad or missing input. Attributes path, line (1-based, or None), field (column name, or None)."""
+
+    def __init__(self, path, message: str, line: int | None = None, field: str | None = None):
+        self.path = os.fspath(path)
+        self.line = line
+        self.field = field
+        where = self.path + (f":{line}" if line is not None else "")
+        what = f" field '{field}'" if field is not None else ""
+        super().__init__(f"{where}:{what} {message}")
+
+
+class DatasetWarning(UserWarning):
+    """A documented repair was applied (e.g. an exact duplicate IMU row was dropped)."""

@@ -1,0 +1,207 @@
+"""Feature tracks in memory (`Tracks`, `FrameObservations`, `Landmarks`) and previo's feature-track file.
+
+Track file (`mav0/tracks0/data.csv`, format in docs/datasets.md), one row per observation, sorted by frame
+then track id:
+
+    #timestamp [ns],frame,track_id,u [px],v [px],x_n,y_n,outlier
+
+u, v: distorted pixel coordinates (empty when unknown, e.g. bearings-only data); x_n, y_n: normalized
+undistorted coordinates (X/Z, Y/Z in the camera frame); outlier: 1 if the simulator made this observation a
+gross outlier, 0 if not, empty when unknown (real data). A track id names one continuous track (a point
+re-detected after a track was lost gets a new id, as with a real tracker).
+
+Simulated truth of the tracked points (`mav0/tracks0/landmarks.csv`): `#track_id,point_id,x [m],y [m],z [m]`,
+the world position of each track's point (point_id: the physical point; several tracks may share one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from previo.datasets.csvio import read_table, write_table
+from previo.datasets.errors import DatasetError
+
+TRACK_FIELDS = ["timestamp", "frame", "track_id", "u", "v", "x_n", "y_n", "outlier"]
+TRACK_HEADER = "timestamp [ns],frame,track_id,u [px],v [px],x_n,y_n,outlier"
+LANDMARK_FIELDS = ["track_id", "point_id", "x", "y", "z"]
+LANDMARK_HEADER = "track_id,point_id,x [m],y [m],z [m]"
+
+
+@dataclass
+class FrameObservations:
+    """The observations of one frame: track ids (K,), normalized undistorted xn (K,2), pixels uv (K,2)
+    (NaN when unknown)."""
+
+    index: int
+    t_ns: int
+    ids: np.ndarray
+    xn: np.ndarray
+    uv: np.ndarray
+
+    @property
+    def bearings(self) -> np.ndarray:
+        """Unit bearing vectors in the camera frame (K, 3)."""
+        b = np.hstack([self.xn, np.ones((self.xn.shape[0], 1))])
+        return b / np.linalg.norm(b, axis=1, keepdims=True)
+
+
+@dataclass
+class Tracks:
+    """frame_t_ns (F,) frame stamps; per observation (M,): frame index, track_id, xn (M,2), uv (M,2) with
+    NaN when unknown, outlier (M,) bool or None when unknown. Observations are kept sorted by (frame, id)."""
+
+    frame_t_ns: np.ndarray
+    frame: np.ndarray
+    track_id: np.ndarray
+    xn: np.ndarray
+    uv: np.ndarray | None = None
+    outlier: np.ndarray | None = None
+
+    def __post_init__(self):
+        self.frame_t_ns = np.asarray(self.frame_t_ns, dtype=np.int64)
+        self.frame = np.asarray(self.frame, dtype=np.int64)
+        self.track_id = np.asarray(self.track_id, dtype=np.int64)
+        self.xn = np.asarray(self.xn, dtype=float).reshape(-1, 2)
+        m = self.frame.shape[0]
+        self.uv = np.full((m, 2), np.nan) if self.uv is None else np.asarray(self.uv, dtype=float).reshape(-1, 2)
+        if self.outlier is not None:
+            self.outlier = np.asarray(self.outlier, dtype=bool)
+        if not (self.track_id.shape[0] == self.xn.shape[0] == self.uv.shape[0] == m) or (
+                self.outlier is not None and self.outlier.shape[0] != m):
+            raise ValueError("Tracks: frame, track_id, xn, uv, outlier need one row per observation")
+        if m and (self.frame.min() < 0 or self.frame.max() >= self.frame_t_ns.shape[0]):
+            raise ValueError("Tracks: frame index outside the frame list")
+        order = np.lexsort((self.track_id, self.frame))
+        if np.any(order != np.arange(m)):
+            self.frame, self.track_id, self.xn, self.uv = (self.frame[order], self.track_id[order],
+                                                           self.xn[order], self.uv[order])
+            if self.outlier is not None:
+                self.outlier = self.outlier[order]
+        self._starts = np.searchsorted(self.frame, np.arange(self.frame_t_ns.shape[0] + 1))
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.frame_t_ns.shape[0])
+
+    @property
+    def num_observations(self) -> int:
+        return int(self.frame.shape[0])
+
+    @property
+    def num_tracks(self) -> int:
+        return int(np.unique(self.track_id).shape[0])
+
+    def __len__(self) -> int:
+        return self.num_frames
+
+    def __getitem__(self, i: int) -> FrameObservations:
+        if not -self.num_frames <= i < self.num_frames:
+            raise IndexError(f"frame {i} out of range ({self.num_frames} frames)")
+        i %= self.num_frames
+        a, b = self._starts[i], self._starts[i + 1]
+        return FrameObservations(i, int(self.frame_t_ns[i]), self.track_id[a:b], self.xn[a:b], self.uv[a:b])
+
+    def __iter__(self):
+        return (self[i] for i in range(self.num_frames))
+
+    def observations_per_frame(self) -> np.ndarray:
+        """Number of observations in each frame (F,)."""
+        return np.diff(self._starts)
+
+    def track_lengths(self) -> np.ndarray:
+        """Number of observations of each track (sorted by track id)."""
+        return np.unique(self.track_id, return_counts=True)[1]
+
+
+@dataclass
+class Landmarks:
+    """Simulated truth: for each track id its physical point id and world position p_W (T, 3)."""
+
+    track_id: np.ndarray
+    point_id: np.ndarray
+    p_W: np.ndarray
+
+    def __post_init__(self):
+        self.track_id = np.asarray(self.track_id, dtype=np.int64)
+        self.point_id = np.asarray(self.point_id, dtype=np.int64)
+        self.p_W = np.asarray(self.p_W, dtype=float).reshape(-1, 3)
+
+    def position(self, track_id) -> np.ndarray:
+        """World positions (K,3) of the given track ids (KeyError if one is unknown)."""
+        order = np.argsort(self.track_id)
+        ids = np.atleast_1d(np.asarray(track_id, dtype=np.int64))
+        k = np.searchsorted(self.track_id[order], ids)
+        k = np.clip(k, 0, len(order) - 1)
+        if len(order) == 0 or np.any(self.track_id[order][k] != ids):
+            raise KeyError(f"unknown track ids in {ids[:5]}...")
+        return self.p_W[order][k]
+
+
+def write_tracks(path, tracks: Tracks) -> None:
+    out = np.full((tracks.num_observations,), np.nan) if tracks.outlier is None else tracks.outlier.astype(float)
+    vals = np.column_stack([tracks.frame, tracks.track_id, tracks.uv, tracks.xn, out])
+    t = tracks.frame_t_ns[tracks.frame]
+    write_table(path, TRACK_HEADER, t, vals, blank_nan=True, int_cols=(0, 1, 6))
+
+
+def read_tracks(path, frame_t_ns=None) -> Tracks:
+    """Reads a track file. frame_t_ns: the full frame list (e.g. from cam0/data.csv); each row's timestamp
+    must equal frame_t_ns[frame]. Without it, the frames are the distinct stamps of the file (frames
+    without observations are then unknown)."""
+    t, x, lines = read_table(path, TRACK_FIELDS, optional_from=3, allow_empty=frame_t_ns is not None)
+    frame = x[:, 0]
+    tid = x[:, 1]
+    for j, name in ((0, "frame"), (1, "track_id")):
+        col = x[:, j]
+        bad = np.isnan(col) | (col != np.round(col)) | (col < 0)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise DatasetError(path, f"must be a non-negative integer, got {col[i]}", line=int(lines[i]), field=name)
+    for j, name in ((4, "x_n"), (5, "y_n")):
+        bad = np.isnan(x[:, j])
+        if bad.any():
+            raise DatasetError(path, "missing normalized coordinate", line=int(lines[int(np.argmax(bad))]), field=name)
+    frame = frame.astype(np.int64)
+    if frame_t_ns is None:
+        if np.any(np.diff(frame) < 0):
+            i = int(np.argmax(np.diff(frame) < 0)) + 1
+            raise DatasetError(path, "frames must be in increasing order", line=int(lines[i]), field="frame")
+        starts = np.r_[True, np.diff(frame) != 0]
+        if len(np.unique(frame[starts])) != starts.sum():
+            raise DatasetError(path, "rows of one frame must be contiguous", field="frame")
+        frame_t_ns = np.zeros(int(frame.max()) + 1 if frame.size else 0, np.int64)
+        frame_t_ns[frame[starts]] = t[starts]
+        known = np.zeros(frame_t_ns.shape[0], bool)
+        known[frame[starts]] = True
+        if not known.all():
+            missing = np.nonzero(~known)[0]
+            raise DatasetError(path, f"frames {missing[:5].tolist()} have no rows: pass frame_t_ns "
+                               "(cam0/data.csv) to read this file", field="frame")
+    frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
+    if frame.size and frame.max() >= frame_t_ns.shape[0]:
+        i = int(np.argmax(frame >= frame_t_ns.shape[0]))
+        raise DatasetError(path, f"frame {frame[i]} beyond the {frame_t_ns.shape[0]} frames", line=int(lines[i]), field="frame")
+    mism = frame_t_ns[frame] != t if frame.size else np.zeros(0, bool)
+    if mism.any():
+        i = int(np.argmax(mism))
+        raise DatasetError(path, f"timestamp {t[i]} differs from frame {frame[i]}'s stamp {frame_t_ns[frame[i]]}",
+                           line=int(lines[i]), field="timestamp")
+    key = frame * (int(tid.max()) + 1 if tid.size else 1) + tid.astype(np.int64)
+    _, first, counts = np.unique(key, return_index=True, return_counts=True)
+    if np.any(counts > 1):
+        i = int(first[np.argmax(counts > 1)])
+        raise DatasetError(path, f"track {int(tid[i])} observed twice in frame {frame[i]}", line=int(lines[i]), field="track_id")
+    out = x[:, 6]
+    outlier = None if np.isnan(out).any() else out.astype(bool)
+    return Tracks(frame_t_ns, frame, tid.astype(np.int64), x[:, 4:6], x[:, 2:4], outlier)
+
+
+def write_landmarks(path, lm: Landmarks) -> None:
+    write_table(path, LANDMARK_HEADER, lm.track_id, np.column_stack([lm.point_id, lm.p_W]), int_cols=(0,))
+
+
+def read_landmarks(path) -> Landmarks:
+    ids, x, _ = read_table(path, LANDMARK_FIELDS, allow_empty=True)
+    return Landmarks(ids, x[:, 0].astype(np.int64), x[:, 1:4])
