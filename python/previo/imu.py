@@ -48,7 +48,10 @@ class PreintegratedImu(_core.PreintegratedImu):
 
     def integrate(self, acc: Any, gyro: Any, dt: float) -> None:
         """One sample (body-frame specific force, angular rate) held for dt seconds."""
-        super().integrate(_vec3(acc, "acc"), _vec3(gyro, "gyro"), float(dt))
+        try:  # fast path: float64 numpy 3-vectors go straight to C++
+            super().integrate(acc, gyro, dt)
+        except TypeError:
+            super().integrate(_vec3(acc, "acc"), _vec3(gyro, "gyro"), float(dt))
 
     def integrate_batch(self, acc: Any, gyro: Any, dt: Any) -> None:
         """N samples: acc, gyro (N, 3); dt a scalar or (N,). All rows are checked before any is
