@@ -1,0 +1,85 @@
+"""Front-end settings with their defaults (documented in docs/frontend.md)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+
+@dataclass
+class FrontendConfig:
+    # Detection: FAST corners (or Shi-Tomasi, "gftt"), at most `max_features` tracks, spread by a
+    # grid_cols x grid_rows bucket grid with an equal quota per bucket, `min_distance` px apart.
+    max_features: int = 150
+    grid_cols: int = 8
+    grid_rows: int = 5
+    min_distance: int = 20
+    detector: str = "fast"
+    fast_threshold: int = 15
+    gftt_quality: float = 0.01
+    border_px: int = 10
+    redetect_min_missing: int = 10  # detect when at least this many tracks are missing
+    # Pyramidal KLT and the forward-backward check.
+    klt_window: int = 15
+    klt_levels: int = 3
+    klt_iterations: int = 30
+    klt_epsilon: float = 0.01
+    fb_threshold_px: float = 0.5
+    # RANSAC on undistorted normalized points: fundamental matrix, or a homography when the
+    # (rotation-compensated) median flow is below `low_parallax_px` (standstill, pure rotation).
+    ransac_threshold_px: float = 1.0
+    ransac_confidence: float = 0.999
+    low_parallax_px: float = 1.0
+    min_ransac_points: int = 10
+    # Keyframe selection: rotation-compensated median parallax, fraction of the last keyframe's tracks
+    # still alive, time since the last keyframe.
+    kf_min_parallax_px: float = 10.0
+    kf_min_tracked_ratio: float = 0.5
+    kf_max_interval_s: float = 0.5
+    # Unusable frames: intensity std below this is "black"; a frame identical to the previous one is
+    # "frozen"; both are skipped and the next good frame is tracked from the last good one, unless the
+    # gap exceeds `max_gap_s`, after which all tracks are reset. A frame interval above
+    # `gap_factor` times the nominal one is reported as a "gap" (dropped frames).
+    black_std: float = 3.0
+    max_gap_s: float = 0.5
+    gap_factor: float = 1.5
+
+    def __post_init__(self):
+        positive_int = ("max_features", "grid_cols", "grid_rows", "min_distance", "klt_window", "klt_iterations",
+                        "min_ransac_points", "fast_threshold")
+        for name in positive_int:
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
+                raise ValueError(f"FrontendConfig.{name} must be a positive integer, got {v!r}")
+        for name in ("klt_levels", "border_px", "redetect_min_missing"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise ValueError(f"FrontendConfig.{name} must be an integer >= 0, got {v!r}")
+        if self.klt_window % 2 == 0:
+            raise ValueError(f"FrontendConfig.klt_window must be odd, got {self.klt_window}")
+        for name in ("gftt_quality", "klt_epsilon", "fb_threshold_px", "ransac_threshold_px", "kf_max_interval_s",
+                     "max_gap_s", "gap_factor"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v > 0):
+                raise ValueError(f"FrontendConfig.{name} must be > 0, got {v!r}")
+        for name in ("low_parallax_px", "kf_min_parallax_px", "black_std"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v >= 0):
+                raise ValueError(f"FrontendConfig.{name} must be >= 0, got {v!r}")
+        for name in ("ransac_confidence", "kf_min_tracked_ratio"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0 < v < 1):
+                raise ValueError(f"FrontendConfig.{name} must be in (0, 1), got {v!r}")
+        if self.detector not in ("fast", "gftt"):
+            raise ValueError(f"FrontendConfig.detector must be 'fast' or 'gftt', got {self.detector!r}")
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "front-end config") -> "FrontendConfig":
+        """From a mapping (e.g. the `frontend:` section of a YAML config); unknown keys are errors."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"{source}: unknown front-end setting(s) {unknown}; known: {sorted(known)}")
+        return cls(**d)
+
+    def to_dict(self) -> dict:
+        return asdict(self)

@@ -1,0 +1,274 @@
+"""The feature tracker: pyramidal KLT with a forward-backward check, RANSAC, re-detection, keyframes.
+
+Per frame (Forster et al. section VII run an SVO front-end at camera rate and the smoother on keyframes):
+1. predict each track's position in the new image from the camera rotation since the last good frame
+   (gyro-aided, when a rotation hint is given; points assumed at infinity), else its last position;
+2. track it with pyramidal Lucas-Kanade from that guess, track back, and drop it if the round trip misses
+   its start by more than fb_threshold_px;
+3. reject outliers by RANSAC on undistorted normalized coordinates: a fundamental matrix (epipolar
+   geometry of a general motion) or, when the rotation-compensated median flow is below
+   low_parallax_px, a homography (standstill and pure rotation, where F is not defined);
+4. top up the tracks with bucketed corners (detect.py) when enough are missing;
+5. decide whether the frame is a keyframe (keyframes.py).
+Black frames (intensity std below black_std) and frozen frames (identical to the previous image) are
+skipped with an empty observation set: the next good frame is tracked from the last good one, as after
+dropped frames, unless more than max_gap_s have passed, then every track is ended ("reset").
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from previo.frontend.camera_points import CameraPoints
+from previo.frontend.config import FrontendConfig
+from previo.frontend.detect import CornerDetector
+from previo.frontend.keyframes import KeyframeSelector
+
+
+@dataclass
+class FrameStats:
+    """What happened to the tracks in one frame."""
+
+    t_ns: int
+    tracked: int = 0  # tracks continued from the previous good frame
+    new: int = 0  # tracks started in this frame
+    lost_klt: int = 0  # KLT failed or left the image
+    rejected_fb: int = 0  # forward-backward check failed
+    rejected_ransac: int = 0  # RANSAC outliers
+    reset: int = 0  # tracks ended because the frame gap exceeded max_gap_s
+    ransac_model: str = ""  # "F", "H" or "" (too few points)
+    flags: tuple = ()  # any of "black", "frozen" (frame skipped), "gap" (dropped frames), "reset"
+    is_keyframe: bool = False
+    keyframe_reason: str = ""  # "first", "parallax", "track_loss", "time", "reset"
+    parallax_px: float = 0.0  # median rotation-compensated parallax to the last keyframe
+    timing_ms: dict = field(default_factory=dict)
+
+    @property
+    def total(self) -> int:
+        return self.tracked + self.new
+
+    @property
+    def rejected(self) -> int:
+        return self.rejected_fb + self.rejected_ransac
+
+    @property
+    def skipped(self) -> bool:
+        return "black" in self.flags or "frozen" in self.flags
+
+
+@dataclass
+class FrameTracks:
+    """The front-end's output for one frame: landmark ids with their undistorted normalized coordinates
+    (x/z, y/z in the camera frame) and distorted pixels, and the track length so far (observations)."""
+
+    t_ns: int
+    ids: np.ndarray  # (N,) int64
+    normalized: np.ndarray  # (N, 2) float64
+    pixels: np.ndarray  # (N, 2) float64
+    track_lengths: np.ndarray  # (N,) int
+    stats: FrameStats
+
+    @property
+    def is_keyframe(self) -> bool:
+        return self.stats.is_keyframe
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+def _predict(cam: CameraPoints, xn: np.ndarray, px: np.ndarray, R_prev_cur: np.ndarray) -> np.ndarray:
+    """Pixels of bearings xn (prev camera) seen from a camera rotated by R_prev_cur (points at infinity);
+    tracks rotated behind the camera or out of the image keep their last pixel."""
+    b = np.c_[xn, np.ones(len(xn))] @ R_prev_cur  # rows: (R^T b)^T
+    front = b[:, 2] > 0.1
+    pred = px.astype(np.float64).copy()
+    if np.any(front):
+        p = cam.project(b[front])
+        inside = cam.in_image(p)
+        idx = np.flatnonzero(front)[inside]
+        pred[idx] = p[inside]
+    return pred.astype(np.float32)
+
+
+class Frontend:
+    """Monocular feature tracker. `process(t_ns, image, rotation_hint)` returns a FrameTracks.
+
+    calibration: any object or dict with intrinsics, distortion_model, distortion_coefficients, resolution
+    (a Kalibr / EuRoC camera sensor.yaml's fields), or a CameraPoints.
+    rotation_hint: R_{C_prev C_cur}, the rotation of this frame's camera relative to the previous frame
+    given to process() (from the gyro: see gyro.camera_rotation); it is used to predict feature positions
+    and to compensate the parallax of keyframe selection and of the RANSAC model choice.
+    """
+
+    def __init__(self, calibration, config: FrontendConfig | None = None):
+        self.cam = CameraPoints.from_calibration(calibration)
+        self.cfg = config or FrontendConfig()
+        self.detector = CornerDetector(self.cfg, self.cam.resolution)
+        self.keyframes = KeyframeSelector(self.cfg, self.cam.focal)
+        self._klt = dict(winSize=(self.cfg.klt_window, self.cfg.klt_window), maxLevel=self.cfg.klt_levels,
+                         criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, self.cfg.klt_iterations,
+                                   self.cfg.klt_epsilon), flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+        self._next_id = 0
+        self._ids = np.zeros(0, np.int64)
+        self._px = np.zeros((0, 2), np.float32)
+        self._xn = np.zeros((0, 2))
+        self._len = np.zeros(0, int)
+        self._good_img = None  # last good image, tracks are relative to it
+        self._good_t = None
+        self._R_good_cur = np.eye(3)  # rotation since the last good frame (None when a hint was missing)
+        self._last_t = None
+        self._last_raw = None
+        self._intervals: list[float] = []
+        self._lost_since_detect = 0
+
+    @property
+    def num_tracks(self) -> int:
+        return len(self._ids)
+
+    def _check_image(self, image) -> np.ndarray:
+        img = np.asarray(image)
+        if img.ndim == 3 and img.shape[2] in (3, 4):
+            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+        if img.ndim != 2:
+            raise ValueError(f"image must be a 2-D grayscale array, got shape {img.shape}")
+        if img.dtype != np.uint8:
+            raise ValueError(f"image must be uint8 (8-bit grayscale), got {img.dtype}")
+        w, h = self.cam.resolution
+        if img.shape != (h, w):
+            raise ValueError(f"image is {img.shape[1]}x{img.shape[0]} but the calibration says {w}x{h}")
+        return np.ascontiguousarray(img)
+
+    def _accumulate(self, rotation_hint) -> None:
+        if rotation_hint is None:
+            self._R_good_cur = None
+            self.keyframes.add_rotation(None)
+            return
+        R = np.asarray(rotation_hint, dtype=float)
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6:
+            raise ValueError("rotation_hint must be a finite 3x3 rotation matrix R_{C_prev C_cur}")
+        if self._R_good_cur is not None:
+            self._R_good_cur = self._R_good_cur @ R
+        self.keyframes.add_rotation(R)
+
+    def _output(self, stats: FrameStats, keep: bool = True) -> FrameTracks:
+        if not keep:
+            return FrameTracks(stats.t_ns, np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2)),
+                               np.zeros(0, int), stats)
+        return FrameTracks(stats.t_ns, self._ids.copy(), self._xn.copy(), self._px.astype(np.float64),
+                           self._len.copy(), stats)
+
+    def _drop(self, keep: np.ndarray) -> None:
+        self._ids, self._px, self._xn, self._len = self._ids[keep], self._px[keep], self._xn[keep], self._len[keep]
+
+    def process(self, t_ns: int, image, rotation_hint=None) -> FrameTracks:
+        t_start = time.perf_counter()
+        img = self._check_image(image)
+        t_ns = int(t_ns)
+        if self._last_t is not None and t_ns <= self._last_t:
+            raise ValueError(f"frame timestamps must increase: t_ns={t_ns} after {self._last_t}")
+        stats = FrameStats(t_ns)
+        flags = []
+        if self._last_t is not None:
+            dt = (t_ns - self._last_t) * 1e-9
+            if self._intervals and dt > self.cfg.gap_factor * float(np.median(self._intervals)):
+                flags.append("gap")
+            self._intervals = (self._intervals + [dt])[-20:]
+            self._accumulate(rotation_hint)
+        self._last_t = t_ns
+
+        frozen = self._last_raw is not None and np.array_equal(img, self._last_raw)
+        self._last_raw = img.copy()
+        _, std = cv2.meanStdDev(img)
+        if float(std[0, 0]) < self.cfg.black_std or frozen:
+            stats.flags = tuple(flags + ["frozen" if frozen else "black"])
+            stats.timing_ms["total"] = 1e3 * (time.perf_counter() - t_start)
+            return self._output(stats, keep=False)
+
+        reset = False
+        if self._good_img is not None and (t_ns - self._good_t) * 1e-9 > self.cfg.max_gap_s:
+            stats.reset = len(self._ids)
+            self._drop(np.zeros(len(self._ids), bool))
+            flags.append("reset")
+            reset = True
+        if len(self._ids):
+            self._track(img, stats)
+        t1 = time.perf_counter()
+        # Detect when enough tracks are missing and enough were lost since the last detection (an image
+        # region without corners is not searched again every frame).
+        n_missing = self.cfg.max_features - len(self._ids)
+        self._lost_since_detect += stats.lost_klt + stats.rejected_fb + stats.rejected_ransac + stats.reset
+        need = max(self.cfg.redetect_min_missing, 1)
+        if len(self._ids) == 0 or (n_missing >= need and self._lost_since_detect >= need):
+            self._lost_since_detect = 0
+            new = self.detector.detect(img, self._px, n_missing)
+            if len(new):
+                n = len(new)
+                self._ids = np.r_[self._ids, np.arange(self._next_id, self._next_id + n, dtype=np.int64)]
+                self._next_id += n
+                self._px = np.r_[self._px, new.astype(np.float32)]
+                self._xn = np.r_[self._xn, self.cam.undistort(new)]
+                self._len = np.r_[self._len, np.ones(n, int)]
+                stats.new = n
+        stats.timing_ms["detect"] = 1e3 * (time.perf_counter() - t1)
+        self._good_img, self._good_t, self._R_good_cur = img, t_ns, np.eye(3)
+
+        kf, reason, parallax = self.keyframes.decide(t_ns, self._ids, self._xn, reset)
+        stats.is_keyframe, stats.keyframe_reason, stats.parallax_px = kf, reason, parallax
+        stats.flags = tuple(flags)
+        stats.timing_ms["total"] = 1e3 * (time.perf_counter() - t_start)
+        return self._output(stats)
+
+    def _track(self, img: np.ndarray, stats: FrameStats) -> None:
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        prev = self._px
+        R = self._R_good_cur
+        guess = _predict(self.cam, self._xn, prev, R) if R is not None else prev.copy()
+        cur, st, _ = cv2.calcOpticalFlowPyrLK(self._good_img, img, prev, guess, **self._klt)
+        cur = cur.reshape(-1, 2)
+        ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
+        stats.lost_klt = int(np.count_nonzero(~ok))
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            back, st_b, _ = cv2.calcOpticalFlowPyrLK(img, self._good_img, cur[idx], prev[idx].copy(), **self._klt)
+            err = np.linalg.norm(back.reshape(-1, 2) - prev[idx], axis=1)
+            fb = st_b.ravel().astype(bool) & (err < cfg.fb_threshold_px)
+            stats.rejected_fb = int(np.count_nonzero(~fb))
+            idx = idx[fb]
+        t1 = time.perf_counter()
+        stats.timing_ms["klt"] = 1e3 * (t1 - t0)
+        xn_cur = self.cam.undistort(cur[idx])
+        if len(idx) >= cfg.min_ransac_points:
+            inl, model = self._ransac(self._xn[idx], xn_cur, R)
+            stats.ransac_model = model
+            stats.rejected_ransac = int(np.count_nonzero(~inl))
+            idx, xn_cur = idx[inl], xn_cur[inl]
+        stats.timing_ms["ransac"] = 1e3 * (time.perf_counter() - t1)
+        self._ids, self._len = self._ids[idx], self._len[idx] + 1
+        self._px, self._xn = cur[idx].astype(np.float32), xn_cur
+        stats.tracked = len(idx)
+
+    def _ransac(self, x0: np.ndarray, x1: np.ndarray, R_prev_cur) -> tuple[np.ndarray, str]:
+        """Inlier mask and model ("F" or "H") of RANSAC on normalized coordinates."""
+        cfg = self.cfg
+        thr = cfg.ransac_threshold_px / self.cam.focal
+        if R_prev_cur is not None:
+            b = np.c_[x0, np.ones(len(x0))] @ R_prev_cur
+            front = b[:, 2] > 1e-6
+            comp = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], x0)
+        else:
+            comp = x0
+        flow_px = self.cam.focal * float(np.median(np.linalg.norm(x1 - comp, axis=1)))
+        if flow_px < cfg.low_parallax_px:
+            _, mask = cv2.findHomography(x0, x1, cv2.RANSAC, thr, maxIters=500, confidence=cfg.ransac_confidence)
+            model = "H"
+        else:
+            _, mask = cv2.findFundamentalMat(x0, x1, cv2.FM_RANSAC, thr, cfg.ransac_confidence)
+            model = "F"
+        if mask is None:  # degenerate sample set: keep the KLT/FB survivors
+            return np.ones(len(x0), bool), ""
+        return mask.ravel().astype(bool), model
