@@ -103,7 +103,10 @@ class CameraModel:
         xn = xd.copy()
         for _ in range(iterations):
             f, J = self._distort(xn)
-            step = np.linalg.solve(J, (xd - f)[..., None])[..., 0]
+            r = xd - f
+            det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+            step = np.stack([J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1],
+                             J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0]], -1) / det[:, None]
             xn = xn + step
             if np.max(np.abs(step), initial=0.0) < tol:
                 break

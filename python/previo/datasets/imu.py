@@ -72,19 +72,6 @@ class ImuData:
         m = (self.t_ns >= t0_ns) & (self.t_ns < t1_ns)
         return ImuData(self.t_ns[m], self.gyro[m], self.acc[m])
 
-    def segment(self, t0_ns: int, t1_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(acc, gyro, dt) to preintegrate exactly over [t0_ns, t1_ns] under the zero-order hold: the
-        sample at or before t0 is held from t0, intervals are cut at t0 and t1. Raises ValueError when the
-        stream does not cover [t0, t1]."""
-        t = self.t_ns
-        if not (len(self) and t[0] <= t0_ns < t1_ns <= t[-1]):
-            raise ValueError(f"IMU stream [{t[0] if len(self) else '-'}, {t[-1] if len(self) else '-'}] ns "
-                             f"does not cover [{t0_ns}, {t1_ns}]")
-        i0 = int(np.searchsorted(t, t0_ns, side="right")) - 1
-        i1 = int(np.searchsorted(t, t1_ns, side="left"))  # first sample at or after t1
-        knots = np.concatenate([[t0_ns], t[i0 + 1:i1], [t1_ns]]).astype(np.int64)
-        return self.acc[i0:i1].copy(), self.gyro[i0:i1].copy(), np.diff(knots) * 1e-9
-
 
 def check_imu(imu: ImuData, path, lines=None) -> ImuData:
     """Checks timestamps and units of a stream read from `path` (lines: the file line of each row).

@@ -3,11 +3,12 @@
 Track file (`mav0/tracks0/data.csv`, format in docs/datasets.md), one row per observation, sorted by frame
 then track id:
 
-    #timestamp [ns],frame,track_id,u [px],v [px],x_n,y_n,outlier
+    #timestamp [ns],frame,track_id,u [px],v [px],x_n,y_n,b_x,b_y,b_z,outlier
 
 u, v: distorted pixel coordinates (empty when unknown, e.g. bearings-only data); x_n, y_n: normalized
-undistorted coordinates (X/Z, Y/Z in the camera frame); outlier: 1 if the simulator made this observation a
-gross outlier, 0 if not, empty when unknown (real data). A track id names one continuous track (a point
+undistorted coordinates (X/Z, Y/Z in the camera frame; empty when the bearing points backwards, b_z <= 0);
+b: the unit bearing in the camera frame (always given); outlier: 1 if the simulator made this observation
+a gross outlier, 0 if not, empty when unknown (real data). A track id names one continuous track (a point
 re-detected after a track was lost gets a new id, as with a real tracker).
 
 Simulated truth of the tracked points (`mav0/tracks0/landmarks.csv`): `#track_id,point_id,x [m],y [m],z [m]`,
@@ -23,34 +24,31 @@ import numpy as np
 from previo.datasets.csvio import read_table, write_table
 from previo.datasets.errors import DatasetError
 
-TRACK_FIELDS = ["timestamp", "frame", "track_id", "u", "v", "x_n", "y_n", "outlier"]
-TRACK_HEADER = "timestamp [ns],frame,track_id,u [px],v [px],x_n,y_n,outlier"
+TRACK_FIELDS = ["timestamp", "frame", "track_id", "u", "v", "x_n", "y_n", "b_x", "b_y", "b_z", "outlier"]
+TRACK_HEADER = "timestamp [ns],frame,track_id,u [px],v [px],x_n,y_n,b_x,b_y,b_z,outlier"
 LANDMARK_FIELDS = ["track_id", "point_id", "x", "y", "z"]
 LANDMARK_HEADER = "track_id,point_id,x [m],y [m],z [m]"
 
 
 @dataclass
 class FrameObservations:
-    """The observations of one frame: track ids (K,), normalized undistorted xn (K,2), pixels uv (K,2)
-    (NaN when unknown)."""
+    """The observations of one frame: track ids (K,), normalized undistorted xn (K,2) (NaN for a bearing
+    pointing backwards), pixels uv (K,2) (NaN when unknown), unit bearings (K,3) in the camera frame."""
 
     index: int
     t_ns: int
     ids: np.ndarray
     xn: np.ndarray
     uv: np.ndarray
-
-    @property
-    def bearings(self) -> np.ndarray:
-        """Unit bearing vectors in the camera frame (K, 3)."""
-        b = np.hstack([self.xn, np.ones((self.xn.shape[0], 1))])
-        return b / np.linalg.norm(b, axis=1, keepdims=True)
+    bearings: np.ndarray
 
 
 @dataclass
 class Tracks:
-    """frame_t_ns (F,) frame stamps; per observation (M,): frame index, track_id, xn (M,2), uv (M,2) with
-    NaN when unknown, outlier (M,) bool or None when unknown. Observations are kept sorted by (frame, id)."""
+    """frame_t_ns (F,) frame stamps; per observation (M,): frame index, track_id, xn (M,2) normalized
+    undistorted coordinates, uv (M,2) pixels (NaN when unknown), outlier (M,) bool or None when unknown,
+    bearing (M,3) unit vectors in the camera frame (computed from xn when not given; where given, xn is NaN
+    for b_z <= 0). Observations are kept sorted by (frame, id)."""
 
     frame_t_ns: np.ndarray
     frame: np.ndarray
@@ -58,6 +56,7 @@ class Tracks:
     xn: np.ndarray
     uv: np.ndarray | None = None
     outlier: np.ndarray | None = None
+    bearing: np.ndarray | None = None
 
     def __post_init__(self):
         self.frame_t_ns = np.asarray(self.frame_t_ns, dtype=np.int64)
@@ -68,15 +67,22 @@ class Tracks:
         self.uv = np.full((m, 2), np.nan) if self.uv is None else np.asarray(self.uv, dtype=float).reshape(-1, 2)
         if self.outlier is not None:
             self.outlier = np.asarray(self.outlier, dtype=bool)
-        if not (self.track_id.shape[0] == self.xn.shape[0] == self.uv.shape[0] == m) or (
+        if self.bearing is None:
+            if not np.all(np.isfinite(self.xn)):
+                raise ValueError("Tracks: xn must be finite when no bearings are given")
+            b = np.hstack([self.xn, np.ones((m, 1))])
+            self.bearing = b / np.linalg.norm(b, axis=1, keepdims=True)
+        else:
+            self.bearing = np.asarray(self.bearing, dtype=float).reshape(-1, 3)
+        if not (self.track_id.shape[0] == self.xn.shape[0] == self.uv.shape[0] == self.bearing.shape[0] == m) or (
                 self.outlier is not None and self.outlier.shape[0] != m):
             raise ValueError("Tracks: frame, track_id, xn, uv, outlier need one row per observation")
         if m and (self.frame.min() < 0 or self.frame.max() >= self.frame_t_ns.shape[0]):
             raise ValueError("Tracks: frame index outside the frame list")
         order = np.lexsort((self.track_id, self.frame))
         if np.any(order != np.arange(m)):
-            self.frame, self.track_id, self.xn, self.uv = (self.frame[order], self.track_id[order],
-                                                           self.xn[order], self.uv[order])
+            self.frame, self.track_id, self.xn, self.uv, self.bearing = (
+                self.frame[order], self.track_id[order], self.xn[order], self.uv[order], self.bearing[order])
             if self.outlier is not None:
                 self.outlier = self.outlier[order]
         self._starts = np.searchsorted(self.frame, np.arange(self.frame_t_ns.shape[0] + 1))
@@ -101,7 +107,8 @@ class Tracks:
             raise IndexError(f"frame {i} out of range ({self.num_frames} frames)")
         i %= self.num_frames
         a, b = self._starts[i], self._starts[i + 1]
-        return FrameObservations(i, int(self.frame_t_ns[i]), self.track_id[a:b], self.xn[a:b], self.uv[a:b])
+        return FrameObservations(i, int(self.frame_t_ns[i]), self.track_id[a:b], self.xn[a:b], self.uv[a:b],
+                                 self.bearing[a:b])
 
     def __iter__(self):
         return (self[i] for i in range(self.num_frames))
@@ -141,9 +148,9 @@ class Landmarks:
 
 def write_tracks(path, tracks: Tracks) -> None:
     out = np.full((tracks.num_observations,), np.nan) if tracks.outlier is None else tracks.outlier.astype(float)
-    vals = np.column_stack([tracks.frame, tracks.track_id, tracks.uv, tracks.xn, out])
+    vals = np.column_stack([tracks.frame, tracks.track_id, tracks.uv, tracks.xn, tracks.bearing, out])
     t = tracks.frame_t_ns[tracks.frame]
-    write_table(path, TRACK_HEADER, t, vals, blank_nan=True, int_cols=(0, 1, 6))
+    write_table(path, TRACK_HEADER, t, vals, blank_nan=True, int_cols=(0, 1, 9))
 
 
 def read_tracks(path, frame_t_ns=None) -> Tracks:
@@ -159,10 +166,21 @@ def read_tracks(path, frame_t_ns=None) -> Tracks:
         if bad.any():
             i = int(np.argmax(bad))
             raise DatasetError(path, f"must be a non-negative integer, got {col[i]}", line=int(lines[i]), field=name)
-    for j, name in ((4, "x_n"), (5, "y_n")):
+    b = x[:, 6:9]
+    for j, name in ((6, "b_x"), (7, "b_y"), (8, "b_z")):
         bad = np.isnan(x[:, j])
         if bad.any():
-            raise DatasetError(path, "missing normalized coordinate", line=int(lines[int(np.argmax(bad))]), field=name)
+            raise DatasetError(path, "missing bearing component", line=int(lines[int(np.argmax(bad))]), field=name)
+    nb = np.linalg.norm(b, axis=1)
+    bad = np.abs(nb - 1) > 1e-6
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise DatasetError(path, f"bearing norm {nb[i]:.6g} is not 1", line=int(lines[i]), field="b_x")
+    for j, name in ((4, "x_n"), (5, "y_n")):
+        bad = np.isnan(x[:, j]) & (b[:, 2] > 0)
+        if bad.any():
+            raise DatasetError(path, "missing normalized coordinate of a forward bearing",
+                               line=int(lines[int(np.argmax(bad))]), field=name)
     frame = frame.astype(np.int64)
     if frame_t_ns is None:
         if np.any(np.diff(frame) < 0):
@@ -193,9 +211,9 @@ def read_tracks(path, frame_t_ns=None) -> Tracks:
     if np.any(counts > 1):
         i = int(first[np.argmax(counts > 1)])
         raise DatasetError(path, f"track {int(tid[i])} observed twice in frame {frame[i]}", line=int(lines[i]), field="track_id")
-    out = x[:, 6]
+    out = x[:, 9]
     outlier = None if np.isnan(out).any() else out.astype(bool)
-    return Tracks(frame_t_ns, frame, tid.astype(np.int64), x[:, 4:6], x[:, 2:4], outlier)
+    return Tracks(frame_t_ns, frame, tid.astype(np.int64), x[:, 4:6], x[:, 2:4], outlier, b)
 
 
 def write_landmarks(path, lm: Landmarks) -> None:

@@ -70,7 +70,7 @@ class Signal:
     """A vector function of time f(t) in R^d with exact first and second derivatives:
     f(t) = c0 + c1 t + c2 t^2 / 2 + sum_j A_j sin(w_j t + phi_j), times an optional smooth ramp r(t)
     that goes 0 -> 1 on [ramp_start, ramp_start + ramp_length] (quintic smoothstep, C2), applied to all
-    terms but c0 with the time origin of the motion terms at ramp_start."""
+    terms but c0 with the time origin of the motion terms at ramp_start (f = c0 before the ramp)."""
 
     def __init__(self, c0, c1=None, c2=None, amp=None, freq=None, phase=None, ramp_start=None, ramp_length=1.0):
         self.c0 = np.asarray(c0, dtype=float)
@@ -91,8 +91,7 @@ class Signal:
         ddf = np.broadcast_to(self.c2, f.shape).copy()
         for A, w, ph in zip(self.amp, self.freq, self.phase):
             arg = w * t + ph
-            # sin(w t + ph) - sin(ph): the motion term is zero at its time origin
-            f = f + A * (np.sin(arg) - np.sin(ph))
+            f = f + A * np.sin(arg)
             df = df + A * w * np.cos(arg)
             ddf = ddf - A * w * w * np.sin(arg)
         return f, df, ddf
