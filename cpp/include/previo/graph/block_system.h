@@ -1,0 +1,61 @@
+// Symmetric block-sparse normal equations over keyframes (15x15 blocks, upper block triangle stored),
+// with a fixed pattern per solve. Solved by dense Cholesky (LLT) for small windows and by a sparse
+// LDL^T with AMD ordering (Eigen SimplicialLDLT, symbolic analysis done once per pattern) otherwise.
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/SparseCholesky>
+#include <memory>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "previo/graph/keyframe_state.h"
+
+namespace previo {
+
+class BlockSystem {
+ public:
+  // n keyframes; pairs (i, j) of blocks that may be non-zero (any order, duplicates allowed; the
+  // diagonal is always included). dense_max_dim: largest 15 n solved densely.
+  BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim = 450);
+
+  int numKeyframes() const { return n_; }
+  int dim() const { return 15 * n_; }
+  // Index of block (i, j), i <= j; -1 if not in the pattern.
+  int index(int i, int j) const;
+  Mat15& block(int idx) { return blocks_[idx]; }
+  const Mat15& block(int idx) const { return blocks_[idx]; }
+  // Adds M to H_ij (and so M^T to H_ji); i and j in any order.
+  void add(int i, int j, const Mat15& M);
+  void setZero();
+  std::vector<Mat15>& blocks() { return blocks_; }
+  const std::vector<Mat15>& blocks() const { return blocks_; }
+  Eigen::VectorXd diagonal() const;
+
+  // Solves (H + diag(damping)) x = rhs. Returns false if the matrix is not positive definite.
+  bool solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x);
+  // Columns of H^{-1} for the given keyframes (15 each), i.e. marginal covariance blocks when H is the
+  // information matrix. Returns false if H is not positive definite.
+  bool inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols);
+  Eigen::MatrixXd dense() const;
+
+ private:
+  bool factorize(const Eigen::VectorXd& damping);
+  Eigen::VectorXd solveFactored(const Eigen::VectorXd& rhs) const;
+
+  int n_;
+  int dense_max_dim_;
+  std::vector<Mat15> blocks_;
+  std::vector<std::pair<int, int>> block_ij_;
+  std::unordered_map<long long, int> lookup_;
+  // Sparse path.
+  std::vector<int> block_rank_;  // rank of block (i, j) among the rows of block column j
+  Eigen::SparseMatrix<double> sparse_;
+  std::unique_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper>> ldlt_;
+  bool analyzed_ = false;
+  // Dense path.
+  Eigen::MatrixXd dense_;
+  std::unique_ptr<Eigen::LLT<Eigen::MatrixXd>> llt_;
+};
+
+}  // namespace previo

@@ -1,0 +1,52 @@
+// Levenberg-Marquardt (or Gauss-Newton) on the manifold for a Problem: lift-solve-retract (Forster et
+// al. section II-C) on the keyframe tangent spaces, landmarks eliminated per landmark by the Schur
+// complement (kLandmark) or by the null-space projection after re-triangulation (kStructureless),
+// reduced keyframe system solved by graph/block_system.h. Damping: Marquardt's diagonal scaling with
+// Nielsen's update from the gain ratio. Stopping rules and the report: below.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "previo/graph/problem.h"
+
+namespace previo {
+
+struct SolverOptions {
+  int max_iterations = 50;
+  bool gauss_newton = false;        // undamped steps, always accepted
+  double initial_lambda = 1e-4;
+  double max_lambda = 1e12;         // no acceptable step below this: stop (kNoDecrease)
+  double relative_cost_tol = 1e-8;  // stop when (F - F_new) < tol * F on an accepted step
+  double step_tol = 1e-9;           // stop when max |delta| < tol
+  double min_diagonal = 1e-6;       // floor of the damping diagonal
+  int dense_max_dim = 450;          // reduced systems up to this size solved densely
+};
+
+enum class SolveStatus { kConverged, kMaxIterations, kNoDecrease, kFailed };
+const char* toString(SolveStatus s);
+
+struct SolveReport {
+  SolveStatus status = SolveStatus::kFailed;
+  int iterations = 0;           // accepted + rejected steps
+  int linearizations = 0;
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  double time_s = 0.0;
+  int active_landmarks = 0;     // at the last linearization
+  int inactive_landmarks = 0;   // degenerate, behind the camera or too few views
+  std::string message;
+};
+
+SolveReport solve(Problem& problem, const SolverOptions& options = SolverOptions());
+
+// Gauss-Newton system of the problem at its current values with the landmarks eliminated:
+// H (15n x 15n, dense) and gradient g = J^T r over the keyframes; returns the cost. Structureless
+// landmarks are re-triangulated first. Used for marginalization.
+double linearizeDense(Problem& problem, Eigen::MatrixXd* H, Eigen::VectorXd* g);
+
+// Marginal covariance (15k x 15k, keyframe tangent order) of the given keyframes at the current values
+// (the landmarks marginalized out). Throws std::runtime_error if the information is singular.
+Eigen::MatrixXd marginalCovariance(Problem& problem, const std::vector<int>& keyframes,
+                                   const SolverOptions& options = SolverOptions());
+
+}  // namespace previo

@@ -1,0 +1,103 @@
+// A MAP problem over keyframes: keyframe variables, keyframe factors (IMU, bias, priors), an optional
+// dense linear prior from marginalization, and vision tracks (landmark -> observations). Landmarks are
+// either variables eliminated by the Schur complement at every iteration (VisionModel::kLandmark) or
+// structureless, Forster et al. section VI: re-triangulated at the current poses and eliminated by the
+// null-space projection of eqs. (45)-(46) (VisionModel::kStructureless); docs/backend.md.
+#pragma once
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "previo/graph/factor.h"
+#include "previo/vision/projection.h"
+#include "previo/vision/robust_loss.h"
+#include "previo/vision/triangulation.h"
+
+namespace previo {
+
+enum class VisionModel { kLandmark, kStructureless };
+
+struct VisionOptions {
+  CameraExtrinsics camera;
+  double sigma = 1.0 / 460.0;  // std of a normalized coordinate (1 px at f = 460 px)
+  RobustLoss loss{LossKind::kCauchy, 3.0};
+  VisionModel model = VisionModel::kStructureless;
+  TriangulationOptions triangulation;
+};
+
+struct Observation {
+  int keyframe;
+  Vec2 uv;  // undistorted normalized image coordinates
+};
+
+enum class LandmarkStatus { kActive, kTooFewViews, kDegenerate, kBehindCamera };
+const char* toString(LandmarkStatus s);
+
+struct Landmark {
+  std::vector<Observation> obs;  // sorted by keyframe, one per keyframe
+  Vec3 point = Vec3::Zero();
+  bool has_point = false;
+  LandmarkStatus status = LandmarkStatus::kTooFewViews;
+};
+
+// Gaussian factor over several keyframes, linear in the tangent spaces at its linearization points:
+// r = S [local(x0_k, x_k)]_k + r0 (the prior left by marginalization).
+struct LinearPrior {
+  std::vector<int> keys;
+  std::vector<KeyframeState> linearization;
+  Eigen::MatrixXd S;
+  Eigen::VectorXd r0;
+};
+
+class Problem {
+ public:
+  explicit Problem(const VisionOptions& vision = VisionOptions());
+
+  int addKeyframe(const KeyframeState& initial);
+  // Throws std::invalid_argument if a key is out of range.
+  void addFactor(std::shared_ptr<KeyframeFactor> f);
+  // Throws std::invalid_argument on an unknown keyframe, non-finite uv, or a second observation of
+  // the same landmark in the same keyframe.
+  void addObservation(int landmark_id, int keyframe, const Vec2& uv);
+  // Initial point of a landmark (kLandmark model; otherwise a warm start for triangulation).
+  void setLandmarkPoint(int landmark_id, const Vec3& p_W);
+  void setLinearPrior(const LinearPrior& prior);
+  void clearLinearPrior() { prior_.reset(); }
+
+  int numKeyframes() const { return static_cast<int>(states_.size()); }
+  const KeyframeState& state(int k) const { return states_.at(k); }
+  void setState(int k, const KeyframeState& x) { states_.at(k) = x; }
+  const std::vector<KeyframeState>& states() const { return states_; }
+  std::vector<KeyframeState>& mutableStates() { return states_; }
+  const std::vector<std::shared_ptr<KeyframeFactor>>& factors() const { return factors_; }
+  const std::unordered_map<int, Landmark>& landmarks() const { return landmarks_; }
+  std::unordered_map<int, Landmark>& mutableLandmarks() { return landmarks_; }
+  const LinearPrior* linearPrior() const { return prior_.get(); }
+  const VisionOptions& vision() const { return vision_; }
+  VisionOptions& mutableVision() { return vision_; }
+
+  // (Re)triangulates one landmark at the current poses (warm start from its point if it has one)
+  // and sets its status. Returns true if it is active.
+  bool triangulateLandmark(Landmark* l) const;
+
+  // Total cost 1/2 sum |r|^2 (robust rho for vision) at the current states and landmark points;
+  // landmarks that are not active contribute nothing. +inf if an active observation is behind the
+  // camera.
+  double cost() const;
+  double keyframeFactorCost() const;
+  double visionCost(const Landmark& l) const;
+  double priorCost() const;
+
+ private:
+  VisionOptions vision_;
+  std::vector<KeyframeState> states_;
+  std::vector<std::shared_ptr<KeyframeFactor>> factors_;
+  std::unordered_map<int, Landmark> landmarks_;
+  std::shared_ptr<LinearPrior> prior_;
+};
+
+// Whitened residual and Jacobian (rows x 15 per key) of a linear prior at the given states.
+void linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::VectorXd* r,
+                    Eigen::MatrixXd* J);
+
+}  // namespace previo

@@ -1,0 +1,34 @@
+// Multi-view triangulation of a landmark from normalized observations at known keyframe poses:
+// linear (DLT on the stacked cross-product constraints), then Gauss-Newton on the reprojection error.
+// Degenerate geometry (too little parallax: a landmark near infinity) and cheirality failures are
+// reported, not returned as points.
+#pragma once
+#include <vector>
+
+#include "previo/vision/projection.h"
+
+namespace previo {
+
+enum class TriangulationStatus { kOk, kTooFewViews, kDegenerate, kBehindCamera };
+
+struct TriangulationOptions {
+  double min_parallax_deg = 1.0;  // largest angle between bearing rays below this: degenerate
+  double min_depth = 0.05;        // [m] in every camera
+  int gauss_newton_iterations = 5;
+};
+
+const char* toString(TriangulationStatus s);
+
+// poses[k] and uv[k] for each view. On kOk writes *p_W. If `warm_start` is given, the linear step is
+// skipped and Gauss-Newton starts from it.
+TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,
+                                const CameraExtrinsics& cam, const TriangulationOptions& opt, Vec3* p_W,
+                                const Vec3* warm_start = nullptr);
+
+// Gauss-Newton on the reprojection error from *p_W with fixed poses, without the parallax test (the
+// re-triangulation of a structureless landmark after a pose update). False if a view ends up behind
+// the camera or the normal equations are singular; *p_W is then unspecified.
+bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,
+                 const CameraExtrinsics& cam, double min_depth, int iterations, Vec3* p_W);
+
+}  // namespace previo

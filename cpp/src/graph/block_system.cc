@@ -1,0 +1,150 @@
+#include "previo/graph/block_system.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <stdexcept>
+
+namespace previo {
+
+namespace {
+long long keyOf(int i, int j) { return (static_cast<long long>(i) << 32) | static_cast<unsigned>(j); }
+}  // namespace
+
+BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim)
+    : n_(n), dense_max_dim_(dense_max_dim) {
+  if (n <= 0) throw std::invalid_argument("BlockSystem: no keyframes");
+  std::vector<std::pair<int, int>> ij;  // stored as (j, i) to sort by block column
+  ij.reserve(pairs.size() + n);
+  for (int k = 0; k < n; ++k) ij.emplace_back(k, k);
+  for (const auto& p : pairs) {
+    const int i = std::min(p.first, p.second), j = std::max(p.first, p.second);
+    if (i < 0 || j >= n) throw std::invalid_argument("BlockSystem: block index out of range");
+    ij.emplace_back(j, i);
+  }
+  std::sort(ij.begin(), ij.end());
+  ij.erase(std::unique(ij.begin(), ij.end()), ij.end());
+  blocks_.assign(ij.size(), Mat15::Zero());
+  block_ij_.resize(ij.size());
+  block_rank_.resize(ij.size());
+  lookup_.reserve(2 * ij.size());
+  std::vector<int> col_count(n, 0);
+  for (std::size_t b = 0; b < ij.size(); ++b) {
+    const int j = ij[b].first, i = ij[b].second;
+    block_ij_[b] = {i, j};
+    block_rank_[b] = col_count[j]++;
+    lookup_.emplace(keyOf(i, j), static_cast<int>(b));
+  }
+  if (dim() > dense_max_dim_) {
+    // CSC pattern of the upper block triangle: each scalar column of block column j holds the 15 rows
+    // of every block (i, j), in order of i.
+    long long nnz = 0;
+    for (int j = 0; j < n; ++j) nnz += 15LL * 15 * col_count[j];
+    sparse_.resize(dim(), dim());
+    sparse_.resizeNonZeros(nnz);
+    int* outer = sparse_.outerIndexPtr();
+    int* inner = sparse_.innerIndexPtr();
+    outer[0] = 0;
+    std::size_t b = 0;
+    for (int j = 0; j < n; ++j) {
+      const std::size_t b0 = b;
+      while (b < block_ij_.size() && block_ij_[b].second == j) ++b;
+      for (int q = 0; q < 15; ++q) {
+        int pos = outer[15 * j + q];
+        for (std::size_t bb = b0; bb < b; ++bb)
+          for (int r = 0; r < 15; ++r) inner[pos++] = 15 * block_ij_[bb].first + r;
+        outer[15 * j + q + 1] = pos;
+      }
+    }
+    std::fill(sparse_.valuePtr(), sparse_.valuePtr() + nnz, 0.0);
+  }
+}
+
+int BlockSystem::index(int i, int j) const {
+  if (i > j) std::swap(i, j);
+  auto it = lookup_.find(keyOf(i, j));
+  return it == lookup_.end() ? -1 : it->second;
+}
+
+void BlockSystem::add(int i, int j, const Mat15& M) {
+  const int idx = index(i, j);
+  if (idx < 0) throw std::logic_error("BlockSystem::add: block not in the pattern");
+  if (i <= j)
+    blocks_[idx] += M;
+  else
+    blocks_[idx] += M.transpose();
+}
+
+void BlockSystem::setZero() {
+  for (Mat15& B : blocks_) B.setZero();
+}
+
+Eigen::VectorXd BlockSystem::diagonal() const {
+  Eigen::VectorXd d(dim());
+  for (int k = 0; k < n_; ++k) d.segment<15>(15 * k) = blocks_[index(k, k)].diagonal();
+  return d;
+}
+
+Eigen::MatrixXd BlockSystem::dense() const {
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim(), dim());
+  for (std::size_t b = 0; b < blocks_.size(); ++b) {
+    const int i = block_ij_[b].first, j = block_ij_[b].second;
+    H.block<15, 15>(15 * i, 15 * j) = blocks_[b];
+    if (i != j) H.block<15, 15>(15 * j, 15 * i) = blocks_[b].transpose();
+  }
+  // The diagonal blocks are accumulated symmetric up to round-off; make them exactly so.
+  return 0.5 * (H + H.transpose());
+}
+
+bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
+  if (dim() <= dense_max_dim_) {
+    dense_ = dense();
+    dense_.diagonal() += damping;
+    llt_ = std::make_unique<Eigen::LLT<Eigen::MatrixXd>>(dense_);
+    return llt_->info() == Eigen::Success;
+  }
+  double* val = sparse_.valuePtr();
+  const int* outer = sparse_.outerIndexPtr();
+  for (std::size_t b = 0; b < blocks_.size(); ++b) {
+    const int j = block_ij_[b].second;
+    const Mat15& B = blocks_[b];
+    for (int q = 0; q < 15; ++q) {
+      double* dst = val + outer[15 * j + q] + 15 * block_rank_[b];
+      for (int r = 0; r < 15; ++r) dst[r] = B(r, q);
+    }
+  }
+  for (int k = 0; k < n_; ++k) {
+    const int b = index(k, k);
+    for (int q = 0; q < 15; ++q) val[outer[15 * k + q] + 15 * block_rank_[b] + q] += damping[15 * k + q];
+  }
+  if (!ldlt_) ldlt_ = std::make_unique<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper>>();
+  if (!analyzed_) {
+    ldlt_->analyzePattern(sparse_);
+    analyzed_ = true;
+  }
+  ldlt_->factorize(sparse_);
+  return ldlt_->info() == Eigen::Success && (ldlt_->vectorD().array() > 0.0).all();
+}
+
+Eigen::VectorXd BlockSystem::solveFactored(const Eigen::VectorXd& rhs) const {
+  if (dim() <= dense_max_dim_) return llt_->solve(rhs);
+  return ldlt_->solve(rhs);
+}
+
+bool BlockSystem::solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x) {
+  if (!factorize(damping)) return false;
+  *x = solveFactored(rhs);
+  return x->allFinite();
+}
+
+bool BlockSystem::inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols) {
+  if (!factorize(Eigen::VectorXd::Zero(dim()))) return false;
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(dim(), 15 * keyframes.size());
+  for (std::size_t k = 0; k < keyframes.size(); ++k) {
+    if (keyframes[k] < 0 || keyframes[k] >= n_) throw std::invalid_argument("inverseColumns: unknown keyframe");
+    E.block<15, 15>(15 * keyframes[k], 15 * k).setIdentity();
+  }
+  *cols = solveFactored(E);
+  return cols->allFinite();
+}
+
+}  // namespace previo

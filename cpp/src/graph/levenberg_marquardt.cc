@@ -1,0 +1,393 @@
+#include "previo/graph/levenberg_marquardt.h"
+
+#include <Eigen/Cholesky>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "previo/graph/block_system.h"
+
+namespace previo {
+
+const char* toString(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::kConverged: return "converged";
+    case SolveStatus::kMaxIterations: return "max iterations";
+    case SolveStatus::kNoDecrease: return "no decrease (lambda at its maximum)";
+    case SolveStatus::kFailed: return "failed";
+  }
+  return "?";
+}
+
+namespace {
+
+using Mat63 = Eigen::Matrix<double, 6, 3>;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Landmark*>* lms) {
+  std::vector<std::pair<int, int>> pairs;
+  for (const auto& f : p.factors())
+    for (int a : f->keys())
+      for (int b : f->keys()) pairs.emplace_back(a, b);
+  if (const LinearPrior* pr = p.linearPrior())
+    for (int a : pr->keys)
+      for (int b : pr->keys) pairs.emplace_back(a, b);
+  for (auto& kv : const_cast<Problem&>(p).mutableLandmarks()) {
+    lms->push_back(&kv.second);
+    const auto& obs = kv.second.obs;
+    for (std::size_t a = 0; a < obs.size(); ++a)
+      for (std::size_t b = a + 1; b < obs.size(); ++b) pairs.emplace_back(obs[a].keyframe, obs[b].keyframe);
+  }
+  return pairs;
+}
+
+// Linearization of a problem and the damped reduced keyframe systems built from it.
+class Linearizer {
+ public:
+  Linearizer(Problem& p, const SolverOptions& o)
+      : p_(p), o_(o), sys_(p.numKeyframes(), patternPairs(p, &lms_), o.dense_max_dim) {
+    const int n = p.numKeyframes();
+    g_.resize(15 * n);
+    lm_.resize(lms_.size());
+    std::size_t nobs = 0, npairs = 0;
+    for (std::size_t li = 0; li < lms_.size(); ++li) {
+      const std::size_t m = lms_[li]->obs.size();
+      lm_[li].obs0 = nobs;
+      lm_[li].pair0 = npairs;
+      nobs += m;
+      npairs += m * (m + 1) / 2;
+    }
+    Hkl_.resize(nobs);
+    pair_idx_.resize(npairs);
+    for (std::size_t li = 0; li < lms_.size(); ++li) {
+      const auto& obs = lms_[li]->obs;
+      std::size_t q = lm_[li].pair0;
+      for (std::size_t a = 0; a < obs.size(); ++a)
+        for (std::size_t b = a; b < obs.size(); ++b) pair_idx_[q++] = sys_.index(obs[a].keyframe, obs[b].keyframe);
+    }
+  }
+
+  // Linearizes at the problem's current values; returns the cost there.
+  double linearize() {
+    sys_.setZero();
+    g_.setZero();
+    double cost = 0.0;
+    FactorResidual r;
+    FactorJacobian J[8];
+    const KeyframeState* xs[8];
+    const auto& states = p_.states();
+    for (const auto& f : p_.factors()) {
+      const auto& keys = f->keys();
+      for (std::size_t k = 0; k < keys.size(); ++k) xs[k] = &states[keys[k]];
+      f->linearize(xs, &r, J);
+      cost += 0.5 * r.squaredNorm();
+      for (std::size_t a = 0; a < keys.size(); ++a) {
+        g_.segment<15>(15 * keys[a]).noalias() += J[a].transpose() * r;
+        for (std::size_t b = a; b < keys.size(); ++b) {
+          const Mat15 M = J[a].transpose() * J[b];
+          sys_.add(keys[a], keys[b], M);
+          if (a != b && keys[a] == keys[b]) sys_.add(keys[a], keys[b], M.transpose());
+        }
+      }
+    }
+    if (const LinearPrior* pr = p_.linearPrior()) {
+      Eigen::VectorXd rp;
+      Eigen::MatrixXd Jp;
+      linearizePrior(*pr, states, &rp, &Jp);
+      cost += 0.5 * rp.squaredNorm();
+      const auto& keys = pr->keys;
+      for (std::size_t a = 0; a < keys.size(); ++a) {
+        g_.segment<15>(15 * keys[a]).noalias() += Jp.middleCols<15>(15 * a).transpose() * rp;
+        for (std::size_t b = a; b < keys.size(); ++b) {
+          const Mat15 M = Jp.middleCols<15>(15 * a).transpose() * Jp.middleCols<15>(15 * b);
+          sys_.add(keys[a], keys[b], M);
+          if (a != b && keys[a] == keys[b]) sys_.add(keys[a], keys[b], M.transpose());
+        }
+      }
+    }
+    const VisionOptions& vo = p_.vision();
+    const double w = 1.0 / vo.sigma;
+    Projection pr;
+    active_ = 0;
+    for (std::size_t li = 0; li < lms_.size(); ++li) {
+      Landmark& l = *lms_[li];
+      LmLin& d = lm_[li];
+      d.active = activate(&l);
+      if (!d.active) continue;
+      ++active_;
+      d.Hll.setZero();
+      d.gl.setZero();
+      for (std::size_t a = 0; a < l.obs.size(); ++a) {
+        const Observation& o = l.obs[a];
+        project(states[o.keyframe].nav, vo.camera, l.point, o.uv, -kInf, &pr);
+        const Vec2 rw = w * pr.r;
+        const double s = rw.squaredNorm();
+        cost += 0.5 * vo.loss.rho(s);
+        const double sw = w * std::sqrt(vo.loss.weight(s));
+        const Mat26 Jp = sw * pr.J_pose;
+        const Mat23 Jl = sw * pr.J_point;
+        const Vec2 rr = sw * pr.r;
+        sys_.block(pair_idx_[d.pair0 + pairOffset(l.obs.size(), a, a)]).topLeftCorner<6, 6>().noalias() +=
+            Jp.transpose() * Jp;
+        g_.segment<6>(15 * o.keyframe).noalias() += Jp.transpose() * rr;
+        Hkl_[d.obs0 + a].noalias() = Jp.transpose() * Jl;
+        d.Hll.noalias() += Jl.transpose() * Jl;
+        d.gl.noalias() += Jl.transpose() * rr;
+      }
+    }
+    base_ = sys_.blocks();
+    D_ = sys_.diagonal().cwiseMax(o_.min_diagonal);
+    if (p_.vision().model == VisionModel::kStructureless) {
+      schur(0.0, &g_reduced_);
+      reduced_ = sys_.blocks();
+    }
+    return cost;
+  }
+
+  // Solves the damped reduced system; writes the keyframe step, the landmark steps (kLandmark) and
+  // the decrease predicted by the quadratic model. False if the system is not positive definite.
+  bool step(double lambda, Eigen::VectorXd* dx, std::vector<Vec3>* dl, double* predicted) {
+    const bool structureless = p_.vision().model == VisionModel::kStructureless;
+    if (structureless) {
+      sys_.blocks() = reduced_;
+    } else {
+      sys_.blocks() = base_;
+      schur(lambda, &g_reduced_);
+    }
+    const Eigen::VectorXd damping = lambda * D_;
+    if (!sys_.solve(damping, -g_reduced_, dx)) return false;
+    *predicted = 0.5 * dx->dot(damping.cwiseProduct(*dx) - g_reduced_);
+    dl->assign(lms_.size(), Vec3::Zero());
+    if (!structureless) {
+      for (std::size_t li = 0; li < lms_.size(); ++li) {
+        const LmLin& d = lm_[li];
+        if (!d.active) continue;
+        const Mat3 Hd = dampedHll(d, lambda);
+        Vec3 rhs = d.gl;
+        for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
+          rhs.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
+        (*dl)[li] = -Hd.ldlt().solve(rhs);
+        const Vec3 Dl = lambda * d.Hll.diagonal().cwiseMax(o_.min_diagonal);
+        *predicted += 0.5 * (*dl)[li].dot(Dl.cwiseProduct((*dl)[li]) - d.gl);
+      }
+    }
+    return dx->allFinite();
+  }
+
+  // Cost at x [+] dx with the landmark steps (kLandmark) or re-triangulated landmarks
+  // (kStructureless), over the active set of the last linearization. Writes the new points.
+  double candidate(const std::vector<KeyframeState>& xs, const std::vector<Vec3>& dl, std::vector<Vec3>* pts) {
+    Problem& p = p_;
+    std::vector<KeyframeState> saved = p.states();
+    p.mutableStates() = xs;
+    double cost = p.keyframeFactorCost() + p.priorCost();
+    const VisionOptions& vo = p.vision();
+    pts->resize(lms_.size());
+    std::vector<const NavState*> poses;
+    std::vector<Vec2> uv;
+    for (std::size_t li = 0; li < lms_.size() && std::isfinite(cost); ++li) {
+      Landmark& l = *lms_[li];
+      if (!lm_[li].active) continue;
+      Vec3 pt = l.point + dl[li];
+      if (vo.model == VisionModel::kStructureless) {
+        poses.clear();
+        uv.clear();
+        for (const Observation& o : l.obs) {
+          poses.push_back(&xs[o.keyframe].nav);
+          uv.push_back(o.uv);
+        }
+        if (!refinePoint(poses, uv, vo.camera, vo.triangulation.min_depth, 3, &pt)) {
+          cost = kInf;
+          break;
+        }
+      }
+      (*pts)[li] = pt;
+      const Vec3 old = l.point;
+      l.point = pt;
+      cost += p.visionCost(l);
+      l.point = old;
+    }
+    p.mutableStates() = std::move(saved);
+    return cost;
+  }
+
+  void accept(const std::vector<KeyframeState>& xs, const std::vector<Vec3>& pts) {
+    p_.mutableStates() = xs;
+    for (std::size_t li = 0; li < lms_.size(); ++li)
+      if (lm_[li].active) lms_[li]->point = pts[li];
+  }
+
+  // Reduced system without damping (for marginalization and covariances).
+  BlockSystem& reduced(Eigen::VectorXd* g) {
+    if (p_.vision().model == VisionModel::kStructureless) {
+      sys_.blocks() = reduced_;
+    } else {
+      sys_.blocks() = base_;
+      schur(0.0, &g_reduced_);
+    }
+    *g = g_reduced_;
+    return sys_;
+  }
+
+  int active() const { return active_; }
+  int inactive() const { return static_cast<int>(lms_.size()) - active_; }
+
+ private:
+  struct LmLin {
+    std::size_t obs0 = 0, pair0 = 0;
+    bool active = false;
+    Mat3 Hll;
+    Vec3 gl;
+  };
+
+  static std::size_t pairOffset(std::size_t m, std::size_t a, std::size_t b) {
+    // index of (a, b), a <= b, in the row-major upper triangle of an m x m matrix
+    return a * m - a * (a - 1) / 2 + (b - a);
+  }
+
+  Mat3 dampedHll(const LmLin& d, double lambda) const {
+    Mat3 H = d.Hll;
+    H.diagonal() += lambda * d.Hll.diagonal().cwiseMax(o_.min_diagonal);
+    return H;
+  }
+
+  // Decides whether a landmark takes part in this linearization (and re-triangulates it when
+  // structureless or not yet initialized).
+  bool activate(Landmark* l) {
+    const VisionOptions& vo = p_.vision();
+    if (vo.model == VisionModel::kStructureless || !l->has_point) return p_.triangulateLandmark(l);
+    if (l->obs.size() < 2) {
+      l->status = LandmarkStatus::kTooFewViews;
+      return false;
+    }
+    for (const Observation& o : l->obs)
+      if (!(pointInCamera(p_.state(o.keyframe).nav, vo.camera, l->point).z() > vo.triangulation.min_depth)) {
+        l->status = LandmarkStatus::kBehindCamera;
+        return false;
+      }
+    l->status = LandmarkStatus::kActive;
+    return true;
+  }
+
+  // Subtracts each landmark's Schur complement (eqs. 45-46 for structureless landmarks, where the
+  // projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F) from the
+  // current blocks and writes the reduced gradient.
+  void schur(double lambda, Eigen::VectorXd* g) {
+    *g = g_;
+    for (std::size_t li = 0; li < lms_.size(); ++li) {
+      const LmLin& d = lm_[li];
+      if (!d.active) continue;
+      const auto& obs = lms_[li]->obs;
+      const std::size_t m = obs.size();
+      const Eigen::LDLT<Mat3> ldlt(dampedHll(d, lambda));
+      const Mat3 A = ldlt.solve(Mat3::Identity());
+      const Vec3 Agl = A * d.gl;
+      std::size_t q = d.pair0;
+      for (std::size_t a = 0; a < m; ++a) {
+        const Mat63 Ta = Hkl_[d.obs0 + a] * A;
+        g->segment<6>(15 * obs[a].keyframe).noalias() -= Hkl_[d.obs0 + a] * Agl;
+        for (std::size_t b = a; b < m; ++b)
+          sys_.block(pair_idx_[q++]).topLeftCorner<6, 6>().noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
+      }
+    }
+  }
+
+  Problem& p_;
+  const SolverOptions& o_;
+  std::vector<Landmark*> lms_;
+  BlockSystem sys_;
+  std::vector<Mat15> base_, reduced_;
+  Eigen::VectorXd g_, g_reduced_, D_;
+  std::vector<LmLin> lm_;
+  std::vector<Mat63> Hkl_;
+  std::vector<int> pair_idx_;
+  int active_ = 0;
+};
+
+std::vector<KeyframeState> retractAll(const std::vector<KeyframeState>& xs, const Eigen::VectorXd& dx) {
+  std::vector<KeyframeState> out(xs.size());
+  for (std::size_t k = 0; k < xs.size(); ++k) out[k] = xs[k].retract(dx.segment<15>(15 * k));
+  return out;
+}
+
+}  // namespace
+
+SolveReport solve(Problem& problem, const SolverOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SolveReport rep;
+  auto finish = [&](SolveStatus s, const std::string& msg) {
+    rep.status = s;
+    rep.message = msg;
+    rep.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return rep;
+  };
+  if (problem.numKeyframes() == 0) return finish(SolveStatus::kFailed, "no keyframes");
+  Linearizer lin(problem, o);
+  double F = lin.linearize();
+  rep.linearizations = 1;
+  rep.initial_cost = rep.final_cost = F;
+  rep.active_landmarks = lin.active();
+  rep.inactive_landmarks = lin.inactive();
+  if (!std::isfinite(F)) return finish(SolveStatus::kFailed, "non-finite initial cost");
+  double lambda = o.gauss_newton ? 0.0 : o.initial_lambda, nu = 2.0;
+  Eigen::VectorXd dx;
+  std::vector<Vec3> dl, pts;
+  while (rep.iterations < o.max_iterations) {
+    ++rep.iterations;
+    double predicted = 0.0;
+    const bool ok = lin.step(lambda, &dx, &dl, &predicted);
+    double Fn = kInf;
+    std::vector<KeyframeState> xs;
+    if (ok) {
+      xs = retractAll(problem.states(), dx);
+      Fn = lin.candidate(xs, dl, &pts);
+    }
+    if (o.gauss_newton) {
+      if (!ok || !std::isfinite(Fn)) return finish(SolveStatus::kFailed, ok ? "non-finite cost" : "singular system");
+    } else if (!ok || !std::isfinite(Fn) || Fn >= F) {
+      lambda = (lambda > 0.0 ? lambda : o.initial_lambda) * nu;
+      nu *= 2.0;
+      if (lambda > o.max_lambda) return finish(SolveStatus::kNoDecrease, "no decrease at lambda = max_lambda");
+      continue;
+    } else {
+      const double rho = predicted > 0.0 ? (F - Fn) / predicted : 1.0;
+      lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
+      nu = 2.0;
+    }
+    lin.accept(xs, pts);
+    const double decrease = F - Fn;
+    F = lin.linearize();  // the active set may change here; F is the cost of the new linearization
+    ++rep.linearizations;
+    rep.final_cost = F;
+    rep.active_landmarks = lin.active();
+    rep.inactive_landmarks = lin.inactive();
+    if (!std::isfinite(F)) return finish(SolveStatus::kFailed, "non-finite cost after relinearization");
+    if (std::abs(decrease) < o.relative_cost_tol * std::max(F, 1e-300) || dx.lpNorm<Eigen::Infinity>() < o.step_tol)
+      return finish(SolveStatus::kConverged, "converged");
+  }
+  return finish(SolveStatus::kMaxIterations, "max iterations");
+}
+
+double linearizeDense(Problem& problem, Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  SolverOptions o;
+  Linearizer lin(problem, o);
+  const double cost = lin.linearize();
+  *H = lin.reduced(g).dense();
+  return cost;
+}
+
+Eigen::MatrixXd marginalCovariance(Problem& problem, const std::vector<int>& keyframes, const SolverOptions& o) {
+  Linearizer lin(problem, o);
+  lin.linearize();
+  Eigen::VectorXd g;
+  BlockSystem& sys = lin.reduced(&g);
+  Eigen::MatrixXd cols;
+  if (!sys.inverseColumns(keyframes, &cols))
+    throw std::runtime_error("marginalCovariance: the information matrix is singular (gauge not fixed?)");
+  Eigen::MatrixXd C(15 * keyframes.size(), 15 * keyframes.size());
+  for (std::size_t a = 0; a < keyframes.size(); ++a) C.middleRows<15>(15 * a) = cols.middleRows<15>(15 * keyframes[a]);
+  return 0.5 * (C + C.transpose());
+}
+
+}  // namespace previo
