@@ -183,8 +183,9 @@ class Frontend:
         frozen = self._last_raw is not None and np.array_equal(img, self._last_raw)
         self._last_raw = img.copy()
         _, std = cv2.meanStdDev(img)
-        if float(std[0, 0]) < self.cfg.black_std or frozen:
-            stats.flags = tuple(flags + ["frozen" if frozen else "black"])
+        black = float(std[0, 0]) < self.cfg.black_std
+        if black or frozen:
+            stats.flags = tuple(flags + ["black" if black else "frozen"])
             stats.timing_ms["total"] = 1e3 * (time.perf_counter() - t_start)
             return self._output(stats, keep=False)
 
