@@ -11,6 +11,8 @@ import sys
 COMMAND_MODULES = [
     "previo.commands.reproduce",
     "previo.commands.bench",
+    "previo.commands.sim",
+    "previo.commands.info",
 ]
 
 

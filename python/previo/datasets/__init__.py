@@ -14,11 +14,12 @@ from previo.datasets.frames import Frames
 from previo.datasets.groundtruth import (GroundTruth, read_euroc_groundtruth, read_tum, write_euroc_groundtruth,
                                          write_tum)
 from previo.datasets.imu import ImuData, read_euroc_imu, write_euroc_imu
+from previo.datasets.rosbag import load_rosbag, write_rosbag
 from previo.datasets.tracks import FrameObservations, Landmarks, Tracks, read_tracks, write_tracks
 
 __all__ = [
     "Calibration", "CameraModel", "Dataset", "DatasetError", "DatasetWarning", "FrameObservations", "Frames",
-    "GroundTruth", "ImuData", "Landmarks", "Tracks", "load_euroc", "load_track_file", "read_camera_yaml",
+    "GroundTruth", "ImuData", "Landmarks", "Tracks", "load_euroc", "load_rosbag", "load_track_file", "read_camera_yaml",
     "read_euroc_groundtruth", "read_euroc_imu", "read_imu_yaml", "read_tracks", "read_tum", "read_yaml",
-    "write_euroc", "write_euroc_groundtruth", "write_euroc_imu", "write_tracks", "write_tum",
+    "write_euroc", "write_euroc_groundtruth", "write_euroc_imu", "write_rosbag", "write_tracks", "write_tum",
 ]

@@ -6,6 +6,7 @@ writes floats as the shortest text that reads back bit for bit."""
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 
@@ -38,18 +39,19 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     if lines and not _is_int(lines[0].split(",")[0].strip()):
         numbers, lines = numbers[1:], lines[1:]  # header without '#'
     ncol = len(fields)
-    rows = [ln.split(",") for ln in lines]
-    for num, r in zip(numbers, rows):
-        if len(r) != ncol:
-            field = fields[len(r)] if len(r) < ncol else None
-            raise DatasetError(
-                path, f"expected {ncol} comma-separated values ({', '.join(fields)}), found {len(r)}"
-                + (" (truncated line)" if len(r) < ncol else ""), line=num, field=field)
-    if not rows:
+    counts = np.fromiter((ln.count(",") for ln in lines), dtype=np.int64, count=len(lines)) + 1
+    if np.any(counts != ncol):
+        i = int(np.argmax(counts != ncol))
+        n = int(counts[i])
+        raise DatasetError(
+            path, f"expected {ncol} comma-separated values ({', '.join(fields)}), found {n}"
+            + (" (truncated line)" if n < ncol else ""), line=numbers[i], field=fields[n] if n < ncol else None)
+    if not lines:
         if allow_empty:
             return np.zeros(0, np.int64), np.zeros((0, ncol - 1)), np.zeros(0, int)
         raise DatasetError(path, "no data rows")
-    stamps = [r[0].strip() for r in rows]
+    parts = [ln.split(",", 1) for ln in lines]
+    stamps = [p[0].strip() for p in parts]
     try:
         t = np.array(stamps, dtype=np.int64)
     except (ValueError, OverflowError):
@@ -57,7 +59,18 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
             if not _is_int(s):
                 raise DatasetError(path, f"timestamp must be an integer [ns], got '{s}'", line=num, field=fields[0]) from None
         raise
-    cells = np.array([r[1:] for r in rows], dtype=object)
+    # fast path: one numpy parse of all value cells, empty cells as nan; any problem -> the checks below
+    body = "," + ",".join(p[1] for p in parts) + ","
+    body = body.replace(",,", ",nan,").replace(",,", ",nan,")[1:-1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        flat = np.fromstring(body, sep=",") if body else np.zeros(0)
+    if flat.size == len(lines) * (ncol - 1):
+        vals = flat.reshape(len(lines), ncol - 1)
+        required = slice(0, ncol - 1 if optional_from is None else optional_from - 1)
+        if np.all(np.isfinite(vals[:, required])) and not ("inf" in body.lower()):
+            return t, vals, np.asarray(numbers)
+    cells = np.array([[c for c in p[1].split(",")] for p in parts], dtype=object)
     vals = np.empty(cells.shape)
     for j in range(ncol - 1):
         col = np.char.strip(cells[:, j].astype(str))
@@ -86,18 +99,19 @@ def _is_int(s: str) -> bool:
 
 def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_nan: bool = False,
                 int_cols: tuple = ()) -> None:
-    """Writes `#header` then rows `t_ns,v1,...` with exact float text (columns int_cols of values as
-    integers); NaN becomes an empty cell if blank_nan."""
+    """Writes `#header` then rows `t_ns,v1,...` with exact float text (Python's shortest round-trip repr;
+    columns int_cols of values as integers); NaN becomes an empty cell if blank_nan."""
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     t_ns = np.asarray(t_ns, dtype=np.int64)
     values = np.asarray(values, dtype=float).reshape(len(t_ns), -1)
-    text = values.astype(str) if values.size else np.zeros((len(t_ns), 0), dtype=str)
-    # numpy's str() of a float64 is the shortest round-trip repr
-    for c in int_cols:
-        finite = np.isfinite(values[:, c])
-        text[finite, c] = values[finite, c].astype(np.int64).astype(str)
-    if blank_nan:
-        text = np.where(np.isnan(values), "", text)
+    cols = [list(map(str, t_ns.tolist()))]
+    for c in range(values.shape[1]):
+        v = values[:, c]
+        text = list(map(str, v.astype(np.int64).tolist())) if c in int_cols and np.isfinite(v).all() else (
+            [str(int(x)) if x == x else "nan" for x in v.tolist()] if c in int_cols else list(map(repr, v.tolist())))
+        if blank_nan and np.isnan(v).any():
+            text = ["" if x != x else s for x, s in zip(v.tolist(), text)]
+        cols.append(text)
     with open(path, "w", encoding="utf-8") as f:
         f.write("#" + header + "\n")
-        f.writelines(f"{t}," + ",".join(row) + "\n" for t, row in zip(t_ns.tolist(), text.tolist()))
+        f.writelines(",".join(row) + "\n" for row in zip(*cols))

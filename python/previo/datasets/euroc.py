@@ -17,6 +17,7 @@ import os
 import warnings
 
 import numpy as np
+from tqdm import tqdm
 
 from previo.datasets.calibration import (Calibration, read_camera_yaml, read_imu_yaml, write_camera_yaml,
                                          write_imu_yaml)
@@ -124,17 +125,19 @@ def load_euroc(path, missing_images: str = "error") -> Dataset:
     return Dataset(os.path.basename(os.path.abspath(root)), imu, calibration, frames, tracks, gt, landmarks, path=root)
 
 
-def write_euroc(dataset: Dataset, out) -> str:
+def write_euroc(dataset: Dataset, out, progress: bool = False) -> str:
     """Writes dataset in the EuRoC ASL layout under out/mav0 (images are not written; frames become the
     cam0/data.csv list). Returns the mav0 path. Floats are written so that load_euroc reads them back exactly."""
     mav0 = os.path.join(os.fspath(out), "mav0")
     os.makedirs(mav0, exist_ok=True)
+    bar = tqdm(total=4, desc="writing", unit="stream", disable=not progress, leave=False)
     with open(os.path.join(mav0, "body.yaml"), "w", encoding="utf-8") as f:
         f.write("%YAML:1.0\ncomment: previo body frame = IMU frame (imu0 T_BS = identity)\n")
     cal = dataset.calibration
     write_euroc_imu(os.path.join(mav0, "imu0", "data.csv"), dataset.imu)
     if cal is not None and cal.imu is not None:
         write_imu_yaml(os.path.join(mav0, "imu0", "sensor.yaml"), cal.imu, cal.imu_rate_hz)
+    bar.update()
     if dataset.frames is not None:
         cam_dir = os.path.join(mav0, "cam0")
         os.makedirs(cam_dir, exist_ok=True)
@@ -150,8 +153,11 @@ def write_euroc(dataset: Dataset, out) -> str:
             f.write("%YAML:1.0\nsensor_type: visual-inertial\ncomment: previo simulated truth (body = IMU frame)\n"
                     "T_BS:\n  cols: 4\n  rows: 4\n  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, "
                     "0.0, 0.0, 0.0, 1.0]\n")
+    bar.update(2)
     if dataset.tracks is not None:
         write_tracks(os.path.join(mav0, "tracks0", "data.csv"), dataset.tracks)
         if dataset.landmarks is not None:
             write_landmarks(os.path.join(mav0, "tracks0", "landmarks.csv"), dataset.landmarks)
+    bar.update()
+    bar.close()
     return mav0

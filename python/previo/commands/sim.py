@@ -1,0 +1,35 @@
+"""`previo sim SCENARIO --out DIR [--seed N] [--duration S]`: simulate a scenario and write it in the EuRoC
+ASL layout (docs/sim.md), with the feature-track file and the simulated truth."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from previo.datasets import write_euroc
+from previo.sim import SCENARIOS, scenario, simulate
+
+
+def run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    s = scenario(args.scenario, seed=args.seed, duration=args.duration)
+    data = simulate(s, imu_noise=not args.no_imu_noise, camera_noise=not args.no_camera_noise,
+                    progress=not args.quiet)
+    mav0 = write_euroc(data, args.out, progress=not args.quiet)
+    if not args.quiet:
+        print(data.summary())
+    print(f"wrote {mav0} ({time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sim", help="simulate a scenario and write it as a EuRoC ASL folder")
+    p.add_argument("scenario", choices=list(SCENARIOS), metavar="SCENARIO",
+                   help="one of: " + ", ".join(SCENARIOS))
+    p.add_argument("--out", required=True, help="output folder (mav0/ is created inside)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    p.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's)")
+    p.add_argument("--no-imu-noise", action="store_true", help="exact IMU samples, constant biases")
+    p.add_argument("--no-camera-noise", action="store_true", help="exact observations, no outliers")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    p.set_defaults(func=run)
