@@ -218,7 +218,7 @@ class Renderer:
         with np.errstate(divide="ignore", invalid="ignore"):
             for axis in range(3):
                 tk = (np.where(d[axis] > 0, self._hi[axis], self._lo[axis]).astype(dt) - dt.type(p_WC[axis])) / d[axis]
-                better = tk < t  # NaN/inf (d = 0) never wins
+                better = (tk < t) & (tk >= 0)  # d = 0 gives -inf, inf or NaN: never wins
                 t = np.where(better, tk, t)
                 dk = np.where(better, d[axis], dk)
                 k[better] = axis
