@@ -96,10 +96,13 @@ class CameraModel:
         return np.stack([x * s, y * s], -1), J
 
     def undistort(self, xd: np.ndarray, iterations: int = 20, tol: float = 1e-14) -> np.ndarray:
-        """Inverse of distort by Newton's method from x_n = x_d; (N, 2)."""
+        """Inverse of distort by Newton's method from x_n = x_d; (N, 2). Equidistant: a 1-D Newton solve
+        for theta, and NaN where theta >= 89.9 deg (a fisheye pixel whose ray has no finite x_n)."""
         xd = np.asarray(xd, dtype=float).reshape(-1, 2)
         if self.distortion_model == "none":
             return xd.copy()
+        if self.distortion_model == "equidistant":
+            return self._undistort_equidistant(xd, iterations, tol)
         xn = xd.copy()
         for _ in range(iterations):
             f, J = self._distort(xn)
@@ -111,6 +114,23 @@ class CameraModel:
             if np.max(np.abs(step), initial=0.0) < tol:
                 break
         return xn
+
+    def _undistort_equidistant(self, xd, iterations, tol):
+        k1, k2, k3, k4 = self.distortion
+        thd = np.linalg.norm(xd, axis=1)
+        th = thd.copy()
+        for _ in range(iterations):
+            t2 = th * th
+            f = th * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) - thd
+            df = 1 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4)))
+            step = f / df
+            th = th - step
+            if np.max(np.abs(step), initial=0.0) < tol:
+                break
+        ok = (th >= 0) & (th < np.deg2rad(89.9))
+        small = thd < 1e-12
+        scale = np.where(small, 1.0, np.tan(np.where(ok, th, 0.0)) / np.where(small, 1.0, thd))
+        return np.where(ok[:, None], xd * scale[:, None], np.nan)
 
     # -- pixels -----------------------------------------------------------------------------------------
     def normalized_to_pixel(self, xn: np.ndarray) -> np.ndarray:
