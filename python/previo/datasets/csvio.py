@@ -64,7 +64,10 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     body = body.replace(",,", ",nan,").replace(",,", ",nan,")[1:-1]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        flat = np.fromstring(body, sep=",") if body else np.zeros(0)
+        try:
+            flat = np.fromstring(body, sep=",") if body else np.zeros(0)
+        except ValueError:  # unparsable text: located below
+            flat = np.zeros(0)
     if flat.size == len(lines) * (ncol - 1):
         vals = flat.reshape(len(lines), ncol - 1)
         required = slice(0, ncol - 1 if optional_from is None else optional_from - 1)
