@@ -33,7 +33,7 @@ void PreintegratedImu::reset(const Vec3& bias_acc, const Vec3& bias_gyro) {
   dp_.setZero();
   dt_ = 0.0;
   cov_.setZero();
-  dR_dbg_.setZero();
+  dth_dbg_.setZero();
   dv_dba_.setZero();
   dv_dbg_.setZero();
   dp_dba_.setZero();
@@ -56,42 +56,40 @@ void PreintegratedImu::integrateBatch(const double* acc, const double* gyro, con
     step(Eigen::Map<const Vec3>(acc + 3 * k), Eigen::Map<const Vec3>(gyro + 3 * k), dt[dt_count == 1 ? 0 : k]);
 }
 
-// One step of eqs. (26)-(28) with the covariance recursion (eq. 35 and docs/preintegration.md) and the
-// bias-Jacobian recursion. All right-hand sides use Delta R_ik before the step.
+// One step of eqs. (26)-(28) with the covariance recursion (eq. 35) and the bias-Jacobian recursion,
+// with the rotation error in frame i (docs/preintegration.md, "Frame-i form"): with u = Delta R_ik a,
+//   A = I + N,  N[p,th] = -1/2 dt^2 [u]x,  N[v,th] = -dt [u]x,  N[p,v] = dt I,
+//   B_g[th] = -Delta R_i,k+1 J_r dt,  B_a[p] = -1/2 Delta R_ik dt^2,  B_a[v] = -Delta R_ik dt.
 void PreintegratedImu::step(const Vec3& acc, const Vec3& gyro, double dt) {
   const Vec3 a = acc - bias_acc_;
   const Vec3 w = gyro - bias_gyro_;
   Mat3 dRk, Jr;
   expAndRightJacobian(w * dt, &dRk, &Jr);
-  const Mat3& R = dR_;
-  const Mat3 M = R * hat(a);  // Delta R_ik [a]x
-  const double dt2 = dt * dt;
+  const Vec3 u = dR_ * a;
+  const Mat3 R1 = dR_ * dRk;
+  const Mat3 G = R1 * Jr;
+  const double dt2 = dt * dt, hdt2 = 0.5 * dt2;
 
-  // Covariance: Sigma <- A Sigma A^T + B Q B^T with
-  //   A = [[dRk^T, 0, 0], [-1/2 M dt^2, I, I dt], [-M dt, 0, I]],
-  // computed blockwise (A[p,phi] = 1/2 dt A[v,phi], so one 3x3 product serves both rows).
-  const Mat3 E = dRk.transpose();
-  const Mat3 Avr = -dt * M;
-  Eigen::Matrix<double, 9, 9> T;
-  {
-    const auto Sr = cov_.topRows<3>();
-    const Eigen::Matrix<double, 3, 9> AvrSr = Avr * Sr;
-    T.topRows<3>().noalias() = E * Sr;
-    T.middleRows<3>(3) = 0.5 * dt * AvrSr + cov_.middleRows<3>(3) + dt * cov_.bottomRows<3>();
-    T.bottomRows<3>() = AvrSr + cov_.bottomRows<3>();
+  // Sigma <- A Sigma: the rows of p and v (p first: it reads the old v rows).
+  for (int c = 0; c < 9; ++c) {
+    const Vec3 uxs = u.cross(Vec3(cov_(0, c), cov_(1, c), cov_(2, c)));
+    for (int r = 0; r < 3; ++r) {
+      cov_(3 + r, c) += dt * cov_(6 + r, c) - hdt2 * uxs(r);
+      cov_(6 + r, c) -= dt * uxs(r);
+    }
   }
-  {
-    const auto Tr = T.leftCols<3>();
-    const Eigen::Matrix<double, 9, 3> TrAvr = Tr * Avr.transpose();
-    cov_.leftCols<3>().noalias() = Tr * E.transpose();
-    cov_.middleCols<3>(3) = 0.5 * dt * TrAvr + T.middleCols<3>(3) + dt * T.rightCols<3>();
-    cov_.rightCols<3>() = TrAvr + T.rightCols<3>();
+  // ... then (A Sigma) A^T: the columns of p and v; X [u]x^T has rows u x X_row.
+  for (int r = 0; r < 9; ++r) {
+    const Vec3 uxs = u.cross(Vec3(cov_(r, 0), cov_(r, 1), cov_(r, 2)));
+    for (int c = 0; c < 3; ++c) {
+      cov_(r, 3 + c) += dt * cov_(r, 6 + c) - hdt2 * uxs(c);
+      cov_(r, 6 + c) -= dt * uxs(c);
+    }
   }
-  // Noise: discrete sigma^2 = sigma_c^2 / dt. B_g[phi] = Jr dt; B_a[p] = 1/2 R dt^2, B_a[v] = R dt, and
-  // R R^T = I leaves scaled identities in the position/velocity blocks.
+  // Noise, discrete sigma^2 = sigma_c^2 / dt; Delta R Delta R^T = I leaves scaled identities for b_a.
   const double qg = params_.gyro_noise_density * params_.gyro_noise_density * dt;  // (sg^2/dt) dt^2
   const double qa = params_.accel_noise_density * params_.accel_noise_density / dt;
-  cov_.topLeftCorner<3, 3>().noalias() += qg * (Jr * Jr.transpose());
+  cov_.topLeftCorner<3, 3>().noalias() += qg * (G * G.transpose());
   const double pp = 0.25 * dt2 * dt2 * qa, pv = 0.5 * dt2 * dt * qa, vv = dt2 * qa;
   for (int i = 0; i < 3; ++i) {
     cov_(3 + i, 3 + i) += pp;
@@ -101,31 +99,41 @@ void PreintegratedImu::step(const Vec3& acc, const Vec3& gyro, double dt) {
   }
 
   // Bias Jacobians (position first: it uses the velocity Jacobians before their update).
-  const Mat3 MdR = M * dR_dbg_;
-  dp_dba_ += dt * dv_dba_ - (0.5 * dt2) * R;
-  dp_dbg_ += dt * dv_dbg_ - (0.5 * dt2) * MdR;
-  dv_dba_ -= dt * R;
-  dv_dbg_ -= dt * MdR;
-  dR_dbg_ = E * dR_dbg_ - dt * Jr;
+  Mat3 uxJ;
+  for (int c = 0; c < 3; ++c) uxJ.col(c) = u.cross(dth_dbg_.col(c));
+  dp_dba_ += dt * dv_dba_ - hdt2 * dR_;
+  dp_dbg_ += dt * dv_dbg_ - hdt2 * uxJ;
+  dv_dba_ -= dt * dR_;
+  dv_dbg_ -= dt * uxJ;
+  dth_dbg_ -= dt * G;
 
   // Deltas, eq. (26): position, then velocity, then rotation.
-  const Vec3 Ra = R * a;
-  dp_ += dt * dv_ + (0.5 * dt2) * Ra;
-  dv_ += dt * Ra;
-  dR_ = dR_ * dRk;
+  dp_ += dt * dv_ + hdt2 * u;
+  dv_ += dt * u;
+  dR_ = R1;
   dt_ += dt;
+}
+
+Mat9 PreintegratedImu::covariance() const {
+  // Sigma_forster = T Sigma T^T, T = diag(Delta R^T, I, I): dphi = Delta R^T dtheta.
+  Mat9 C = cov_;
+  const Mat3 Rt = dR_.transpose();
+  C.topRows<3>() = Rt * cov_.topRows<3>();
+  C.leftCols<3>() = C.leftCols<3>() * dR_;
+  return C;
 }
 
 Mat96 PreintegratedImu::biasJacobian() const {
   Mat96 J;
-  J << Mat3::Zero(), dR_dbg_, dp_dba_, dp_dbg_, dv_dba_, dv_dbg_;
+  J << Mat3::Zero(), dR_dbg(), dp_dba_, dp_dbg_, dv_dba_, dv_dbg_;
   return J;
 }
 
 ImuDeltas PreintegratedImu::corrected(const Vec3& bias_acc, const Vec3& bias_gyro) const {
   const Vec3 dba = bias_acc - bias_acc_;
   const Vec3 dbg = bias_gyro - bias_gyro_;
-  return {dR_ * expSO3(dR_dbg_ * dbg), dv_ + dv_dba_ * dba + dv_dbg_ * dbg, dp_ + dp_dba_ * dba + dp_dbg_ * dbg};
+  // Delta R Exp(dR/dbg dbg) = Exp(dtheta/dbg dbg) Delta R.
+  return {expSO3(dth_dbg_ * dbg) * dR_, dv_ + dv_dba_ * dba + dv_dbg_ * dbg, dp_ + dp_dba_ * dba + dp_dbg_ * dbg};
 }
 
 NavState PreintegratedImu::predict(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro) const {

@@ -1,6 +1,7 @@
 // Fixed-size Eigen aliases used across previo.
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace previo {
 using Vec3 = Eigen::Vector3d;

@@ -2,7 +2,9 @@
 // Deltas Delta R_ij, Delta v_ij, Delta p_ij at the bias linearization point (b_a, b_g), the 9x9
 // covariance of the preintegration noise in error order [dphi, dp, dv] (frame-i additive errors,
 // eq. 31-32), and the bias Jacobians for the first-order update of eq. (36).
-// Derivation of both recursions: docs/preintegration.md.
+// Derivation of both recursions: docs/preintegration.md. Internally the rotation error is kept in
+// frame i (left perturbation, dtheta = Delta R dphi), where the propagation matrix is I plus cross
+// products with one vector; the accessors return Forster's right-perturbation quantities.
 #pragma once
 #include <cstddef>
 
@@ -43,8 +45,8 @@ class PreintegratedImu {
   const Vec3& deltaV() const { return dv_; }
   const Vec3& deltaP() const { return dp_; }
   double deltaT() const { return dt_; }
-  const Mat9& covariance() const { return cov_; }
-  const Mat3& dR_dbg() const { return dR_dbg_; }
+  Mat9 covariance() const;
+  Mat3 dR_dbg() const { return dR_.transpose() * dth_dbg_; }
   const Mat3& dv_dba() const { return dv_dba_; }
   const Mat3& dv_dbg() const { return dv_dbg_; }
   const Mat3& dp_dba() const { return dp_dba_; }
@@ -66,8 +68,9 @@ class PreintegratedImu {
   Mat3 dR_;
   Vec3 dv_, dp_;
   double dt_;
-  Mat9 cov_;
-  Mat3 dR_dbg_, dv_dba_, dv_dbg_, dp_dba_, dp_dbg_;
+  Mat9 cov_;       // covariance of [dtheta, dp, dv], rotation error in frame i
+  Mat3 dth_dbg_;   // d(dtheta)/d(b_g) = Delta R dR/db_g
+  Mat3 dv_dba_, dv_dbg_, dp_dba_, dp_dbg_;
 };
 
 }  // namespace previo
