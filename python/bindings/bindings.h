@@ -5,4 +5,6 @@
 namespace previo::py {
 void bindGeometry(nanobind::module_& m);
 void bindImu(nanobind::module_& m);
+void bindGraph(nanobind::module_& m);
+void bindInit(nanobind::module_& m);
 }  // namespace previo::py
