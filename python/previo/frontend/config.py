@@ -24,6 +24,7 @@ class FrontendConfig:
     klt_iterations: int = 30
     klt_epsilon: float = 0.01
     fb_threshold_px: float = 0.5
+    fb_levels: int = 1  # pyramid levels above the base of the backward pass when a rotation hint was given
     # RANSAC on undistorted normalized points: fundamental matrix, or a homography when the
     # (rotation-compensated) median flow is below `low_parallax_px` (standstill, pure rotation).
     ransac_threshold_px: float = 1.0
@@ -50,7 +51,7 @@ class FrontendConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 raise ValueError(f"FrontendConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("klt_levels", "border_px", "redetect_min_missing"):
+        for name in ("klt_levels", "fb_levels", "border_px", "redetect_min_missing"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ValueError(f"FrontendConfig.{name} must be an integer >= 0, got {v!r}")

@@ -23,28 +23,47 @@ class CornerDetector:
         self.quota = int(np.ceil(config.max_features / n_cells))
         self._occ_shape = (self.height // config.min_distance + 1, self.width // config.min_distance + 1)
 
-    def _candidates(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Corner positions (M, 2) float32 and responses (M,), best first."""
-        if self.cfg.detector == "fast":
-            kps = self._fast.detect(image)
-            if not kps:
-                return np.zeros((0, 2), np.float32), np.zeros(0)
-            pts = np.array([k.pt for k in kps], np.float32)
-            resp = np.array([k.response for k in kps])
-            order = np.argsort(-resp, kind="stable")
-            return pts[order], resp[order]
-        c = cv2.goodFeaturesToTrack(image, 4 * self.cfg.max_features, self.cfg.gftt_quality, self.cfg.min_distance)
-        if c is None:
+    def _bucket_of(self, p: np.ndarray) -> np.ndarray:
+        cfg = self.cfg
+        col = np.minimum(p[:, 0] * cfg.grid_cols // self.width, cfg.grid_cols - 1)
+        row = np.minimum(p[:, 1] * cfg.grid_rows // self.height, cfg.grid_rows - 1)
+        return (row * cfg.grid_cols + col).astype(int)
+
+    def _candidates(self, image: np.ndarray, buckets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Corners (M, 2) float32 and responses (M,) of the given buckets only, best first."""
+        cfg = self.cfg
+        pts, resp = [], []
+        for b in buckets:
+            r, c = divmod(int(b), cfg.grid_cols)
+            x0, x1 = c * self.width // cfg.grid_cols, (c + 1) * self.width // cfg.grid_cols
+            y0, y1 = r * self.height // cfg.grid_rows, (r + 1) * self.height // cfg.grid_rows
+            roi = image[y0:y1, x0:x1]
+            if cfg.detector == "fast":
+                kps = self._fast.detect(roi)
+                if kps:
+                    pts.append(cv2.KeyPoint_convert(kps) + np.float32((x0, y0)))
+                    resp.append(np.array([k.response for k in kps]))
+            else:
+                q = cv2.goodFeaturesToTrack(roi, 4 * self.quota, cfg.gftt_quality, cfg.min_distance)
+                if q is not None:
+                    pts.append(q.reshape(-1, 2) + np.float32((x0, y0)))
+                    resp.append(-np.arange(len(q), dtype=float))  # returned sorted by quality
+        if not pts:
             return np.zeros((0, 2), np.float32), np.zeros(0)
-        pts = c.reshape(-1, 2).astype(np.float32)
-        return pts, -np.arange(len(pts), dtype=float)  # returned sorted by quality
+        pts, resp = np.concatenate(pts).astype(np.float32), np.concatenate(resp)
+        order = np.argsort(-resp, kind="stable")
+        return pts[order], resp[order]
 
     def detect(self, image: np.ndarray, existing: np.ndarray, n_wanted: int) -> np.ndarray:
-        """Up to n_wanted new corners (K, 2) float32 away from the `existing` (N, 2) tracks."""
+        """Up to n_wanted new corners (K, 2) float32 away from the `existing` (N, 2) tracks, searched only
+        in the buckets below their quota."""
         if n_wanted <= 0:
             return np.zeros((0, 2), np.float32)
         cfg = self.cfg
-        pts, _ = self._candidates(image)
+        existing = np.asarray(existing, np.float32).reshape(-1, 2)
+        held = np.bincount(self._bucket_of(existing), minlength=cfg.grid_cols * cfg.grid_rows)
+        room = np.maximum(self.quota - held, 0)
+        pts, _ = self._candidates(image, np.flatnonzero(room))
         b = cfg.border_px
         keep = (pts[:, 0] >= b) & (pts[:, 0] <= self.width - 1 - b) & (pts[:, 1] >= b) & (pts[:, 1] <= self.height - 1 - b)
         pts = pts[keep]
@@ -54,9 +73,7 @@ class CornerDetector:
         # Block the cells of existing tracks and their 8 neighbours.
         blocked = np.zeros(self._occ_shape, bool)
         if len(existing):
-            ex = (np.asarray(existing) // md).astype(int)
-            ex[:, 0] = np.clip(ex[:, 0], 0, self._occ_shape[1] - 1)
-            ex[:, 1] = np.clip(ex[:, 1], 0, self._occ_shape[0] - 1)
+            ex = (existing // md).astype(int)
             for dy in (-1, 0, 1):
                 for dx in (-1, 0, 1):
                     blocked[np.clip(ex[:, 1] + dy, 0, self._occ_shape[0] - 1),
@@ -66,23 +83,12 @@ class CornerDetector:
         pts, occ = pts[free], occ[free]
         # Best candidate per occupancy cell (candidates are sorted best first).
         _, first = np.unique(occ[:, 1] * self._occ_shape[1] + occ[:, 0], return_index=True)
-        first.sort()
-        pts = pts[first]
-        # Fill each bucket up to its quota, minus the tracks it already holds.
-        bw, bh = self.width / cfg.grid_cols, self.height / cfg.grid_rows
-
-        def bucket(p):
-            return (np.minimum(p[:, 1] // bh, cfg.grid_rows - 1) * cfg.grid_cols
-                    + np.minimum(p[:, 0] // bw, cfg.grid_cols - 1)).astype(int)
-
-        held = np.bincount(bucket(np.asarray(existing).reshape(-1, 2)), minlength=cfg.grid_cols * cfg.grid_rows)
-        cb = bucket(pts)
-        # Rank of each candidate within its bucket, in response order.
+        pts = pts[np.sort(first)]
+        # Fill each bucket up to its quota in response order.
+        cb = self._bucket_of(pts)
         order = np.argsort(cb, kind="stable")
         sorted_b = cb[order]
-        starts = np.searchsorted(sorted_b, sorted_b, side="left")
         rank = np.empty(len(cb), int)
-        rank[order] = np.arange(len(cb)) - starts
-        room = np.maximum(self.quota - held, 0)
+        rank[order] = np.arange(len(cb)) - np.searchsorted(sorted_b, sorted_b, side="left")
         chosen = np.flatnonzero(rank < room[cb])
         return pts[chosen[:n_wanted]]

@@ -1,0 +1,119 @@
+"""Front-end and renderer speed on a rendered EuRoC-like sequence (752 x 480, 20 Hz), in one process.
+
+    python bench/bench_frontend.py [--seconds 6] [--seed 0]      (or: previo bench frontend)
+
+Frames: the `euroc-like` scenario's flight rendered in the default textured room with EuRoC cam0
+(pinhole + radial-tangential), exposure flicker and pixel noise. Each configuration runs the whole sequence
+twice (the first pass warms up) and reports per-frame medians of the second: previo.frontend.Frontend with
+the gyro hint, at OpenCV's default thread count and at cv2.setNumThreads(1), with per-stage medians, beside
+a reference in the same process: the minimal OpenCV tracker (Shi-Tomasi corners every frame, one forward
+pyramidal KLT pass, no outlier rejection, no bookkeeping). Target (issue 7): <= 4 ms per frame; Forster et
+al. report 3 ms for their SVO front-end on an i7 laptop. Then the renderer: ms per frame with and without
+motion blur, and the time 20 s at 20 Hz would take.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import cv2
+import numpy as np
+
+from previo.datasets.calibration import Calibration
+from previo.frontend import Frontend, FrontendConfig, camera_rotation
+from previo.sim.render import Renderer, render_frames
+from previo.sim.render_truth import track_accuracy
+from previo.sim.scenarios import scenario
+
+
+def reference_tracker(frames, cfg: FrontendConfig):
+    """Minimal OpenCV tracker: detect max_features Shi-Tomasi corners each frame, track them forward."""
+    prev = None
+    times = []
+    for _, img in frames:
+        t0 = time.perf_counter()
+        pts = cv2.goodFeaturesToTrack(img, cfg.max_features, 0.01, cfg.min_distance)
+        if prev is not None and prev[1] is not None:
+            cv2.calcOpticalFlowPyrLK(prev[0], img, prev[1], None, winSize=(cfg.klt_window, cfg.klt_window),
+                                     maxLevel=cfg.klt_levels)
+        prev = (img, pts)
+        times.append(time.perf_counter() - t0)
+    return np.array(times) * 1e3
+
+
+def run_frontend(frames, hints, calibration, cfg):
+    fe = Frontend(calibration, cfg)
+    return [fe.process(t, img, h) for (t, img), h in zip(frames, hints)]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=6.0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    sc = scenario("euroc-like", seed=args.seed, duration=args.seconds)
+    cal = Calibration.euroc_default()
+    times = (sc.camera_stamps - sc.t0_ns) * 1e-9
+    t0 = time.perf_counter()
+    renderer = Renderer(cal, seed=args.seed)
+    setup_s = time.perf_counter() - t0
+    render_ms = []
+    frames = []
+    for f in render_frames(renderer, sc.trajectory, times, seed=args.seed):
+        frames.append(f)
+    t0 = time.perf_counter()
+    blur_ms = []
+    for k, _ in enumerate(render_frames(renderer, sc.trajectory, times[:10], seed=args.seed)):
+        pass
+    render_ms = (time.perf_counter() - t0) / 10 * 1e3
+    t0 = time.perf_counter()
+    for _ in render_frames(renderer, sc.trajectory, times[:5], seed=args.seed, exposure_s=0.005, blur_samples=5):
+        pass
+    blur_ms = (time.perf_counter() - t0) / 5 * 1e3
+    s = sc.trajectory.evaluate(times)
+    R_BC = cal.T_BC[:3, :3]
+    hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+    cfg = FrontendConfig()
+
+    default_threads = cv2.getNumThreads()
+    rows = []
+    outputs = None
+    for threads in (default_threads, 1):
+        cv2.setNumThreads(threads)
+        run_frontend(frames, hints, cal, cfg)  # warm-up pass
+        out = run_frontend(frames, hints, cal, cfg)
+        outputs = outputs or out
+        ref = np.median(reference_tracker(frames, cfg)[1:])
+        total = np.array([f.stats.timing_ms["total"] for f in out[1:]])
+        stage = {k: np.median([f.stats.timing_ms.get(k, 0.0) for f in out[1:]]) for k in ("klt", "ransac", "detect")}
+        rows.append((threads, np.median(total), np.percentile(total, 90), stage, ref))
+    cv2.setNumThreads(default_threads)
+
+    n = len(frames)
+    print(f"front-end on {n} rendered frames of 752x480 (euroc-like seed {args.seed}, {args.seconds:g} s, 20 Hz), "
+          f"max_features={cfg.max_features}, klt {cfg.klt_window}x{cfg.klt_window} x {cfg.klt_levels + 1} levels")
+    print(f"{'threads':>7} | {'median ms':>9} | {'p90 ms':>7} | {'klt':>5} | {'ransac':>6} | {'detect':>6} |"
+          f" {'reference ms':>12} | {'ratio':>5} | target 4 ms")
+    for threads, med, p90, st, ref in rows:
+        print(f"{threads:>7} | {med:9.2f} | {p90:7.2f} | {st['klt']:5.2f} | {st['ransac']:6.2f} | {st['detect']:6.2f} |"
+              f" {ref:12.2f} | {med / ref:5.2f} | {'met' if med <= 4.0 else 'MISSED'}")
+    print("(reference: Shi-Tomasi every frame + one forward KLT, no checks; ratio = previo / reference)")
+
+    stats = [f.stats for f in outputs]
+    acc = track_accuracy(renderer, s.R, s.p, outputs)
+    print(f"tracks per frame {np.mean([len(f) for f in outputs]):.0f}, new {np.mean([x.new for x in stats]):.1f}, "
+          f"rejected fb {np.mean([x.rejected_fb for x in stats]):.1f}, ransac {np.mean([x.rejected_ransac for x in stats]):.1f}"
+          f", keyframes {sum(x.is_keyframe for x in stats)} / {n}")
+    print(f"accuracy vs rendered truth: median {acc.median_error():.3f} px, p95 {acc.percentile(95):.3f} px, "
+          f"outliers (> 3 px) {100 * acc.outlier_rate():.2f} %, median track length {np.median(acc.track_lengths):.0f}")
+    print()
+    print(f"renderer: setup {setup_s:.2f} s (pixel rays + texture), {render_ms:.1f} ms per frame, "
+          f"{blur_ms:.1f} ms with 5-sample motion blur; 20 s at 20 Hz: {400 * render_ms / 1e3:.1f} s "
+          f"({400 * blur_ms / 1e3:.1f} s blurred)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
