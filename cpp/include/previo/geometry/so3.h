@@ -92,7 +92,7 @@ inline void expAndRightJacobian(const Vec3& phi, Mat3* R, Mat3* Jr) {
     c = (1.0 - a) / t2;
   }
   const Mat3 W = hat(phi);
-  const Mat3 W2 = W * W;
+  const Mat3 W2 = phi * phi.transpose() - t2 * Mat3::Identity();  // [phi]x^2
   *R = Mat3::Identity() + a * W + b * W2;
   *Jr = Mat3::Identity() - b * W + c * W2;
 }
