@@ -43,8 +43,23 @@ def reference_tracker(frames, cfg: FrontendConfig):
 
 
 def run_frontend(frames, hints, calibration, cfg):
+    """Outputs, wall-clock and CPU (process) ms per frame; CPU time is what the front-end costs when the
+    machine is shared (it counts every OpenCV thread)."""
     fe = Frontend(calibration, cfg)
-    return [fe.process(t, img, h) for (t, img), h in zip(frames, hints)]
+    out, wall, cpu = [], [], []
+    for (t, img), h in zip(frames, hints):
+        w0, c0 = time.perf_counter(), time.process_time()
+        out.append(fe.process(t, img, h))
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    return out, np.array(wall[1:]) * 1e3, np.array(cpu[1:]) * 1e3
+
+
+def time_render(renderer, trajectory, times, **kw) -> float:
+    t0 = time.perf_counter()
+    for _ in render_frames(renderer, trajectory, times, **kw):
+        pass
+    return (time.perf_counter() - t0) / len(times) * 1e3
 
 
 def main() -> int:
@@ -59,19 +74,9 @@ def main() -> int:
     t0 = time.perf_counter()
     renderer = Renderer(cal, seed=args.seed)
     setup_s = time.perf_counter() - t0
-    render_ms = []
-    frames = []
-    for f in render_frames(renderer, sc.trajectory, times, seed=args.seed):
-        frames.append(f)
-    t0 = time.perf_counter()
-    blur_ms = []
-    for k, _ in enumerate(render_frames(renderer, sc.trajectory, times[:10], seed=args.seed)):
-        pass
-    render_ms = (time.perf_counter() - t0) / 10 * 1e3
-    t0 = time.perf_counter()
-    for _ in render_frames(renderer, sc.trajectory, times[:5], seed=args.seed, exposure_s=0.005, blur_samples=5):
-        pass
-    blur_ms = (time.perf_counter() - t0) / 5 * 1e3
+    frames = list(render_frames(renderer, sc.trajectory, times, seed=args.seed))
+    render_ms = time_render(renderer, sc.trajectory, times[:10], seed=args.seed)
+    blur_ms = time_render(renderer, sc.trajectory, times[:5], seed=args.seed, exposure_s=0.005, blur_samples=5)
     s = sc.trajectory.evaluate(times)
     R_BC = cal.T_BC[:3, :3]
     hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
@@ -83,23 +88,23 @@ def main() -> int:
     for threads in (default_threads, 1):
         cv2.setNumThreads(threads)
         run_frontend(frames, hints, cal, cfg)  # warm-up pass
-        out = run_frontend(frames, hints, cal, cfg)
+        out, wall, cpu = run_frontend(frames, hints, cal, cfg)
         outputs = outputs or out
         ref = np.median(reference_tracker(frames, cfg)[1:])
-        total = np.array([f.stats.timing_ms["total"] for f in out[1:]])
         stage = {k: np.median([f.stats.timing_ms.get(k, 0.0) for f in out[1:]]) for k in ("klt", "ransac", "detect")}
-        rows.append((threads, np.median(total), np.percentile(total, 90), stage, ref))
+        rows.append((threads, np.median(wall), np.percentile(wall, 90), np.median(cpu), stage, ref))
     cv2.setNumThreads(default_threads)
 
     n = len(frames)
     print(f"front-end on {n} rendered frames of 752x480 (euroc-like seed {args.seed}, {args.seconds:g} s, 20 Hz), "
           f"max_features={cfg.max_features}, klt {cfg.klt_window}x{cfg.klt_window} x {cfg.klt_levels + 1} levels")
-    print(f"{'threads':>7} | {'median ms':>9} | {'p90 ms':>7} | {'klt':>5} | {'ransac':>6} | {'detect':>6} |"
-          f" {'reference ms':>12} | {'ratio':>5} | target 4 ms")
-    for threads, med, p90, st, ref in rows:
-        print(f"{threads:>7} | {med:9.2f} | {p90:7.2f} | {st['klt']:5.2f} | {st['ransac']:6.2f} | {st['detect']:6.2f} |"
-              f" {ref:12.2f} | {med / ref:5.2f} | {'met' if med <= 4.0 else 'MISSED'}")
-    print("(reference: Shi-Tomasi every frame + one forward KLT, no checks; ratio = previo / reference)")
+    print(f"{'threads':>7} | {'median ms':>9} | {'p90 ms':>7} | {'CPU ms':>6} | {'klt':>5} | {'ransac':>6} | "
+          f"{'detect':>6} | {'reference ms':>12} | {'ratio':>5} | target 4 ms")
+    for threads, med, p90, cpu, st, ref in rows:
+        print(f"{threads:>7} | {med:9.2f} | {p90:7.2f} | {cpu:6.2f} | {st['klt']:5.2f} | {st['ransac']:6.2f} | "
+              f"{st['detect']:6.2f} | {ref:12.2f} | {med / ref:5.2f} | {'met' if med <= 4.0 else 'MISSED'}")
+    print("(median/p90: wall clock per frame; CPU: process time per frame, all threads; stages: wall medians;"
+          " reference: Shi-Tomasi every frame + one forward KLT, no checks; ratio = previo / reference)")
 
     stats = [f.stats for f in outputs]
     acc = track_accuracy(renderer, s.R, s.p, outputs)

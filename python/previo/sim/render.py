@@ -104,7 +104,7 @@ class RoomTexture:
     source: "procedural", or a folder / glob of grey images to cut tiles from."""
 
     PAD = 16
-    LEVELS = 4
+    LEVELS = 3  # footprints up to 4 texels (2 cm at texel 5 mm: a far wall at grazing view)
 
     def __init__(self, room: Room, seed: int = 0, source: str = "procedural"):
         rng = np.random.default_rng(seed)
@@ -207,23 +207,25 @@ class Renderer:
 
     def _cast(self, rays_c: np.ndarray, R_WC: np.ndarray, p_WC: np.ndarray):
         """Box exit of unit camera rays (3, P): world points (3, P), face index 2 k + (d_k > 0) of the axis k
-        the ray exits through, |d_k| (cosine of incidence), distance; float32 (rendering) or float64."""
+        the ray exits through, |d_k| (cosine of incidence), distance; float32 (rendering) or float64.
+        Per axis the exit distance is max((hi - o) / d, (lo - o) / d) (the positive one; inf for d = 0)."""
         if not self.room.contains(p_WC):
             raise ValueError(f"camera at {np.round(p_WC, 3).tolist()} is outside the room {self.room.lo}-{self.room.hi}")
         dt = rays_c.dtype
         d = R_WC.astype(dt) @ rays_c
-        t = np.full(d.shape[1], np.inf, dt)
-        k = np.zeros(d.shape[1], np.int8)
-        dk = np.zeros(d.shape[1], dt)
         with np.errstate(divide="ignore", invalid="ignore"):
-            for axis in range(3):
-                tk = (np.where(d[axis] > 0, self._hi[axis], self._lo[axis]).astype(dt) - dt.type(p_WC[axis])) / d[axis]
-                better = (tk < t) & (tk >= 0)  # d = 0 gives -inf, inf or NaN: never wins
-                t = np.where(better, tk, t)
-                dk = np.where(better, d[axis], dk)
-                k[better] = axis
+            inv = dt.type(1) / d
+            hi = (self._hi - p_WC).astype(dt)[:, None]
+            lo = (self._lo - p_WC).astype(dt)[:, None]
+            tk = np.maximum(hi * inv, lo * inv)
+        m01 = tk[1] < tk[0]
+        t01 = np.where(m01, tk[1], tk[0])
+        m2 = tk[2] < t01
+        t = np.where(m2, tk[2], t01)
+        k = np.where(m2, np.int8(2), m01.astype(np.int8))
+        dk = np.where(m2, d[2], np.where(m01, d[1], d[0]))
         X = p_WC.astype(dt)[:, None] + t * d
-        face = 2 * k.astype(np.int64) + (dk > 0)
+        face = 2 * k + (dk > 0)
         return X, face, k, np.abs(dk), t
 
     def render_albedo(self, R_WB, p_WB) -> np.ndarray:
