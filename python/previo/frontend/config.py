@@ -36,6 +36,9 @@ class FrontendConfig:
     kf_min_parallax_px: float = 10.0
     kf_min_tracked_ratio: float = 0.5
     kf_max_interval_s: float = 0.5
+    # Stereo (when a right camera is given): KLT from the bearing at a nominal depth, epipolar check.
+    stereo_depth_guess_m: float = 3.0
+    stereo_epipolar_px: float = 1.0
     # Unusable frames: intensity std below this is "black"; a frame identical to the previous one is
     # "frozen"; both are skipped and the next good frame is tracked from the last good one, unless the
     # gap exceeds `max_gap_s`, after which all tracks are reset. A frame interval above
@@ -58,7 +61,7 @@ class FrontendConfig:
         if self.klt_window % 2 == 0:
             raise ValueError(f"FrontendConfig.klt_window must be odd, got {self.klt_window}")
         for name in ("gftt_quality", "klt_epsilon", "fb_threshold_px", "ransac_threshold_px", "kf_max_interval_s",
-                     "max_gap_s", "gap_factor"):
+                     "max_gap_s", "gap_factor", "stereo_depth_guess_m", "stereo_epipolar_px"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0):
                 raise ValueError(f"FrontendConfig.{name} must be > 0, got {v!r}")

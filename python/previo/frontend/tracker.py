@@ -27,6 +27,7 @@ from previo.frontend.camera_points import CameraPoints
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.keyframes import KeyframeSelector
+from previo.frontend.stereo import StereoMatcher
 
 
 @dataclass
@@ -45,6 +46,8 @@ class FrameStats:
     is_keyframe: bool = False
     keyframe_reason: str = ""  # "first", "parallax", "track_loss", "time", "reset"
     parallax_px: float = 0.0  # median rotation-compensated parallax to the last keyframe
+    stereo_matched: int = 0  # features found in the right image (stereo only)
+    stereo_rejected: int = 0  # right-image matches failing the forward-backward or epipolar check
     timing_ms: dict = field(default_factory=dict)
 
     @property
@@ -71,6 +74,8 @@ class FrameTracks:
     pixels: np.ndarray  # (N, 2) float64
     track_lengths: np.ndarray  # (N,) int
     stats: FrameStats
+    right_pixels: np.ndarray | None = None  # (N, 2) stereo: right-image pixels, NaN where unmatched
+    right_normalized: np.ndarray | None = None  # (N, 2) stereo: right normalized coordinates, NaN if unmatched
 
     @property
     def is_keyframe(self) -> bool:
@@ -102,11 +107,19 @@ class Frontend:
     rotation_hint: R_{C_prev C_cur}, the rotation of this frame's camera relative to the previous frame
     given to process() (from the gyro: see gyro.camera_rotation); it is used to predict feature positions
     and to compensate the parallax of keyframe selection and of the RANSAC model choice.
+    right: optional calibration of a second camera (with .camera and .T_BC, as is `calibration` then):
+    process(..., image_right=...) also matches every feature into the right image (stereo.py).
     """
 
-    def __init__(self, calibration, config: FrontendConfig | None = None):
+    def __init__(self, calibration, config: FrontendConfig | None = None, right=None):
         self.cam = CameraPoints.from_calibration(calibration)
         self.cfg = config or FrontendConfig()
+        self.stereo = None
+        if right is not None:
+            if not (hasattr(calibration, "T_BC") and hasattr(right, "T_BC")):
+                raise ValueError("stereo needs both calibrations with T_BC (camera pose in the body frame)")
+            T_C0C1 = np.linalg.inv(np.asarray(calibration.T_BC, float)) @ np.asarray(right.T_BC, float)
+            self.stereo = StereoMatcher(self.cam, CameraPoints.from_calibration(right), T_C0C1, self.cfg)
         self.detector = CornerDetector(self.cfg, self.cam.resolution)
         self.keyframes = KeyframeSelector(self.cfg, self.cam.focal)
         self._klt = dict(winSize=(self.cfg.klt_window, self.cfg.klt_window), maxLevel=self.cfg.klt_levels,
@@ -134,7 +147,7 @@ class Frontend:
     def num_tracks(self) -> int:
         return len(self._ids)
 
-    def _check_image(self, image) -> np.ndarray:
+    def _check_image(self, image, resolution=None) -> np.ndarray:
         img = np.asarray(image)
         if img.ndim == 3 and img.shape[2] in (3, 4):
             img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
@@ -142,7 +155,7 @@ class Frontend:
             raise ValueError(f"image must be a 2-D grayscale array, got shape {img.shape}")
         if img.dtype != np.uint8:
             raise ValueError(f"image must be uint8 (8-bit grayscale), got {img.dtype}")
-        w, h = self.cam.resolution
+        w, h = resolution or self.cam.resolution
         if img.shape != (h, w):
             raise ValueError(f"image is {img.shape[1]}x{img.shape[0]} but the calibration says {w}x{h}")
         return np.ascontiguousarray(img)
@@ -169,9 +182,12 @@ class Frontend:
     def _drop(self, keep: np.ndarray) -> None:
         self._ids, self._px, self._xn, self._len = self._ids[keep], self._px[keep], self._xn[keep], self._len[keep]
 
-    def process(self, t_ns: int, image, rotation_hint=None) -> FrameTracks:
+    def process(self, t_ns: int, image, rotation_hint=None, image_right=None) -> FrameTracks:
         t_start = time.perf_counter()
         img = self._check_image(image)
+        if image_right is not None and self.stereo is None:
+            raise ValueError("image_right given but the front-end has no right calibration (Frontend(..., right=...))")
+        img_r = self._check_image(image_right, self.stereo.right.resolution) if image_right is not None else None
         t_ns = int(t_ns)
         if self._last_t is not None and t_ns <= self._last_t:
             raise ValueError(f"frame timestamps must increase: t_ns={t_ns} after {self._last_t}")
@@ -225,8 +241,16 @@ class Frontend:
         kf, reason, parallax = self.keyframes.decide(t_ns, self._ids, self._xn, reset)
         stats.is_keyframe, stats.keyframe_reason, stats.parallax_px = kf, reason, parallax
         stats.flags = tuple(flags)
+        out = self._output(stats)
+        if img_r is not None:
+            t2 = time.perf_counter()
+            sr = self.stereo.match(img, img_r, self._px, self._xn)
+            out.right_pixels, out.right_normalized = sr.pixels, sr.normalized
+            stats.stereo_matched = int(np.count_nonzero(sr.matched))
+            stats.stereo_rejected = sr.rejected_fb + sr.rejected_epipolar
+            stats.timing_ms["stereo"] = 1e3 * (time.perf_counter() - t2)
         stats.timing_ms["total"] = 1e3 * (time.perf_counter() - t_start)
-        return self._output(stats)
+        return out
 
     def _track(self, img: np.ndarray, stats: FrameStats) -> None:
         cfg = self.cfg
