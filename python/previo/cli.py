@@ -10,6 +10,7 @@ import sys
 # Subcommand modules, in the order `previo --help` lists them.
 COMMAND_MODULES = [
     "previo.commands.eval",
+    "previo.commands.report",
     "previo.commands.reproduce",
     "previo.commands.bench",
     "previo.commands.sim",

@@ -1,0 +1,22 @@
+"""`previo report DIR`: HTML page and PNG plots for a `previo run` output directory."""
+
+from __future__ import annotations
+
+import argparse
+
+from previo.eval.metrics import ALIGNMENTS
+from previo.eval.report import write_report
+
+
+def run(args: argparse.Namespace) -> int:
+    path = write_report(args.dir, groundtruth=args.groundtruth, align=args.align)
+    print(f"report: {path}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("report", help="HTML report (trajectory, errors, timing, biases) of a run directory")
+    p.add_argument("dir", help="output directory of `previo run`")
+    p.add_argument("--groundtruth", help="reference trajectory (default: the one named in DIR/run.json)")
+    p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment for the error plot (default: %(default)s)")
+    p.set_defaults(func=run)

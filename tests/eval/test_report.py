@@ -1,0 +1,48 @@
+import json
+
+import numpy as np
+
+from previo.cli import main
+from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
+
+
+def fake_run(tmp_path, with_gt=True):
+    n = 200
+    t = 1_000_000_000 + np.arange(n) * 50_000_000
+    a = np.linspace(0, 2 * np.pi, n)
+    p = np.c_[np.cos(a), np.sin(a), np.zeros(n)]
+    q = np.tile([1.0, 0, 0, 0], (n, 1))
+    bias = np.tile([0.01, -0.02, 0.03], (n, 1))
+    gt = GroundTruth(t, p, q, np.zeros((n, 3)), bias, bias)
+    est = GroundTruth(t, p + 0.01, q, np.zeros((n, 3)), bias * 1.1, bias * 0.9)
+    run = tmp_path / "run"
+    run.mkdir()
+    write_tum(run / "trajectory.txt", est)
+    write_euroc_groundtruth(run / "states.csv", est)
+    np.savetxt(run / "timing.csv", np.c_[t, np.full(n, 2.0), np.full(n, 1.0)], delimiter=",",
+               header="t_ns,frontend_ms,backend_ms", comments="", fmt=["%d", "%.3f", "%.3f"])
+    info = {"dataset": "fake"}
+    if with_gt:
+        write_euroc_groundtruth(tmp_path / "gt.csv", gt)
+        info["groundtruth"] = str(tmp_path / "gt.csv")
+    (run / "run.json").write_text(json.dumps(info))
+    return run
+
+
+def test_report_is_self_contained_html_with_plots(tmp_path, capsys):
+    run = fake_run(tmp_path)
+    assert main(["report", str(run)]) == 0
+    page = (run / "report.html").read_text()
+    assert "rmse 0.00 cm" in page  # a constant offset is removed by the SE(3) alignment
+    assert page.count("data:image/png;base64,") == 4
+    for name in ("trajectory.png", "error.png", "timing.png", "biases.png"):
+        assert (run / name).stat().st_size > 5000
+    assert "report.html" in capsys.readouterr().out
+
+
+def test_report_without_groundtruth_and_bad_dir(tmp_path, capsys):
+    run = fake_run(tmp_path, with_gt=False)
+    assert main(["report", str(run)]) == 0
+    assert "no ground truth" in (run / "report.html").read_text()
+    assert main(["report", str(tmp_path / "nope")]) == 1
+    assert "a `previo run` output directory?" in capsys.readouterr().err
