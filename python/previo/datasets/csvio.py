@@ -13,19 +13,27 @@ import numpy as np
 from previo.datasets.errors import DatasetError
 
 
-def _data_lines(path) -> tuple[list[int], list[str]]:
+CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour-long streams
+
+
+def _data_chunks(path):
+    """Yields (line numbers, stripped lines) of the non-empty, non-comment lines, CHUNK_ROWS at a time."""
     try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
+        f = open(path, encoding="utf-8")
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
-    numbers, lines = [], []
-    for i, ln in enumerate(text.splitlines(), start=1):
-        s = ln.strip()
-        if s and not s.startswith("#"):
-            numbers.append(i)
-            lines.append(s)
-    return numbers, lines
+    with f:
+        numbers, lines = [], []
+        for i, ln in enumerate(f, start=1):
+            s = ln.strip()
+            if s and not s.startswith("#"):
+                numbers.append(i)
+                lines.append(s)
+                if len(lines) == CHUNK_ROWS:
+                    yield numbers, lines
+                    numbers, lines = [], []
+        if lines:
+            yield numbers, lines
 
 
 def read_table(path, fields: list[str], optional_from: int | None = None, allow_empty: bool = False):
@@ -35,9 +43,23 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     `optional_from` on may be empty strings (read as NaN, not an error); all others must be finite numbers.
     A header line starting with '#' is skipped; a first line that is not numeric is treated as a header too.
     """
-    numbers, lines = _data_lines(path)
-    if lines and not _is_int(lines[0].split(",")[0].strip()):
-        numbers, lines = numbers[1:], lines[1:]  # header without '#'
+    ts, vs, ns = [], [], []
+    for k, (numbers, lines) in enumerate(_data_chunks(path)):
+        if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
+            numbers, lines = numbers[1:], lines[1:]  # header without '#'
+        if lines:
+            t, v = _parse_rows(path, fields, numbers, lines, optional_from)
+            ts.append(t)
+            vs.append(v)
+            ns.append(np.asarray(numbers))
+    if not ts:
+        if allow_empty:
+            return np.zeros(0, np.int64), np.zeros((0, len(fields) - 1)), np.zeros(0, int)
+        raise DatasetError(path, "no data rows")
+    return np.concatenate(ts), np.concatenate(vs), np.concatenate(ns)
+
+
+def _parse_rows(path, fields, numbers, lines, optional_from):
     ncol = len(fields)
     counts = np.fromiter((ln.count(",") for ln in lines), dtype=np.int64, count=len(lines)) + 1
     if np.any(counts != ncol):
@@ -46,10 +68,6 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
         raise DatasetError(
             path, f"expected {ncol} comma-separated values ({', '.join(fields)}), found {n}"
             + (" (truncated line)" if n < ncol else ""), line=numbers[i], field=fields[n] if n < ncol else None)
-    if not lines:
-        if allow_empty:
-            return np.zeros(0, np.int64), np.zeros((0, ncol - 1)), np.zeros(0, int)
-        raise DatasetError(path, "no data rows")
     parts = [ln.split(",", 1) for ln in lines]
     stamps = [p[0].strip() for p in parts]
     try:
@@ -72,7 +90,7 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
         vals = flat.reshape(len(lines), ncol - 1)
         required = slice(0, ncol - 1 if optional_from is None else optional_from - 1)
         if np.all(np.isfinite(vals[:, required])) and not ("inf" in body.lower()):
-            return t, vals, np.asarray(numbers)
+            return t, vals
     cells = np.array([[c for c in p[1].split(",")] for p in parts], dtype=object)
     vals = np.empty(cells.shape)
     for j in range(ncol - 1):
@@ -92,7 +110,7 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
         if bad.any():
             i = int(np.argmax(bad))
             raise DatasetError(path, f"value is not finite: '{col[i]}'", line=numbers[i], field=fields[j + 1])
-    return t, vals, np.asarray(numbers)
+    return t, vals
 
 
 def _is_int(s: str) -> bool:
@@ -107,6 +125,13 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     t_ns = np.asarray(t_ns, dtype=np.int64)
     values = np.asarray(values, dtype=float).reshape(len(t_ns), -1)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("#" + header + "\n")
+        for r0 in range(0, len(t_ns), CHUNK_ROWS):
+            f.writelines(_format_rows(t_ns[r0:r0 + CHUNK_ROWS], values[r0:r0 + CHUNK_ROWS], blank_nan, int_cols))
+
+
+def _format_rows(t_ns, values, blank_nan, int_cols):
     cols = [list(map(str, t_ns.tolist()))]
     for c in range(values.shape[1]):
         v = values[:, c]
@@ -115,6 +140,4 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
         if blank_nan and np.isnan(v).any():
             text = ["" if x != x else s for x, s in zip(v.tolist(), text)]
         cols.append(text)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write("#" + header + "\n")
-        f.writelines(",".join(row) + "\n" for row in zip(*cols))
+    return [",".join(row) + "\n" for row in zip(*cols)]

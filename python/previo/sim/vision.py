@@ -80,7 +80,7 @@ def _visibility(cfg: VisionConfig, P_C: np.ndarray, r_max: float) -> np.ndarray:
 
 def simulate_tracks(traj: Trajectory, frame_t_ns: np.ndarray, t0_ns: int, points_W: np.ndarray,
                     cfg: VisionConfig, rng: np.random.Generator, noise: bool = True,
-                    progress: bool = False, chunk: int = 200) -> tuple[Tracks, Landmarks]:
+                    progress: bool = False, chunk: int = 200, chunk_obs: int = 500_000) -> tuple[Tracks, Landmarks]:
     """Observations of points_W from the camera at frame_t_ns (trajectory time (t - t0_ns) * 1e-9).
 
     Tracker model: a track ends when its point leaves the view or, at random, with probability
@@ -129,8 +129,21 @@ def simulate_tracks(traj: Trajectory, frame_t_ns: np.ndarray, t0_ns: int, points
             obs_id.append(track_of[idx])
     cat = (lambda xs, dtype: np.concatenate(xs).astype(dtype) if xs else np.zeros(0, dtype))
     f, pt, tid = cat(obs_f, np.int64), cat(obs_p, np.int64), cat(obs_id, np.int64)
-    P_C = ((points_W[pt] - p_WC[f])[:, None, :] @ R_WC[f])[:, 0, :]
-    M = f.shape[0]
+    parts = [_observe(cfg, np.zeros((0, 3)), rng, noise)]
+    for a in range(0, f.shape[0], chunk_obs):  # bounded memory on hour-long runs
+        fa, pa = f[a:a + chunk_obs], pt[a:a + chunk_obs]
+        P_C = ((points_W[pa] - p_WC[fa])[:, None, :] @ R_WC[fa])[:, 0, :]  # R_WC^T (p - p_WC)
+        parts.append(_observe(cfg, P_C, rng, noise))
+    xn, uv, outl, b = (np.concatenate([p[k] for p in parts]) for k in range(4))
+    tracks = Tracks(frame_t_ns, f, tid, xn, uv, outl, b)
+    tids, pids = cat(lm_track, np.int64), cat(lm_point, np.int64)
+    return tracks, Landmarks(tids, pids, points_W[pids])
+
+
+def _observe(cfg: VisionConfig, P_C: np.ndarray, rng: np.random.Generator, noise: bool):
+    """(xn, uv, outlier, bearing) of camera-frame points P_C (M, 3) with the configured noise."""
+    cam = cfg.camera
+    M = P_C.shape[0]
     outl = np.zeros(M, bool)
     if cfg.bearing_sigma is not None:
         b = P_C / np.linalg.norm(P_C, axis=1, keepdims=True)
@@ -142,17 +155,15 @@ def simulate_tracks(traj: Trajectory, frame_t_ns: np.ndarray, t0_ns: int, points
         uv = np.full((M, 2), np.nan)
         with np.errstate(divide="ignore", invalid="ignore"):
             xn = np.where(b[:, 2:3] > 0, b[:, :2] / b[:, 2:3], np.nan)
-    else:
-        uv = cam.normalized_to_pixel(P_C[:, :2] / P_C[:, 2:3])
-        if noise:
-            uv += cfg.pixel_sigma * rng.standard_normal(uv.shape)
-            outl = rng.random(M) < cfg.outlier_fraction
-            if outl.any() and cam.resolution is not None:
-                w, h = cam.resolution
-                uv[outl] = rng.uniform([0, 0], [w - 1, h - 1], size=(int(outl.sum()), 2))
-        xn = cam.pixel_to_normalized(uv)
-        b = np.hstack([xn, np.ones((M, 1))])
-        b /= np.linalg.norm(b, axis=1, keepdims=True)
-    tracks = Tracks(frame_t_ns, f, tid, xn, uv, outl, b)
-    tids, pids = cat(lm_track, np.int64), cat(lm_point, np.int64)
-    return tracks, Landmarks(tids, pids, points_W[pids])
+        return xn, uv, outl, b
+    uv = cam.normalized_to_pixel(P_C[:, :2] / P_C[:, 2:3])
+    if noise:
+        uv += cfg.pixel_sigma * rng.standard_normal(uv.shape)
+        outl = rng.random(M) < cfg.outlier_fraction
+        if outl.any() and cam.resolution is not None:
+            w, h = cam.resolution
+            uv[outl] = rng.uniform([0, 0], [w - 1, h - 1], size=(int(outl.sum()), 2))
+    xn = cam.pixel_to_normalized(uv)
+    b = np.hstack([xn, np.ones((M, 1))])
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    return xn, uv, outl, b
