@@ -39,18 +39,29 @@ std::vector<SphereStationaryPoint> sphereConstrainedStationaryPoints(const Eigen
   const double hard_tol = 1e-9 * scale;
 
   std::vector<Vec3> candidates;  // G in the eigenbasis of M
-  // Secular roots: real eigenvalues of the 6x6 linearization (D - nu)^2 y = mt mt^T y / r^2.
+  // Secular roots: real eigenvalues of the 6x6 linearization (D - nu)^2 y = mt mt^T y / r^2, in units of
+  // `scale` so that the identity block does not swamp a tiny M (short windows, unknown b_a), then polished
+  // by Newton on phi(nu) = sum mt_k^2 / (d_k - nu)^2 - r^2.
+  const Vec3 ds = d / scale, mts = mt / scale;
   Eigen::Matrix<double, 6, 6> B = Eigen::Matrix<double, 6, 6>::Zero();
-  B.topLeftCorner<3, 3>() = d.asDiagonal();
+  B.topLeftCorner<3, 3>() = ds.asDiagonal();
   B.topRightCorner<3, 3>() = -Mat3::Identity();
-  B.bottomLeftCorner<3, 3>() = -mt * mt.transpose() / r2;
-  B.bottomRightCorner<3, 3>() = d.asDiagonal();
+  B.bottomLeftCorner<3, 3>() = -mts * mts.transpose() / r2;
+  B.bottomRightCorner<3, 3>() = ds.asDiagonal();
   Eigen::EigenSolver<Eigen::Matrix<double, 6, 6>> qep(B, false);
   for (int k = 0; k < 6; ++k) {
     const std::complex<double> nu = qep.eigenvalues()[k];
-    if (std::abs(nu.imag()) > 1e-6 * scale) continue;
-    const double v = nu.real();
+    if (std::abs(nu.imag()) > 1e-6) continue;
+    double v = nu.real() * scale;
     if (((d.array() - v).abs() < hard_tol).any()) continue;  // handled as a hard case below
+    for (int it = 0; it < 3; ++it) {
+      const Eigen::Array3d q = mt.array() / (d.array() - v);
+      const double dphi = 2.0 * (q * q / (d.array() - v)).sum();
+      if (dphi == 0.0 || !std::isfinite(dphi)) break;
+      const double nv = v - ((q * q).sum() - r2) / dphi;
+      if (!std::isfinite(nv) || ((d.array() - nv).abs() < hard_tol).any()) break;
+      v = nv;
+    }
     candidates.push_back((mt.array() / (d.array() - v)).matrix());
   }
   // Hard case nu = d_k: m has (almost) no component along q_k; G = (M - d_k I)^+ m +- s q_k.

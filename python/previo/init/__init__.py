@@ -1,0 +1,19 @@
+"""Closed-form visual-inertial initialization and resolvability (Martinelli, IROS 2013; docs/martinelli.md).
+
+closed_form / solve_window: every admissible solution of min |Xi X - S|^2 s.t. |G| = g; resolvability:
+null space of Xi and the case of Theorem 3; initialize_in_motion: the pipeline's entry point for a start in
+motion; observability: numerical rank of the batch information matrix (Theorems 1-2).
+"""
+
+from previo._core import ClosedFormResult, ClosedFormSolution, InitWindow, Resolvability, init_build_xi
+from previo.init.closed_form import closed_form, resolvability, solve_window
+from previo.init.in_motion import InMotionInit, gravity_aligned_rotation, initialize_in_motion, is_standstill
+from previo.init.window import camera_transform, window_from_measurements, window_from_trajectory
+
+build_xi = init_build_xi
+
+__all__ = [
+    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "build_xi",
+    "camera_transform", "closed_form", "gravity_aligned_rotation", "initialize_in_motion", "is_standstill",
+    "resolvability", "solve_window", "window_from_measurements", "window_from_trajectory",
+]

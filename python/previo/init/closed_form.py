@@ -1,0 +1,52 @@
+"""Martinelli's closed form (IROS 2013, eqs. 13-17) in Python: gravity, velocity and features in the body
+frame of the first camera time from a short window of IMU samples and bearings. The C++ core
+(cpp/include/previo/init/closed_form.h) finds every stationary point of min |Xi X - S|^2 s.t. |G| = g;
+this module adds the gyro-bias loop that re-preintegrates at the refined bias (docs/martinelli.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from previo._core import ClosedFormResult, InitWindow, init_resolvability, init_solve_closed_form
+from previo.init.window import camera_transform, window_from_measurements
+
+
+def solve_window(window: InitWindow, calibration=None, gravity: float = 9.81, estimate_acc_bias: bool = False,
+                 refine_gyro_bias: bool = False, max_iterations: int = 20,
+                 null_tolerance: float = 1e-9) -> ClosedFormResult:
+    """Closed form on a prebuilt window. Raises ValueError naming the failed condition (malformed window,
+    or not resolvable: the reason of Theorem 3)."""
+    R_BC, t_BC = camera_transform(calibration)
+    return init_solve_closed_form(window, R_BC, t_BC, gravity, estimate_acc_bias, refine_gyro_bias, max_iterations,
+                                  null_tolerance)
+
+
+def closed_form(imu, frame_t_ns, bearings, calibration=None, gravity: float = 9.81, estimate_acc_bias: bool = False,
+                refine_gyro_bias: bool = False, bias_acc=None, bias_gyro=None, outer_iterations: int = 4,
+                null_tolerance: float = 1e-9) -> ClosedFormResult:
+    """Closed form from raw measurements (see window_from_measurements for the arguments).
+
+    refine_gyro_bias: Gauss-Newton over (G on the sphere, V, b_a, depths, b_g) with the preintegration's
+    first-order gyro-bias model (in C++), then the window is preintegrated again at the refined bias and
+    the solve repeated, until the bias moves by less than 1e-7 rad/s or outer_iterations is reached; the
+    best admissible solution's bias drives the loop."""
+    bg = np.zeros(3) if bias_gyro is None else np.asarray(bias_gyro, float)
+    for _ in range(max(1, outer_iterations if refine_gyro_bias else 1)):
+        w = window_from_measurements(imu, frame_t_ns, bearings, gravity, bias_acc, bg)
+        res = solve_window(w, calibration, gravity, estimate_acc_bias, refine_gyro_bias, null_tolerance=null_tolerance)
+        if not refine_gyro_bias or not res.solutions:
+            return res
+        new_bg = np.asarray(res.solutions[0].bias_gyro)
+        moved = np.linalg.norm(new_bg - bg)
+        bg = new_bg
+        if moved < 1e-7:
+            break
+    return res
+
+
+def resolvability(window: InitWindow, calibration=None, acc_bias: bool = False, rel_tol: float = 1e-9):
+    """Null-space dimension of Xi and the case of Theorem 3 ('unique', 'two', 'infinite') with the reason:
+    a previo._core.Resolvability (nullity, count, reason, singular_values, null_space, gravity_component)."""
+    R_BC, t_BC = camera_transform(calibration)
+    return init_resolvability(window, R_BC, t_BC, acc_bias, rel_tol)

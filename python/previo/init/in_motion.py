@@ -1,0 +1,126 @@
+"""Closed-form initialization for a start in motion (issue 5, item 6): `initialize_in_motion` grows a
+window of camera frames from a start time until the closed form has a unique admissible solution, and
+reports 'standstill' when the IMU says the vehicle is still (the caller then uses its standstill
+initializer), 'ambiguous' while two admissible solutions fit equally well, 'insufficient' when the window
+is not resolvable (Theorem 3) or too few features are tracked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from previo import NavState
+from previo.datasets.imu import ImuData
+from previo.init.closed_form import closed_form
+
+STATUSES = ("unique", "ambiguous", "insufficient", "standstill")
+
+
+@dataclass
+class InMotionInit:
+    """status: one of STATUSES; reason: why. When a solution exists (unique or ambiguous, best first):
+    t_ns: stamp of the first frame of the window (the time of `state`); gravity, velocity: G and V in the
+    body frame at t_ns; state: NavState with R_WB the minimal rotation taking G to (0, 0, -g) (yaw is
+    unobservable and arbitrary), p = 0, v = R_WB V; biases; feature_ids and features (body frame at t_ns);
+    frames_used; solutions: every admissible previo._core.ClosedFormSolution; resolvability of the last
+    window tried."""
+
+    status: str
+    reason: str
+    t_ns: int | None = None
+    gravity: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    state: NavState | None = None
+    bias_acc: np.ndarray | None = None
+    bias_gyro: np.ndarray | None = None
+    feature_ids: np.ndarray | None = None
+    features: np.ndarray | None = None
+    frames_used: int = 0
+    solutions: list = field(default_factory=list)
+    resolvability: object = None
+
+
+def gravity_aligned_rotation(G) -> np.ndarray:
+    """R_WB with R_WB G = (0, 0, -|G|): the minimal rotation from the direction of G to -z."""
+    u = np.asarray(G, float) / np.linalg.norm(G)
+    down = np.array([0.0, 0.0, -1.0])
+    axis = np.cross(u, down)
+    s, c = np.linalg.norm(axis), float(u @ down)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    from previo.geometry import so3_exp
+
+    return np.asarray(so3_exp(axis / s * np.arctan2(s, c)))
+
+
+def is_standstill(imu: ImuData, t0_ns: int, t1_ns: int, imu_params=None, gyro_tol=None, acc_tol=None) -> bool:
+    """True when gyro and accelerometer samples in [t0, t1] vary no more than the sensor noise (3 sigma of
+    the discrete noise when imu_params is given, else 0.01 rad/s and 0.1 m/s^2) and |mean acc| ~ g."""
+    m = (imu.t_ns >= t0_ns) & (imu.t_ns <= t1_ns)
+    if m.sum() < 3:
+        return False
+    dt = float(np.median(np.diff(imu.t_ns[m]))) * 1e-9
+    if gyro_tol is None:
+        gyro_tol = 3 * imu_params.gyro_noise_density / np.sqrt(dt) + 1e-3 if imu_params is not None else 0.01
+    if acc_tol is None:
+        acc_tol = 3 * imu_params.accel_noise_density / np.sqrt(dt) + 1e-2 if imu_params is not None else 0.1
+    g = imu_params.gravity if imu_params is not None else 9.81
+    gyro, acc = imu.gyro[m], imu.acc[m]
+    return bool(np.all(gyro.std(0) < gyro_tol) and np.all(acc.std(0) < acc_tol)
+                and abs(np.linalg.norm(acc.mean(0)) - g) < 3 * acc_tol)
+
+
+def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int | None = None, min_frames: int = 4,
+                         max_frames: int = 15, gravity: float | None = None, imu_params=None,
+                         estimate_acc_bias: bool = False, refine_gyro_bias: bool = False,
+                         ambiguity_ratio: float = 4.0) -> InMotionInit:
+    """imu: ImuData; frames: previo.datasets.Tracks (bearings per frame with track ids); calibration:
+    Calibration, 4x4 T_BC or None (identity); t_start_ns: first frame at or after it (default: the first).
+    Tries windows of min_frames .. max_frames frames; the features are the tracks seen in every frame of
+    the window. 'ambiguous' when a second admissible solution with positive depths has a cost within
+    ambiguity_ratio of the best."""
+    g = gravity if gravity is not None else (imu_params.gravity if imu_params is not None else 9.81)
+    ft = np.asarray(frames.frame_t_ns, dtype=np.int64)
+    start = 0 if t_start_ns is None else int(np.searchsorted(ft, t_start_ns))
+    start = max(start, int(np.searchsorted(ft, imu.t_ns[0])))
+    if start >= len(ft):
+        return InMotionInit("insufficient", "no camera frame inside the IMU stream after the start time")
+    last = min(start + max_frames, len(ft), int(np.searchsorted(ft, imu.t_ns[-1], side="right")))
+    if is_standstill(imu, int(ft[start]), int(ft[last - 1]), imu_params):
+        return InMotionInit("standstill", "the IMU shows no motion over the window: use the standstill initializer",
+                            t_ns=int(ft[start]))
+    out = InMotionInit("insufficient", f"fewer than {min_frames} frames available", t_ns=int(ft[start]))
+    for n in range(max(min_frames, 3), last - start + 1):
+        obs = [frames[start + j] for j in range(n)]
+        ids = obs[0].ids
+        for o in obs[1:]:
+            ids = np.intersect1d(ids, o.ids)
+        if ids.size == 0:
+            return InMotionInit("insufficient", f"no feature tracked through all {n} frames", t_ns=int(ft[start]),
+                                frames_used=n)
+        bearings = np.stack([o.bearings[np.searchsorted(o.ids, ids)] for o in obs])
+        try:
+            res = closed_form(imu, ft[start:start + n], bearings, calibration, g, estimate_acc_bias, refine_gyro_bias)
+        except ValueError as e:
+            out = InMotionInit("insufficient", str(e), t_ns=int(ft[start]), frames_used=n)
+            continue
+        good = [s for s in res.solutions if s.positive_depths] or list(res.solutions)
+        if not good:
+            out = InMotionInit("insufficient", "no admissible solution", t_ns=int(ft[start]), frames_used=n)
+            continue
+        best = good[0]
+        ambiguous = len(good) > 1 and good[1].cost <= ambiguity_ratio * best.cost + 1e-12
+        R = gravity_aligned_rotation(best.G)
+        out = InMotionInit(
+            "ambiguous" if ambiguous else "unique",
+            (f"two admissible solutions with costs {best.cost:.3g} and {good[1].cost:.3g} m^2" if ambiguous else
+             f"unique admissible solution, cost {best.cost:.3g} m^2") + f" over {n} frames, {ids.size} features",
+            t_ns=int(ft[start]), gravity=np.asarray(best.G), velocity=np.asarray(best.V),
+            state=NavState(R, np.zeros(3), R @ np.asarray(best.V)), bias_acc=np.asarray(best.bias_acc),
+            bias_gyro=np.asarray(best.bias_gyro), feature_ids=ids, features=np.asarray(best.features),
+            frames_used=n, solutions=good, resolvability=res.resolvability)
+        if not ambiguous:
+            return out
+    return out
