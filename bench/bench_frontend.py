@@ -55,11 +55,12 @@ def run_frontend(frames, hints, calibration, cfg):
     return out, np.array(wall[1:]) * 1e3, np.array(cpu[1:]) * 1e3
 
 
-def time_render(renderer, trajectory, times, **kw) -> float:
-    t0 = time.perf_counter()
+def time_render(renderer, trajectory, times, **kw) -> tuple[float, float]:
+    """Wall-clock and CPU ms per rendered frame."""
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in render_frames(renderer, trajectory, times, **kw):
         pass
-    return (time.perf_counter() - t0) / len(times) * 1e3
+    return (time.perf_counter() - t0) / len(times) * 1e3, (time.process_time() - c0) / len(times) * 1e3
 
 
 def main() -> int:
@@ -114,9 +115,10 @@ def main() -> int:
     print(f"accuracy vs rendered truth: median {acc.median_error():.3f} px, p95 {acc.percentile(95):.3f} px, "
           f"outliers (> 3 px) {100 * acc.outlier_rate():.2f} %, median track length {np.median(acc.track_lengths):.0f}")
     print()
-    print(f"renderer: setup {setup_s:.2f} s (pixel rays + texture), {render_ms:.1f} ms per frame, "
-          f"{blur_ms:.1f} ms with 5-sample motion blur; 20 s at 20 Hz: {400 * render_ms / 1e3:.1f} s "
-          f"({400 * blur_ms / 1e3:.1f} s blurred)")
+    print(f"renderer: setup {setup_s:.2f} s (pixel rays + texture); per frame {render_ms[0]:.1f} ms wall, "
+          f"{render_ms[1]:.1f} ms CPU; with 5-sample motion blur {blur_ms[0]:.1f} ms wall, {blur_ms[1]:.1f} ms CPU")
+    print(f"20 s at 20 Hz (400 frames): {400 * render_ms[0] / 1e3:.1f} s wall, {400 * render_ms[1] / 1e3:.1f} s CPU "
+          f"({400 * blur_ms[0] / 1e3:.1f} s / {400 * blur_ms[1] / 1e3:.1f} s blurred)")
     return 0
 
 
