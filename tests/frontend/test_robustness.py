@@ -118,3 +118,22 @@ def test_bad_input_is_reported(radtan_scene):
     with pytest.raises(ValueError, match="distortion_model"):
         Frontend({"intrinsics": [1, 1, 0, 0], "distortion_model": "kb8", "distortion": [0] * 4,
                   "resolution": [10, 10]})
+
+
+def test_real_euroc_standstill_frames(shared_data):
+    """The 20 real V1_01 cam0 frames (the MAV standing, rotors vibrating it by < 1.2 px): every track
+    survives, the homography model is chosen, and keyframes come only from time."""
+    import cv2
+
+    from previo.datasets.calibration import read_camera_yaml
+    from previo.datasets.euroc import read_camera_list
+
+    cam0 = shared_data / "euroc" / "V1_01_easy" / "mav0" / "cam0"
+    cam, _, _ = read_camera_yaml(cam0 / "sensor.yaml")
+    t_ns, names, _ = read_camera_list(cam0 / "data.csv")
+    fe = Frontend(cam)
+    out = [fe.process(int(t), cv2.imread(str(cam0 / "data" / n), cv2.IMREAD_GRAYSCALE)) for t, n in zip(t_ns, names)]
+    assert len(out) == 20 and len(out[0]) >= 100
+    for fr in out[1:]:
+        assert fr.stats.tracked == len(out[0]) and fr.stats.ransac_model == "H" and fr.stats.parallax_px < 2.0
+    assert [fr.stats.keyframe_reason for fr in out if fr.is_keyframe] == ["first", "time"]
