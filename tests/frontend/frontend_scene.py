@@ -1,5 +1,6 @@
-"""Rendered scenes for the front-end tests (helpers; fixtures in conftest.py): the EuRoC cam0 calibration (and an equidistant camera) in the
-default 6 x 6 x 3 m room, a looking-around motion, the rendered frames and the true poses."""
+"""Rendered scenes for the front-end tests (helpers; the fixtures are in conftest.py): the EuRoC cam0
+calibration (and an equidistant camera) in the default 6 x 6 x 3 m room, a looking-around motion, the
+rendered frames and the true poses."""
 
 from __future__ import annotations
 

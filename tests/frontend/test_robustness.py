@@ -137,3 +137,13 @@ def test_real_euroc_standstill_frames(shared_data):
     for fr in out[1:]:
         assert fr.stats.tracked == len(out[0]) and fr.stats.ransac_model == "H" and fr.stats.parallax_px < 2.0
     assert [fr.stats.keyframe_reason for fr in out if fr.is_keyframe] == ["first", "time"]
+
+
+def test_a_featureless_view(radtan_scene):
+    """A smooth gradient (not black, no corners): no tracks, no crash, keyframes only from time."""
+    w, h = radtan_scene.calibration.camera.resolution
+    ramp = np.tile(np.linspace(40, 200, w).astype(np.uint8), (h, 1))
+    fe = Frontend(radtan_scene.calibration)
+    out = [fe.process(k * 50_000_000, (ramp.astype(int) + k % 2).astype(np.uint8)) for k in range(12)]
+    assert all(len(fr) == 0 and not fr.stats.flags for fr in out)
+    assert [fr.stats.keyframe_reason for fr in out if fr.is_keyframe] == ["first", "time"]

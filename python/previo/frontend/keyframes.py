@@ -33,7 +33,7 @@ class KeyframeSelector:
     def parallax(self, ids: np.ndarray, xn: np.ndarray) -> tuple[float, float]:
         """(median parallax [px], fraction of the keyframe's tracks still alive)."""
         _, i_kf, i_cur = np.intersect1d(self._ids, ids, assume_unique=True, return_indices=True)
-        ratio = len(i_kf) / max(len(self._ids), 1)
+        ratio = len(i_kf) / len(self._ids) if len(self._ids) else 1.0  # a featureless keyframe loses nothing
         if len(i_kf) == 0:
             return 0.0, ratio
         ref = self._xn[i_kf]
