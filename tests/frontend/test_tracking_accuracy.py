@@ -55,3 +55,18 @@ def test_normalized_coordinates_are_the_undistorted_pixels(radtan_scene):
     fr = run(radtan_scene)[20]
     cam = radtan_scene.calibration.camera
     np.testing.assert_allclose(cam.normalized_to_pixel(fr.normalized), fr.pixels, atol=1e-6)
+
+
+def test_tracking_through_motion_blur():
+    """20 ms exposure (3 sub-poses) on the sweep: blur is centred on the frame time, so tracks stay on the
+    true projection (measured with 5 sub-poses over 2 s: median 0.43 px, p95 1.5 px, 0.3 % outliers)."""
+    from frontend_scene import looking_around, make_scene
+
+    from previo.datasets.calibration import Calibration
+
+    scene = make_scene(Calibration.euroc_default(), looking_around(1.0), np.arange(20) * 0.05, exposure_s=0.02,
+                       blur_samples=3)
+    out = run(scene)
+    acc = track_accuracy(scene.renderer, scene.R_WB, scene.p_WB, out)
+    assert min(fr.stats.tracked for fr in out[1:]) > 100
+    assert acc.median_error() < 0.6 and acc.percentile(95) < 2.5 and acc.outlier_rate(3.0) < 0.015
