@@ -4,9 +4,9 @@
 
 Frames: the `euroc-like` scenario's flight rendered in the default textured room with EuRoC cam0
 (pinhole + radial-tangential), exposure flicker and pixel noise. Each configuration runs the whole sequence
-twice (the first pass warms up) and reports per-frame medians of the second: previo.frontend.Frontend with
-the gyro hint, at OpenCV's default thread count and at cv2.setNumThreads(1), with per-stage medians, beside
-a reference in the same process: the minimal OpenCV tracker (Shi-Tomasi corners every frame, one forward
+once to warm up, then 3 times; per frame the least of the 3 counts (the machines here are shared), and the
+table gives medians over frames: previo.frontend.Frontend with the gyro hint, at OpenCV's default thread
+count and at cv2.setNumThreads(1), with per-stage medians, beside a reference in the same process: the minimal OpenCV tracker (Shi-Tomasi corners every frame, one forward
 pyramidal KLT pass, no outlier rejection, no bookkeeping). Target (issue 7): <= 4 ms per frame; Forster et
 al. report 3 ms for their SVO front-end on an i7 laptop. Then the renderer: ms per frame with and without
 motion blur, and the time 20 s at 20 Hz would take.
@@ -25,6 +25,8 @@ from previo.frontend import Frontend, FrontendConfig, camera_rotation
 from previo.sim.render import Renderer, render_frames
 from previo.sim.render_truth import track_accuracy
 from previo.sim.scenarios import scenario
+
+PASSES = 3
 
 
 def reference_tracker(frames, cfg: FrontendConfig):
@@ -89,10 +91,16 @@ def main() -> int:
     for threads in (default_threads, 1):
         cv2.setNumThreads(threads)
         run_frontend(frames, hints, cal, cfg)  # warm-up pass
-        out, wall, cpu = run_frontend(frames, hints, cal, cfg)
+        # The runs are deterministic: per frame, the least of PASSES runs is its cost with the least
+        # interference from other jobs on a shared machine; the table gives the median over frames.
+        passes = [run_frontend(frames, hints, cal, cfg) for _ in range(PASSES)]
+        out = passes[0][0]
         outputs = outputs or out
-        ref = np.median(reference_tracker(frames, cfg)[1:])
-        stage = {k: np.median([f.stats.timing_ms.get(k, 0.0) for f in out[1:]]) for k in ("klt", "ransac", "detect")}
+        wall = np.min([p[1] for p in passes], axis=0)
+        cpu = np.min([p[2] for p in passes], axis=0)
+        ref = np.median(np.min([reference_tracker(frames, cfg)[1:] for _ in range(PASSES)], axis=0))
+        stage = {k: np.median(np.min([[f.stats.timing_ms.get(k, 0.0) for f in p[0][1:]] for p in passes], axis=0))
+                 for k in ("klt", "ransac", "detect")}
         rows.append((threads, np.median(wall), np.percentile(wall, 90), np.median(cpu), stage, ref))
     cv2.setNumThreads(default_threads)
 
@@ -104,8 +112,9 @@ def main() -> int:
     for threads, med, p90, cpu, st, ref in rows:
         print(f"{threads:>7} | {med:9.2f} | {p90:7.2f} | {cpu:6.2f} | {st['klt']:5.2f} | {st['ransac']:6.2f} | "
               f"{st['detect']:6.2f} | {ref:12.2f} | {med / ref:5.2f} | {'met' if med <= 4.0 else 'MISSED'}")
-    print("(median/p90: wall clock per frame; CPU: process time per frame, all threads; stages: wall medians;"
-          " reference: Shi-Tomasi every frame + one forward KLT, no checks; ratio = previo / reference)")
+    print(f"(per frame the least of {PASSES} identical passes, then median / 90th percentile over frames; wall clock,"
+          " CPU = process time of all threads; stages: wall; reference: Shi-Tomasi every frame + one forward KLT,"
+          " no checks; ratio = previo / reference)")
 
     stats = [f.stats for f in outputs]
     acc = track_accuracy(renderer, s.R, s.p, outputs)
