@@ -4,7 +4,7 @@ ImuData, Calibration, CameraModel, GroundTruth, Tracks, Frames, Landmarks, Datas
 EuRoC ASL folders, EuRoC ground truth, TUM trajectories, the EqVIO track file, Kalibr sensor.yaml, ROS bags.
 """
 
-from previo.datasets.calibration import Calibration, read_camera_yaml, read_imu_yaml, read_yaml
+from previo.datasets.calibration import Calibration, read_camchain_yaml, read_camera_yaml, read_imu_yaml, read_yaml
 from previo.datasets.camera import CameraModel
 from previo.datasets.dataset import Dataset
 from previo.datasets.eqvio import load_track_file
@@ -19,7 +19,8 @@ from previo.datasets.tracks import FrameObservations, Landmarks, Tracks, read_tr
 
 __all__ = [
     "Calibration", "CameraModel", "Dataset", "DatasetError", "DatasetWarning", "FrameObservations", "Frames",
-    "GroundTruth", "ImuData", "Landmarks", "Tracks", "load_euroc", "load_rosbag", "load_track_file", "read_camera_yaml",
+    "GroundTruth", "ImuData", "Landmarks", "Tracks", "load_euroc", "load_rosbag", "load_track_file",
+    "read_camchain_yaml", "read_camera_yaml",
     "read_euroc_groundtruth", "read_euroc_imu", "read_imu_yaml", "read_tracks", "read_tum", "read_yaml",
     "write_euroc", "write_euroc_groundtruth", "write_euroc_imu", "write_rosbag", "write_tracks", "write_tum",
 ]

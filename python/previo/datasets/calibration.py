@@ -142,9 +142,51 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
     return cam, _matrix(d, path, "T_BS"), (float(rate) if rate is not None else None)
 
 
-def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, float | None]:
-    """(ImuParams, T_BS 4x4, rate_hz) of a Kalibr/EuRoC imu sensor.yaml."""
+KALIBR_DISTORTION = {"radtan": "radial-tangential", "equidistant": "equidistant", "none": "none"}
+
+
+def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndarray]:
+    """(CameraModel, T_BC) of one camera of a Kalibr camchain.yaml: `camera_model`, `intrinsics`,
+    `distortion_model` (radtan / equidistant), `distortion_coeffs`, `resolution` and `T_cam_imu` (maps IMU
+    points into the camera, so T_BC = T_cam_imu^-1)."""
     d = read_yaml(path)
+    if camera not in d or not isinstance(d[camera], dict):
+        raise DatasetError(path, f"no camera '{camera}' (found: {', '.join(map(str, d))})", field=camera)
+    c = d[camera]
+    rows = _field(c, path, "T_cam_imu")
+    try:
+        T = np.array(rows, dtype=float)
+    except (TypeError, ValueError):
+        T = np.zeros(0)
+    if T.shape != (4, 4):
+        raise DatasetError(path, f"expected 4 rows of 4 numbers, got {rows!r}", field=f"{camera}.T_cam_imu")
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+        raise DatasetError(path, "not a rigid transform", field=f"{camera}.T_cam_imu")
+    dist = _field(c, path, "distortion_model")
+    if dist not in KALIBR_DISTORTION:
+        raise DatasetError(path, f"distortion model '{dist}' not supported ({', '.join(KALIBR_DISTORTION)})",
+                           field=f"{camera}.distortion_model")
+    coeffs = c.get("distortion_coeffs", [])
+    try:
+        cam = CameraModel(_field(c, path, "intrinsics", 4), KALIBR_DISTORTION[dist],
+                          tuple(_field(c, path, "distortion_coeffs", len(coeffs))) if coeffs else (),
+                          tuple(_field(c, path, "resolution", 2)), _field(c, path, "camera_model"))
+    except ValueError as e:
+        if isinstance(e, DatasetError):
+            raise
+        raise DatasetError(path, str(e), field=f"{camera}.camera_model/distortion") from None
+    return cam, np.linalg.inv(T)
+
+
+def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, float | None]:
+    """(ImuParams, T_BS 4x4, rate_hz) of a EuRoC imu sensor.yaml or a Kalibr imu.yaml (keys under `imu0:`,
+    rate as `update_rate`)."""
+    d = read_yaml(path)
+    if "gyroscope_noise_density" not in d and isinstance(d.get("imu0"), dict):
+        d = d["imu0"]
+        if "update_rate" in d:
+            d.setdefault("rate_hz", d["update_rate"])
     vals = {}
     for name in ("gyroscope_noise_density", "accelerometer_noise_density", "gyroscope_random_walk",
                  "accelerometer_random_walk"):
@@ -171,12 +213,12 @@ def _matrix_yaml(T: np.ndarray) -> str:
 def write_camera_yaml(path, cam: CameraModel, T_BS: np.ndarray, rate_hz: float | None) -> None:
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     text = ("%YAML:1.0\nsensor_type: camera\ncomment: previo\n\nT_BS:\n" + _matrix_yaml(T_BS)
-            + (f"\nrate_hz: {rate_hz!r}\n" if rate_hz is not None else "\n")
+            + (f"\nrate_hz: {float(rate_hz)!r}\n" if rate_hz is not None else "\n")
             + (f"resolution: [{cam.resolution[0]}, {cam.resolution[1]}]\n" if cam.resolution else "")
             + f"camera_model: {cam.model}\n"
-            + "intrinsics: [" + ", ".join(repr(x) for x in cam.intrinsics) + "] #fu, fv, cu, cv\n"
+            + "intrinsics: [" + ", ".join(repr(float(x)) for x in cam.intrinsics) + "] #fu, fv, cu, cv\n"
             + f"distortion_model: {cam.distortion_model}\n"
-            + "distortion_coefficients: [" + ", ".join(repr(x) for x in cam.distortion) + "]\n")
+            + "distortion_coefficients: [" + ", ".join(repr(float(x)) for x in cam.distortion) + "]\n")
     with open(path, "w", encoding="utf-8") as f:
         f.write(text)
 
@@ -184,10 +226,10 @@ def write_camera_yaml(path, cam: CameraModel, T_BS: np.ndarray, rate_hz: float |
 def write_imu_yaml(path, params: ImuParams, rate_hz: float | None, T_BS: np.ndarray | None = None) -> None:
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     text = ("%YAML:1.0\nsensor_type: imu\ncomment: previo\n\nT_BS:\n" + _matrix_yaml(np.eye(4) if T_BS is None else T_BS)
-            + (f"rate_hz: {rate_hz!r}\n" if rate_hz is not None else "")
-            + f"\ngyroscope_noise_density: {params.gyro_noise_density!r}\n"
-            + f"gyroscope_random_walk: {params.gyro_random_walk!r}\n"
-            + f"accelerometer_noise_density: {params.accel_noise_density!r}\n"
-            + f"accelerometer_random_walk: {params.accel_random_walk!r}\n")
+            + (f"rate_hz: {float(rate_hz)!r}\n" if rate_hz is not None else "")
+            + f"\ngyroscope_noise_density: {float(params.gyro_noise_density)!r}\n"
+            + f"gyroscope_random_walk: {float(params.gyro_random_walk)!r}\n"
+            + f"accelerometer_noise_density: {float(params.accel_noise_density)!r}\n"
+            + f"accelerometer_random_walk: {float(params.accel_random_walk)!r}\n")
     with open(path, "w", encoding="utf-8") as f:
         f.write(text)
