@@ -148,3 +148,24 @@ def test_simulate_noise_is_the_configured_noise_and_is_deterministic():
     # ground truth quaternions are unit, w >= 0, and R_WB agrees with the truth trajectory
     np.testing.assert_allclose(np.linalg.norm(gt.q, axis=1), 1, atol=1e-15)
     np.testing.assert_allclose(gt.R, truth_trajectory(s).R[: len(gt)], atol=1e-15)
+
+
+def test_written_dataset_preintegrates_to_its_ground_truth(tmp_path):
+    """End to end through the files: simulate (noise off), write EuRoC, read back, preintegrate between
+    consecutive camera frames with previo.imu.preintegrate_interval: the ground truth at the next frame
+    is reproduced to 1e-9."""
+    from previo.datasets import load_euroc, write_euroc
+    from previo.imu import preintegrate_interval
+
+    s = scenario("standstill-start", seed=2, duration=10.0)
+    write_euroc(simulate(s, imu_noise=False, camera_noise=False), tmp_path)
+    d = load_euroc(tmp_path)
+    gt, imu, frames = d.ground_truth, d.imu, d.frames.t_ns
+    at = gt.interpolate(frames)  # frames fall on IMU stamps: interpolation returns the stored states
+    err = 0.0
+    for i in range(len(frames) - 1):
+        pim = preintegrate_interval(d.calibration.imu, imu.t_ns, imu.acc, imu.gyro, int(frames[i]), int(frames[i + 1]),
+                                    at.b_a[i], at.b_g[i])
+        R, p, v = pim.predict(at.R[i], at.p[i], at.v[i], at.b_a[i], at.b_g[i])
+        err = max(err, np.abs(R - at.R[i + 1]).max(), np.abs(p - at.p[i + 1]).max(), np.abs(v - at.v[i + 1]).max())
+    assert err < 1e-9, err

@@ -125,6 +125,7 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
     d = read_yaml(path)
     model = _field(d, path, "camera_model")
     dist_model = d.get("distortion_model", "none")
+    dist_model = {"radtan": "radial-tangential"}.get(dist_model, dist_model)  # Kalibr's name
     coeffs = d.get("distortion_coefficients", [])
     try:
         cam = CameraModel(
