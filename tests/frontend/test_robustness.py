@@ -147,3 +147,16 @@ def test_a_featureless_view(radtan_scene):
     out = [fe.process(k * 50_000_000, (ramp.astype(int) + k % 2).astype(np.uint8)) for k in range(12)]
     assert all(len(fr) == 0 and not fr.stats.flags for fr in out)
     assert [fr.stats.keyframe_reason for fr in out if fr.is_keyframe] == ["first", "time"]
+
+
+def test_a_reused_image_buffer_gives_the_same_tracks(radtan_scene):
+    """Drivers hand out one buffer per stream: the front-end keeps its own copy of the last good image."""
+    fe = Frontend(radtan_scene.calibration)
+    buf = np.empty_like(radtan_scene.frames[0][1])
+    reused = []
+    for (t, img), h in zip(radtan_scene.frames[:15], radtan_scene.hints()[:15]):
+        buf[:] = img
+        reused.append(fe.process(t, buf, h))
+    normal = run(radtan_scene, frames=radtan_scene.frames[:15], hints=radtan_scene.hints()[:15])
+    for a, b in zip(reused, normal):
+        assert np.array_equal(a.ids, b.ids) and np.array_equal(a.pixels, b.pixels)

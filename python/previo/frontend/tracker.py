@@ -160,14 +160,20 @@ class Frontend:
             raise ValueError(f"image is {img.shape[1]}x{img.shape[0]} but the calibration says {w}x{h}")
         return np.ascontiguousarray(img)
 
-    def _accumulate(self, rotation_hint) -> None:
+    @staticmethod
+    def _check_hint(rotation_hint):
         if rotation_hint is None:
-            self._R_good_cur = None
-            self.keyframes.add_rotation(None)
-            return
+            return None
         R = np.asarray(rotation_hint, dtype=float)
         if R.shape != (3, 3) or not np.all(np.isfinite(R)) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6:
             raise ValueError("rotation_hint must be a finite 3x3 rotation matrix R_{C_prev C_cur}")
+        return R
+
+    def _accumulate(self, R) -> None:
+        if R is None:
+            self._R_good_cur = None
+            self.keyframes.add_rotation(None)
+            return
         if self._R_good_cur is not None:
             self._R_good_cur = self._R_good_cur @ R
         self.keyframes.add_rotation(R)
@@ -188,6 +194,7 @@ class Frontend:
         if image_right is not None and self.stereo is None:
             raise ValueError("image_right given but the front-end has no right calibration (Frontend(..., right=...))")
         img_r = self._check_image(image_right, self.stereo.right.resolution) if image_right is not None else None
+        R_hint = self._check_hint(rotation_hint)
         t_ns = int(t_ns)
         if self._last_t is not None and t_ns <= self._last_t:
             raise ValueError(f"frame timestamps must increase: t_ns={t_ns} after {self._last_t}")
@@ -198,7 +205,7 @@ class Frontend:
             if self._intervals and dt > self.cfg.gap_factor * float(np.median(self._intervals)):
                 flags.append("gap")
             self._intervals = (self._intervals + [dt])[-20:]
-            self._accumulate(rotation_hint)
+            self._accumulate(R_hint)
         self._last_t = t_ns
 
         frozen = self._last_raw is not None and np.array_equal(img, self._last_raw)
@@ -236,7 +243,7 @@ class Frontend:
                 self._len = np.r_[self._len, np.ones(n, int)]
                 stats.new = n
         stats.timing_ms["detect"] = 1e3 * (time.perf_counter() - t1)
-        self._good_img, self._good_t, self._R_good_cur = img, t_ns, np.eye(3)
+        self._good_img, self._good_t, self._R_good_cur = self._last_raw, t_ns, np.eye(3)  # a copy: callers may reuse buffers
 
         kf, reason, parallax = self.keyframes.decide(t_ns, self._ids, self._xn, reset)
         stats.is_keyframe, stats.keyframe_reason, stats.parallax_px = kf, reason, parallax
