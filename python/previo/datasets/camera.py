@@ -95,15 +95,15 @@ class CameraModel:
         J[:, 1, 1] = s + y * ds_dr * uy
         return np.stack([x * s, y * s], -1), J
 
-    def undistort(self, xd: np.ndarray, iterations: int = 20, tol: float = 1e-14) -> np.ndarray:
-        """Inverse of distort by Newton's method from x_n = x_d; (N, 2). Equidistant: a 1-D Newton solve
-        for theta, and NaN where theta >= 89.9 deg (a fisheye pixel whose ray has no finite x_n)."""
+    def undistort(self, xd: np.ndarray, iterations: int = 20, tol: float = 1e-14, x0=None) -> np.ndarray:
+        """Inverse of distort by Newton's method from x0 (default x_n = x_d); (N, 2). Equidistant: a 1-D
+        Newton solve for theta, and NaN where theta >= 89.9 deg (a fisheye pixel whose ray has no finite x_n)."""
         xd = np.asarray(xd, dtype=float).reshape(-1, 2)
         if self.distortion_model == "none":
             return xd.copy()
         if self.distortion_model == "equidistant":
             return self._undistort_equidistant(xd, iterations, tol)
-        xn = xd.copy()
+        xn = xd.copy() if x0 is None else np.array(x0, dtype=float).reshape(-1, 2)
         for _ in range(iterations):
             f, J = self._distort(xn)
             r = xd - f
@@ -138,10 +138,11 @@ class CameraModel:
         xd = self.distort(xn)
         return np.stack([fx * xd[:, 0] + cx, fy * xd[:, 1] + cy], -1)
 
-    def pixel_to_normalized(self, uv: np.ndarray) -> np.ndarray:
+    def pixel_to_normalized(self, uv: np.ndarray, x0=None) -> np.ndarray:
+        """Normalized undistorted coordinates of pixels; x0: an optional close initial guess (radtan)."""
         fx, fy, cx, cy = self.intrinsics
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        return self.undistort(np.stack([(uv[:, 0] - cx) / fx, (uv[:, 1] - cy) / fy], -1))
+        return self.undistort(np.stack([(uv[:, 0] - cx) / fx, (uv[:, 1] - cy) / fy], -1), x0=x0)
 
     def project(self, P_C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (N, 2) of camera-frame points (N, 3) and a mask of points with Z > 0."""

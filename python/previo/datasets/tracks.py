@@ -79,8 +79,9 @@ class Tracks:
             raise ValueError("Tracks: frame, track_id, xn, uv, outlier need one row per observation")
         if m and (self.frame.min() < 0 or self.frame.max() >= self.frame_t_ns.shape[0]):
             raise ValueError("Tracks: frame index outside the frame list")
-        order = np.lexsort((self.track_id, self.frame))
-        if np.any(order != np.arange(m)):
+        df, di = np.diff(self.frame), np.diff(self.track_id)
+        if not np.all((df > 0) | ((df == 0) & (di > 0))):
+            order = np.lexsort((self.track_id, self.frame))
             self.frame, self.track_id, self.xn, self.uv, self.bearing = (
                 self.frame[order], self.track_id[order], self.xn[order], self.uv[order], self.bearing[order])
             if self.outlier is not None:

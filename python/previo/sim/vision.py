@@ -70,9 +70,9 @@ def _visibility(cfg: VisionConfig, P_C: np.ndarray, r_max: float) -> np.ndarray:
     if cfg.bearing_sigma is not None:
         return np.ones(P_C.shape[:-1], bool)
     z = P_C[..., 2]
-    front = (z > cfg.depth_range[0]) & (np.linalg.norm(P_C, axis=-1) < cfg.depth_range[1])
+    front = (z > cfg.depth_range[0]) & (np.einsum("...i,...i", P_C, P_C) < cfg.depth_range[1] ** 2)
     xn = P_C[..., :2] / np.where(front, z, 1.0)[..., None]
-    vis = front & (np.linalg.norm(xn, axis=-1) <= 1.05 * r_max)
+    vis = front & (np.einsum("...i,...i", xn, xn) <= (1.05 * r_max) ** 2)
     uv = cfg.camera.normalized_to_pixel(xn[vis])
     vis[vis] = cfg.camera.in_image(uv, cfg.border_px)
     return vis
@@ -124,6 +124,7 @@ def simulate_tracks(traj: Trajectory, frame_t_ns: np.ndarray, t0_ns: int, points
                     alive[new] = True
             lost_now = ended
             idx = np.nonzero(alive)[0]
+            idx = idx[np.argsort(track_of[idx])]  # (frame, track id) order, as Tracks keeps it
             obs_f.append(np.full(idx.size, f))
             obs_p.append(idx)
             obs_id.append(track_of[idx])
@@ -156,14 +157,18 @@ def _observe(cfg: VisionConfig, P_C: np.ndarray, rng: np.random.Generator, noise
         with np.errstate(divide="ignore", invalid="ignore"):
             xn = np.where(b[:, 2:3] > 0, b[:, :2] / b[:, 2:3], np.nan)
         return xn, uv, outl, b
-    uv = cam.normalized_to_pixel(P_C[:, :2] / P_C[:, 2:3])
+    xn_true = P_C[:, :2] / P_C[:, 2:3]
+    uv = cam.normalized_to_pixel(xn_true)
     if noise:
         uv += cfg.pixel_sigma * rng.standard_normal(uv.shape)
         outl = rng.random(M) < cfg.outlier_fraction
         if outl.any() and cam.resolution is not None:
             w, h = cam.resolution
             uv[outl] = rng.uniform([0, 0], [w - 1, h - 1], size=(int(outl.sum()), 2))
-    xn = cam.pixel_to_normalized(uv)
+    # Newton from the true point (one pixel away) for inliers, from the distorted point for outliers
+    fx, fy, cx, cy = cam.intrinsics
+    xd = np.column_stack([(uv[:, 0] - cx) / fx, (uv[:, 1] - cy) / fy])
+    xn = cam.pixel_to_normalized(uv, x0=np.where(outl[:, None], xd, xn_true))
     b = np.hstack([xn, np.ones((M, 1))])
     b /= np.linalg.norm(b, axis=1, keepdims=True)
     return xn, uv, outl, b
