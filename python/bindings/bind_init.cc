@@ -12,6 +12,7 @@
 
 #include "bindings.h"
 #include "previo/init/closed_form.h"
+#include "previo/init/sphere_constrained_lsq.h"
 #include "previo/init/xi_system.h"
 
 namespace nb = nanobind;
@@ -168,6 +169,16 @@ void bindInit(nb::module_& m) {
       },
       "window"_a, "R_BC"_a, "t_BC"_a, "gravity"_a = 9.81, "estimate_acc_bias"_a = false,
       "refine_gyro_bias"_a = false, "max_iterations"_a = 20, "null_tolerance"_a = 1e-9);
+  m.def(
+      "sphere_constrained_lsq",
+      [](const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double radius) {
+        nb::list out;
+        for (const SphereStationaryPoint& p : sphereConstrainedStationaryPoints(A, b, radius))
+          out.append(nb::make_tuple(p.x, p.cost, p.multiplier, p.local_minimum));
+        return out;
+      },
+      "A"_a, "b"_a, "radius"_a,
+      "Every stationary point of min |A x - b|^2 s.t. |x[:3]| = radius, by cost: [(x, cost, nu, local_min)].");
   m.def(
       "init_residual_gyro_bias_jacobian",
       [](const InitWindow& w, const Mat3& R_BC, const Vec3& t_BC, bool acc_bias, const Eigen::VectorXd& X,

@@ -8,6 +8,8 @@ previo.sim.scenarios, which calls `martinelli_vi_trajectory`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from previo.sim.trajectory import PiecewiseTrajectory
@@ -33,3 +35,47 @@ def martinelli_vi_trajectory(seed: int, duration: float | None = None) -> Piecew
     a = ACC_SIGMA * draws[:, 0]
     omega = RATE_SIGMA * draws[:, 1]
     return PiecewiseTrajectory.from_inputs(DT * np.arange(K + 1), R0, P0, V0, a, omega)
+
+
+@dataclass
+class MartinelliRun:
+    """One simulated section VI run: imu (ImuData, 100 Hz), frame_t_ns (F,), bearings (F, 2, 3) in the true
+    camera frame ordered as the features f^1 = 0, f^2 = (2, 0, 1); truth at the IMU stamps: t_ns, p, v (N, 3),
+    R (N, 3, 3), bias_acc, bias_gyro (N, 3); features (2, 3); params: the ImuParams of the scenario;
+    T_BC: the true camera pose in the body frame (the filter assumes the identity); bearing_sigma [rad]."""
+
+    imu: object
+    frame_t_ns: np.ndarray
+    bearings: np.ndarray
+    t_ns: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    R: np.ndarray
+    bias_acc: np.ndarray
+    bias_gyro: np.ndarray
+    features: np.ndarray
+    params: object
+    T_BC: np.ndarray
+    bearing_sigma: float
+
+
+def martinelli_vi_run(seed: int, duration: float | None = None, imu_noise: bool = True,
+                      camera_noise: bool = True) -> MartinelliRun:
+    """Simulates the `martinelli-vi` scenario (previo.sim.scenarios) and orders its bearings by feature."""
+    from previo.datasets.rotations import quat_to_rot
+    from previo.sim.scenarios import scenario
+    from previo.sim.simulate import simulate
+
+    s = scenario("martinelli-vi", seed, duration)
+    d = simulate(s, imu_noise=imu_noise, camera_noise=camera_noise)
+    lm = d.landmarks
+    tr = d.tracks
+    # track id -> feature index (the scenario's landmark order)
+    feat_of = {int(t): int(np.argmin(np.linalg.norm(s.landmarks - p, axis=1))) for t, p in zip(lm.track_id, lm.p_W)}
+    b = np.full((tr.num_frames, len(s.landmarks), 3), np.nan)
+    for j, obs in enumerate(tr):
+        for tid, bearing in zip(obs.ids, obs.bearings):
+            b[j, feat_of[int(tid)]] = bearing
+    gt = d.ground_truth
+    return MartinelliRun(d.imu, np.asarray(tr.frame_t_ns), b, gt.t_ns, gt.p, gt.v, quat_to_rot(gt.q), gt.b_a, gt.b_g,
+                         np.asarray(s.landmarks, float), s.imu_params, np.asarray(s.vision.T_BC), s.vision.bearing_sigma)
