@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import filecmp
 import os
 
@@ -11,7 +12,8 @@ import pytest
 from previo.cli import main
 from previo.datasets import (Frames, GroundTruth, load_euroc, load_rosbag, read_tum, write_euroc, write_rosbag,
                              write_tum)
-from previo.sim import scenario, simulate
+from previo.datasets.camera import CameraModel
+from previo.sim import VisionConfig, scenario, simulate
 
 
 @pytest.fixture(scope="module")
@@ -47,6 +49,21 @@ def test_euroc_layout_round_trip_is_exact(sim_data, tmp_path):
     assert (ce.camera_rate_hz, ce.imu_rate_hz) == (c.camera_rate_hz, c.imu_rate_hz)
     for k in ("gyro_noise_density", "accel_noise_density", "gyro_random_walk", "accel_random_walk"):
         assert getattr(ce.imu, k) == getattr(c.imu, k)
+
+
+def test_bearings_only_round_trip_is_exact(tmp_path):
+    """Bearings-only data (Martinelli's setting): no pixels, no resolution, points behind the camera."""
+    s = scenario("pure-rotation", seed=2, duration=3.0)
+    s = dataclasses.replace(s, vision=VisionConfig(CameraModel((1.0, 1.0, 0.0, 0.0)), np.eye(4), max_features=3,
+                                                   mean_track_length=np.inf, bearing_sigma=0.01),
+                            landmarks=np.array([[3.0, 0.0, 1.4], [-3.0, 0.5, 1.0], [0.0, 3.0, 2.0]]))
+    d = simulate(s)
+    assert np.isnan(d.tracks.xn[:, 0]).any() and np.isfinite(d.tracks.xn[:, 0]).any()
+    write_euroc(d, tmp_path)
+    e = load_euroc(tmp_path)
+    assert e.calibration.camera.resolution is None
+    for k in ("frame_t_ns", "frame", "track_id", "xn", "uv", "outlier", "bearing"):
+        _same(getattr(e.tracks, k), getattr(d.tracks, k))
 
 
 def test_tum_round_trip_is_exact(sim_data, tmp_path):

@@ -121,7 +121,7 @@ def _matrix(data: dict, path, name: str) -> np.ndarray:
 
 
 def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
-    """(CameraModel, T_BS 4x4, rate_hz) of a Kalibr/EuRoC camera sensor.yaml."""
+    """(CameraModel, T_BS 4x4, rate_hz) of a Kalibr/EuRoC camera sensor.yaml (resolution optional: None)."""
     d = read_yaml(path)
     model = _field(d, path, "camera_model")
     dist_model = d.get("distortion_model", "none")
@@ -132,7 +132,7 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
             intrinsics=_field(d, path, "intrinsics", 4),
             distortion_model=dist_model,
             distortion=tuple(_field(d, path, "distortion_coefficients", len(coeffs))) if coeffs else (),
-            resolution=tuple(_field(d, path, "resolution", 2)),
+            resolution=tuple(_field(d, path, "resolution", 2)) if "resolution" in d else None,
             model=model,
         )
     except ValueError as e:
