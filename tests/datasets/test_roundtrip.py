@@ -112,6 +112,16 @@ def test_cli_sim_is_deterministic_and_info_reads_it(tmp_path, capsys):
     assert "missing" in capsys.readouterr().err
 
 
+def test_cli_sim_writes_a_rosbag(tmp_path, capsys):
+    assert main(["sim", "constant-velocity", "--out", str(tmp_path), "--duration", "1", "--rosbag", "ros2",
+                 "--quiet"]) == 0
+    assert "imu_ros2" in capsys.readouterr().out
+    bag = load_rosbag(tmp_path / "imu_ros2")
+    _same(bag.imu.acc, load_euroc(tmp_path).imu.acc)
+    assert main(["info", str(tmp_path / "imu_ros2")]) == 0
+    assert "imu: 201 samples" in capsys.readouterr().out
+
+
 def test_cli_info_on_real_data(shared_data, capsys):
     assert main(["info", str(shared_data / "euroc" / "V1_01_easy")]) == 0
     out = capsys.readouterr().out

@@ -1,12 +1,13 @@
-"""`previo sim SCENARIO --out DIR [--seed N] [--duration S]`: simulate a scenario and write it in the EuRoC
-ASL layout (docs/sim.md), with the feature-track file and the simulated truth."""
+"""`previo sim SCENARIO --out DIR [--seed N] [--duration S] [--rosbag ros1|ros2]`: simulate a scenario and
+write it in the EuRoC ASL layout (docs/sim.md), with the feature-track file and the simulated truth."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
-from previo.datasets import write_euroc
+from previo.datasets import write_euroc, write_rosbag
 from previo.sim import SCENARIOS, scenario, simulate
 
 
@@ -16,9 +17,14 @@ def run(args: argparse.Namespace) -> int:
     data = simulate(s, imu_noise=not args.no_imu_noise, camera_noise=not args.no_camera_noise,
                     progress=not args.quiet)
     mav0 = write_euroc(data, args.out, progress=not args.quiet)
+    written = [mav0]
+    if args.rosbag:
+        ros1 = args.rosbag == "ros1"
+        written.append(write_rosbag(data, os.path.join(args.out, "imu.bag" if ros1 else "imu_ros2"), ros1=ros1,
+                                    progress=not args.quiet))
     if not args.quiet:
         print(data.summary())
-    print(f"wrote {mav0} ({time.perf_counter() - start:.1f} s)")
+    print(f"wrote {', '.join(written)} ({time.perf_counter() - start:.1f} s)")
     return 0
 
 
@@ -31,5 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=None, help="seconds (default: the scenario's)")
     p.add_argument("--no-imu-noise", action="store_true", help="exact IMU samples, constant biases")
     p.add_argument("--no-camera-noise", action="store_true", help="exact observations, no outliers")
+    p.add_argument("--rosbag", choices=["ros1", "ros2"], default=None,
+                   help="also write the IMU stream as a ROS bag (OUT/imu.bag or OUT/imu_ros2/, topic /imu0)")
     p.add_argument("--quiet", action="store_true", help="no progress bars or summary")
     p.set_defaults(func=run)
