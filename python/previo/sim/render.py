@@ -208,23 +208,28 @@ class Renderer:
     def _cast(self, rays_c: np.ndarray, R_WC: np.ndarray, p_WC: np.ndarray):
         """Box exit of unit camera rays (3, P): world points (3, P), face index 2 k + (d_k > 0) of the axis k
         the ray exits through, |d_k| (cosine of incidence), distance; float32 (rendering) or float64.
-        Per axis the exit distance is max((hi - o) / d, (lo - o) / d) (the positive one; inf for d = 0)."""
+        Per axis the exit distance is max((hi - o) / d, (lo - o) / d) (the positive one; inf for d = 0).
+        Written with elementwise arithmetic only: np.where and a (3, 3) @ (3, P) product cost 10x more
+        per element here."""
         if not self.room.contains(p_WC):
             raise ValueError(f"camera at {np.round(p_WC, 3).tolist()} is outside the room {self.room.lo}-{self.room.hi}")
         dt = rays_c.dtype
-        d = R_WC.astype(dt) @ rays_c
+        R = R_WC.astype(dt)
+        d = [R[i, 0] * rays_c[0] + R[i, 1] * rays_c[1] + R[i, 2] * rays_c[2] for i in range(3)]
+        hi = (self._hi - p_WC).astype(dt)
+        lo = (self._lo - p_WC).astype(dt)
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv = dt.type(1) / d
-            hi = (self._hi - p_WC).astype(dt)[:, None]
-            lo = (self._lo - p_WC).astype(dt)[:, None]
-            tk = np.maximum(hi * inv, lo * inv)
-        m01 = tk[1] < tk[0]
-        t01 = np.where(m01, tk[1], tk[0])
-        m2 = tk[2] < t01
-        t = np.where(m2, tk[2], t01)
-        k = np.where(m2, np.int8(2), m01.astype(np.int8))
-        dk = np.where(m2, d[2], np.where(m01, d[1], d[0]))
-        X = p_WC.astype(dt)[:, None] + t * d
+            tk = []
+            for i in range(3):
+                inv = dt.type(1) / d[i]
+                tk.append(np.maximum(hi[i] * inv, lo[i] * inv))
+        t = np.minimum(np.minimum(tk[0], tk[1]), tk[2])
+        is1 = (tk[1] == t) & (tk[0] != t)
+        is2 = (tk[2] == t) & (tk[0] != t) & (tk[1] != t)
+        is0 = ~(is1 | is2)
+        k = is1.astype(np.int8) + 2 * is2.astype(np.int8)
+        dk = d[0] * is0 + d[1] * is1 + d[2] * is2
+        X = np.stack([p_WC[i].astype(dt) + t * d[i] for i in range(3)])
         face = 2 * k + (dk > 0)
         return X, face, k, np.abs(dk), t
 
@@ -232,11 +237,13 @@ class Renderer:
         """The noise-free image (float32, height x width, 0-255) at one body pose."""
         R_WC, p_WC = self.camera_pose(R_WB, p_WB)
         X, face, k, cos_inc, t = self._cast(self.rays, R_WC, p_WC)
-        texel = np.float32(self.room.texel)
+        s = np.float32(1.0 / self.room.texel)
         lo = self._lo.astype(np.float32)
-        u = (np.where(k == 0, X[1] - lo[1], X[0] - lo[0])) / texel
-        v = (np.where(k == 2, X[1] - lo[1], X[2] - lo[2])) / texel
-        footprint = t * self.pitch / (texel * np.maximum(cos_inc, np.float32(0.05)))
+        x0, x1, x2 = (X[0] - lo[0]) * s, (X[1] - lo[1]) * s, (X[2] - lo[2]) * s
+        k0, k2 = k == 0, k == 2
+        u = x0 + k0 * (x1 - x0)  # x-faces: y; others: x
+        v = x2 + k2 * (x1 - x2)  # floor and ceiling: y; walls: z
+        footprint = t * self.pitch * s / np.maximum(cos_inc, np.float32(0.05))
         lod = np.log2(np.maximum(footprint, np.float32(1.0)))
         shape = self.camera.resolution[::-1]
         return self.texture.sample(face.reshape(shape), u.reshape(shape), v.reshape(shape), lod.reshape(shape))
