@@ -110,6 +110,19 @@ def test_noise_free_observations_are_exact_projections(euroc_like):
     assert not tr.outlier.any()
 
 
+def test_fisheye_camera_simulation_is_exact():
+    s = scenario("pure-rotation", seed=2, duration=3.0)
+    s = dataclasses.replace(s, vision=dataclasses.replace(s.vision, camera=FISHEYE, max_features=400))
+    d = simulate(s, camera_noise=False)
+    P_C = _camera_points(s, d)
+    uv, _ = FISHEYE.project(P_C)
+    np.testing.assert_allclose(d.tracks.uv, uv, atol=1e-8)
+    np.testing.assert_allclose(d.tracks.xn, P_C[:, :2] / P_C[:, 2:3], atol=1e-9)
+    # a fisheye sees much wider than EuRoC's cam0: rays beyond 60 deg off the axis are observed
+    ang = np.arccos(d.tracks.bearing[:, 2])
+    assert ang.max() > np.deg2rad(60) and d.tracks.observations_per_frame().min() > 150
+
+
 def test_tracker_behaviour(euroc_like):
     s, clean, _ = euroc_like
     tr = clean.tracks

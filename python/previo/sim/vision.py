@@ -56,13 +56,15 @@ class VisionConfig:
 
 def _max_radius(cam: CameraModel) -> float:
     """Largest normalized radius |x_n| seen by the image (undistorted border pixels); points farther out
-    that land in the image do so only beyond the fold of a strong radial distortion."""
+    that land in the image do so only beyond the fold of a strong radial distortion. Infinite when the
+    image sees rays at 90 deg or more (a fisheye)."""
     w, h = cam.resolution
     u = np.linspace(0, w - 1, 64)
     v = np.linspace(0, h - 1, 48)
     border = np.vstack([np.column_stack([u, np.zeros_like(u)]), np.column_stack([u, np.full_like(u, h - 1)]),
                         np.column_stack([np.zeros_like(v), v]), np.column_stack([np.full_like(v, w - 1), v])])
-    return float(np.max(np.linalg.norm(cam.pixel_to_normalized(border), axis=1)))
+    r = np.linalg.norm(cam.pixel_to_normalized(border), axis=1)
+    return float(np.inf if np.isnan(r).any() else r.max())
 
 
 def _visibility(cfg: VisionConfig, P_C: np.ndarray, r_max: float) -> np.ndarray:
