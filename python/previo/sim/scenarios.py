@@ -33,6 +33,11 @@ DEFAULT_T0_NS = 1_000_000_000_000_000_000  # 2001-09-09: epoch-sized stamps, as 
 
 @dataclass
 class Scenario:
+    """A simulation set-up: trajectory (t = 0 at t0_ns), duration [s], IMU and camera rates [Hz], IMU noise
+    (ImuParams, also the gravity magnitude), initial biases, camera set-up (VisionConfig: camera model,
+    T_BC, noise, tracker) and landmarks (P, 3) in the world. Stamps are integer multiples of the sample
+    periods from t0_ns."""
+
     name: str
     seed: int
     trajectory: Trajectory
