@@ -296,3 +296,15 @@ def test_simulated_folder_without_images_reports_it(tmp_path):
     e = load_euroc(tmp_path)
     with pytest.raises(DatasetError, match="no images"):
         e.frames.image(0)
+
+
+def test_imu_gap_is_reported_not_repaired(tmp_path):
+    rows = _imu_rows(20)
+    del rows[8:12]  # 4 samples lost: a 25 ms interval in a 5 ms stream
+    p = _write(tmp_path / "imu.csv", rows)
+    imu = read_euroc_imu(p)
+    assert len(imu) == 16
+    assert imu.gaps() == [(1000 + 7 * 5_000_000, 0.025)]
+    from previo.datasets import Dataset
+
+    assert "1 gap(s), longest 25.0 ms" in Dataset("x", imu).summary()
