@@ -7,10 +7,22 @@ import shutil
 
 import numpy as np
 import pytest
-
-from previo.datasets import (DatasetError, DatasetWarning, load_euroc, load_rosbag, load_track_file,
-                             read_camera_yaml, read_euroc_groundtruth, read_euroc_imu, read_imu_yaml, read_tracks,
-                             read_tum, write_euroc, write_rosbag, write_tracks)
+from previo.datasets import (
+    DatasetError,
+    DatasetWarning,
+    load_euroc,
+    load_rosbag,
+    load_track_file,
+    read_camera_yaml,
+    read_euroc_groundtruth,
+    read_euroc_imu,
+    read_imu_yaml,
+    read_tracks,
+    read_tum,
+    write_euroc,
+    write_rosbag,
+    write_tracks,
+)
 from previo.sim import scenario, simulate
 
 HEADER = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n"
@@ -159,7 +171,7 @@ def test_missing_image_can_be_dropped_with_a_warning(small_euroc):
 
 
 def test_unreadable_image(small_euroc):
-    img = sorted((small_euroc / "cam0" / "data").iterdir())[0]
+    img = min((small_euroc / "cam0" / "data").iterdir())
     img.write_bytes(b"not a png")
     d = load_euroc(small_euroc.parent)
     with pytest.raises(DatasetError, match="could not be decoded") as e:

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from previo import ImuParams
-from previo.datasets import DatasetError, read_camchain_yaml, read_camera_yaml, read_imu_yaml
+from previo.datasets import (
+    DatasetError,
+    read_camchain_yaml,
+    read_camera_yaml,
+    read_imu_yaml,
+)
 from previo.datasets.calibration import write_camera_yaml, write_imu_yaml
 from previo.datasets.camera import EUROC_CAM0, EUROC_T_BC
 from previo.datasets.rotations import so3_exp

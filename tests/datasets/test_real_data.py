@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from previo.datasets import (load_euroc, load_track_file, read_euroc_groundtruth, read_euroc_imu, read_tum,
-                             read_yaml)
+from previo.datasets import (
+    load_euroc,
+    load_track_file,
+    read_euroc_groundtruth,
+    read_euroc_imu,
+    read_tum,
+    read_yaml,
+)
 
 
 @pytest.fixture(scope="module")

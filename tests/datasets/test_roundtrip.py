@@ -8,10 +8,17 @@ import os
 
 import numpy as np
 import pytest
-
 from previo.cli import main
-from previo.datasets import (Frames, GroundTruth, load_euroc, load_rosbag, read_tum, write_euroc, write_rosbag,
-                             write_tum)
+from previo.datasets import (
+    Frames,
+    GroundTruth,
+    load_euroc,
+    load_rosbag,
+    read_tum,
+    write_euroc,
+    write_rosbag,
+    write_tum,
+)
 from previo.datasets.camera import CameraModel
 from previo.sim import VisionConfig, scenario, simulate
 
@@ -100,7 +107,7 @@ def test_cli_sim_is_deterministic_and_info_reads_it(tmp_path, capsys):
     for out, seed in ((a, 3), (b, 3), (c, 4)):
         assert main(["sim", "pure-rotation", "--out", str(out), "--seed", str(seed), "--duration", "2", "--quiet"]) == 0
     files = ["imu0/data.csv", "state_groundtruth_estimate0/data.csv", "tracks0/data.csv", "cam0/sensor.yaml"]
-    match, mismatch, errors = filecmp.cmpfiles(a / "mav0", b / "mav0", files, shallow=False)
+    match, _mismatch, errors = filecmp.cmpfiles(a / "mav0", b / "mav0", files, shallow=False)
     assert match == files and not errors
     assert not filecmp.cmp(a / "mav0/imu0/data.csv", c / "mav0/imu0/data.csv", shallow=False)
     capsys.readouterr()

@@ -8,7 +8,6 @@ import dataclasses
 import cv2
 import numpy as np
 import pytest
-
 from previo.datasets.camera import EUROC_CAM0, CameraModel
 from previo.sim import scenario, simulate, truth_trajectory
 from previo.sim.trajectory import PiecewiseTrajectory
@@ -143,7 +142,7 @@ def test_tracker_behaviour(euroc_like):
 
 
 def test_pixel_noise_and_outliers(euroc_like):
-    s, clean, noisy = euroc_like
+    s, _clean, noisy = euroc_like
     tr = noisy.tracks
     P_C = _camera_points(s, noisy)
     uv_true, _ = s.vision.camera.project(P_C)

@@ -7,9 +7,14 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from previo import ImuParams, PreintegratedImu
-from previo.sim import PiecewiseTrajectory, scenario, simulate, synthesize_imu, truth_trajectory
+from previo.sim import (
+    PiecewiseTrajectory,
+    scenario,
+    simulate,
+    synthesize_imu,
+    truth_trajectory,
+)
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -60,7 +65,7 @@ def test_one_60s_window_is_exact_up_to_rounding(clean60):
 def test_instantaneous_samples_would_not_be_exact(clean60):
     """Sampling a(t_k), omega(t_k) of the smooth trajectory instead of the held values drifts far beyond
     1e-9: the derived held samples are what makes the test above meaningful."""
-    s, truth, sim, dt = clean60
+    s, truth, _sim, dt = clean60
     st = s.trajectory.evaluate((s.imu_stamps[:-1] - s.t0_ns) * 1e-9)
     acc = np.einsum("kji,kj->ki", st.R, st.a - G) + s.bias_acc0
     gyro = st.omega + s.bias_gyro0
@@ -80,7 +85,7 @@ def _allan(x, dt, taus):
     theta = np.concatenate([[0.0], np.cumsum(x) * dt])
     out = []
     for tau in taus:
-        m = int(round(tau / dt))
+        m = round(tau / dt)
         d = theta[2 * m:] - 2 * theta[m:-m] + theta[: -2 * m]
         out.append(np.sqrt(np.mean(d * d) / (2 * (m * dt) ** 2)))
     return np.array(out)

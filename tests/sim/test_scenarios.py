@@ -7,7 +7,6 @@ import types
 
 import numpy as np
 import pytest
-
 from previo.datasets.rotations import so3_exp
 from previo.sim import SCENARIOS, PiecewiseTrajectory, scenario, simulate
 from previo.sim.scenarios import martinelli_imu_params
@@ -62,7 +61,7 @@ def fake_martinelli(monkeypatch):
     def martinelli_vi_trajectory(seed, duration):
         duration = 5.0 if duration is None else duration
         rng = np.random.default_rng(seed)
-        n = int(round(duration * 100))
+        n = round(duration * 100)
         t = np.arange(n + 1) * 0.01
         return PiecewiseTrajectory.from_inputs(t, np.eye(3), [0.5, 0.5, 0.5], [0.1, 0.1, 0.1],
                                                rng.normal(0, 1.0, (n, 3)), rng.normal(0, np.deg2rad(10), (n, 3)))

@@ -5,10 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from previo import geometry
 from previo.datasets.rotations import quat_to_rot, rot_to_quat, slerp, so3_exp, so3_log
-from previo.sim import SCENARIOS, PiecewiseTrajectory, Signal, SmoothTrajectory, discretize, scenario
+from previo.sim import (
+    SCENARIOS,
+    PiecewiseTrajectory,
+    Signal,
+    SmoothTrajectory,
+    discretize,
+    scenario,
+)
 from previo.sim.scenarios import R_LOOK
 
 SMOOTH = [n for n in SCENARIOS if n != "martinelli-vi"]

@@ -4,18 +4,35 @@ ImuData, Calibration, CameraModel, GroundTruth, Tracks, Frames, Landmarks, Datas
 EuRoC ASL folders, EuRoC ground truth, TUM trajectories, the EqVIO track file, Kalibr sensor.yaml, ROS bags.
 """
 
-from previo.datasets.calibration import Calibration, read_camchain_yaml, read_camera_yaml, read_imu_yaml, read_yaml
+from previo.datasets.calibration import (
+                                         Calibration,
+                                         read_camchain_yaml,
+                                         read_camera_yaml,
+                                         read_imu_yaml,
+                                         read_yaml,
+)
 from previo.datasets.camera import CameraModel
 from previo.datasets.dataset import Dataset
 from previo.datasets.eqvio import load_track_file
 from previo.datasets.errors import DatasetError, DatasetWarning
 from previo.datasets.euroc import load_euroc, write_euroc
 from previo.datasets.frames import Frames
-from previo.datasets.groundtruth import (GroundTruth, read_euroc_groundtruth, read_tum, write_euroc_groundtruth,
-                                         write_tum)
+from previo.datasets.groundtruth import (
+                                         GroundTruth,
+                                         read_euroc_groundtruth,
+                                         read_tum,
+                                         write_euroc_groundtruth,
+                                         write_tum,
+)
 from previo.datasets.imu import ImuData, read_euroc_imu, write_euroc_imu
 from previo.datasets.rosbag import load_rosbag, write_rosbag
-from previo.datasets.tracks import FrameObservations, Landmarks, Tracks, read_tracks, write_tracks
+from previo.datasets.tracks import (
+                                         FrameObservations,
+                                         Landmarks,
+                                         Tracks,
+                                         read_tracks,
+                                         write_tracks,
+)
 
 __all__ = [
     "Calibration", "CameraModel", "Dataset", "DatasetError", "DatasetWarning", "FrameObservations", "Frames",

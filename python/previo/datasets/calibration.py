@@ -14,7 +14,12 @@ import numpy as np
 import yaml
 
 from previo import ImuParams
-from previo.datasets.camera import EUROC_CAM0, EUROC_CAMERA_RATE_HZ, EUROC_T_BC, CameraModel
+from previo.datasets.camera import (
+    EUROC_CAM0,
+    EUROC_CAMERA_RATE_HZ,
+    EUROC_T_BC,
+    CameraModel,
+)
 from previo.datasets.errors import DatasetError
 
 
@@ -44,7 +49,7 @@ class Calibration:
         return self.T_BC[:3, 3]
 
     @classmethod
-    def euroc_default(cls, imu: ImuParams | None = None) -> "Calibration":
+    def euroc_default(cls, imu: ImuParams | None = None) -> Calibration:
         """EuRoC cam0 intrinsics, distortion, resolution, rate and T_BC (cam0/sensor.yaml), IMU at 200 Hz."""
         return cls(copy.deepcopy(EUROC_CAM0), EUROC_T_BC.copy(), EUROC_CAMERA_RATE_HZ, imu, 200.0)
 
@@ -52,8 +57,8 @@ class Calibration:
         c = self.camera
         res = f"{c.resolution[0]}x{c.resolution[1]}" if c.resolution else "unknown"
         lines = [
-            f"camera: {c.model}, intrinsics fx fy cx cy = {', '.join(f'{x:g}' for x in c.intrinsics)}, "
-            f"distortion {c.distortion_model} [{', '.join(f'{x:g}' for x in c.distortion)}], resolution {res}",
+            (f"camera: {c.model}, intrinsics fx fy cx cy = {', '.join(f'{x:g}' for x in c.intrinsics)}, "
+            f"distortion {c.distortion_model} [{', '.join(f'{x:g}' for x in c.distortion)}], resolution {res}"),
             f"camera rate: {self.camera_rate_hz:g} Hz" if self.camera_rate_hz else "camera rate: unknown",
             "T_BC: t = [" + ", ".join(f"{x:.4f}" for x in self.t_BC) + "] m, R rows = "
             + "; ".join(" ".join(f"{x:.4f}" for x in row) for row in self.R_BC),

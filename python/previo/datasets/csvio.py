@@ -5,6 +5,7 @@ writes floats as the shortest text that reads back bit for bit."""
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 
@@ -12,14 +13,13 @@ import numpy as np
 
 from previo.datasets.errors import DatasetError
 
-
 CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour-long streams
 
 
 def _data_chunks(path):
     """Yields (line numbers, stripped lines) of the non-empty, non-comment lines, CHUNK_ROWS at a time."""
     try:
-        f = open(path, encoding="utf-8")
+        f = open(path, encoding="utf-8")  # noqa: SIM115 - closed by the with below
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
     with f:
@@ -136,8 +136,9 @@ def _format_rows(t_ns, values, blank_nan, int_cols):
     for c in range(values.shape[1]):
         v = values[:, c]
         text = list(map(str, v.astype(np.int64).tolist())) if c in int_cols and np.isfinite(v).all() else (
-            [str(int(x)) if x == x else "nan" for x in v.tolist()] if c in int_cols else list(map(repr, v.tolist())))
+            [str(int(x)) if not math.isnan(x) else "nan" for x in v.tolist()] if c in int_cols
+            else list(map(repr, v.tolist())))
         if blank_nan and np.isnan(v).any():
-            text = ["" if x != x else s for x, s in zip(v.tolist(), text)]
+            text = ["" if math.isnan(x) else s for x, s in zip(v.tolist(), text)]
         cols.append(text)
     return [",".join(row) + "\n" for row in zip(*cols)]

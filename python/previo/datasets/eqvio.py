@@ -30,7 +30,7 @@ def load_track_file(path) -> Dataset:
     """IMU, tracks (normalized coordinates only) and calibration (intrinsics, T_BC; no distortion, since
     the coordinates are undistorted; resolution unknown; no IMU noise) of an EqVIO track file."""
     try:
-        f = open(path, newline="", encoding="utf-8")
+        f = open(path, newline="", encoding="utf-8")  # noqa: SIM115 - closed by the with below
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
     with f:

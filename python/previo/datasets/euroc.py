@@ -19,14 +19,24 @@ import warnings
 import numpy as np
 from tqdm import tqdm
 
-from previo.datasets.calibration import (Calibration, read_camera_yaml, read_imu_yaml, write_camera_yaml,
-                                         write_imu_yaml)
+from previo.datasets.calibration import (
+    Calibration,
+    read_camera_yaml,
+    read_imu_yaml,
+    write_camera_yaml,
+    write_imu_yaml,
+)
 from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError, DatasetWarning
 from previo.datasets.frames import Frames
 from previo.datasets.groundtruth import read_euroc_groundtruth, write_euroc_groundtruth
 from previo.datasets.imu import read_euroc_imu, write_euroc_imu
-from previo.datasets.tracks import read_landmarks, read_tracks, write_landmarks, write_tracks
+from previo.datasets.tracks import (
+    read_landmarks,
+    read_tracks,
+    write_landmarks,
+    write_tracks,
+)
 
 
 def _mav0(path) -> str:

@@ -6,7 +6,7 @@ loader function (ROS bags). Simulated datasets have stamps but no images (`has_i
 from __future__ import annotations
 
 import os
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -57,7 +57,7 @@ class GroundTruth:
     def duration(self) -> float:
         return float((self.t_ns[-1] - self.t_ns[0]) * 1e-9) if len(self) else 0.0
 
-    def interpolate(self, t_ns) -> "GroundTruth":
+    def interpolate(self, t_ns) -> GroundTruth:
         """Values at the times t_ns: linear in p, v and the biases, slerp in q. Times must lie within
         [t_ns[0], t_ns[-1]] (ValueError otherwise)."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
@@ -108,7 +108,7 @@ def _seconds_to_ns(s: str) -> int:
     """Exact decimal seconds -> int ns (float64 cannot hold epoch times to the nanosecond)."""
     s = s.strip()
     if "e" in s.lower():
-        return int(round(float(s) * 1e9))
+        return round(float(s) * 1e9)
     neg = s.startswith("-")
     s = s.lstrip("+-")
     whole, _, frac = s.partition(".")

@@ -67,7 +67,7 @@ class ImuData:
         idx = np.nonzero(dt > factor * np.median(dt))[0]
         return [(int(self.t_ns[i]), float(dt[i])) for i in idx]
 
-    def slice(self, t0_ns: int, t1_ns: int) -> "ImuData":
+    def slice(self, t0_ns: int, t1_ns: int) -> ImuData:
         """Samples with t0_ns <= t < t1_ns."""
         m = (self.t_ns >= t0_ns) & (self.t_ns < t1_ns)
         return ImuData(self.t_ns[m], self.gyro[m], self.acc[m])

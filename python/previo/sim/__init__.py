@@ -5,12 +5,31 @@ previo.datasets.write_euroc writes it in the EuRoC layout."""
 from previo.sim.imu import ImuSimulation, synthesize_imu
 from previo.sim.scenarios import SCENARIOS, Scenario, scenario
 from previo.sim.simulate import simulate, truth_trajectory
-from previo.sim.trajectory import (PiecewiseTrajectory, Signal, SmoothTrajectory, Trajectory, TrajectorySample,
-                                   discretize)
+from previo.sim.trajectory import (
+                                   PiecewiseTrajectory,
+                                   Signal,
+                                   SmoothTrajectory,
+                                   Trajectory,
+                                   TrajectorySample,
+                                   discretize,
+)
 from previo.sim.vision import VisionConfig, room_landmarks, simulate_tracks
 
 __all__ = [
-    "ImuSimulation", "PiecewiseTrajectory", "SCENARIOS", "Scenario", "Signal", "SmoothTrajectory", "Trajectory",
-    "TrajectorySample", "VisionConfig", "discretize", "room_landmarks", "scenario", "simulate", "simulate_tracks",
-    "synthesize_imu", "truth_trajectory",
+                                   "SCENARIOS",
+                                   "ImuSimulation",
+                                   "PiecewiseTrajectory",
+                                   "Scenario",
+                                   "Signal",
+                                   "SmoothTrajectory",
+                                   "Trajectory",
+                                   "TrajectorySample",
+                                   "VisionConfig",
+                                   "discretize",
+                                   "room_landmarks",
+                                   "scenario",
+                                   "simulate",
+                                   "simulate_tracks",
+                                   "synthesize_imu",
+                                   "truth_trajectory",
 ]

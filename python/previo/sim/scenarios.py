@@ -15,14 +15,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo import ImuParams
-from previo.datasets.camera import EUROC_CAM0, EUROC_CAMERA_RATE_HZ, EUROC_T_BC, CameraModel
+from previo.datasets.camera import (
+    EUROC_CAM0,
+    EUROC_CAMERA_RATE_HZ,
+    EUROC_T_BC,
+    CameraModel,
+)
 from previo.datasets.rotations import quat_to_rot
 from previo.sim.trajectory import Signal, SmoothTrajectory, Trajectory
 from previo.sim.vision import VisionConfig, room_landmarks
 
 # EuRoC imu0/sensor.yaml (ADIS16448)
-EUROC_IMU = dict(gyro_noise_density=1.6968e-04, accel_noise_density=2.0e-3, gyro_random_walk=1.9393e-05,
-                 accel_random_walk=3.0e-3)
+EUROC_IMU = {"gyro_noise_density": 1.6968e-04, "accel_noise_density": 2.0e-3, "gyro_random_walk": 1.9393e-05,
+                 "accel_random_walk": 3.0e-3}
 
 # Body x up, camera looking along body z (EuRoC's VI-sensor mounting): R_base maps body x to world z,
 # body z to world x, so yaw = 0 looks along +x at the wall x = +3.
@@ -55,13 +60,13 @@ class Scenario:
     def imu_stamps(self) -> np.ndarray:
         """IMU stamps t0 .. t0 + duration inclusive, plus one beyond (the end of the last held interval)."""
         step = round(1e9 / self.imu_rate_hz)
-        n = int(round(self.duration * 1e9 / step))
+        n = round(self.duration * 1e9 / step)
         return self.t0_ns + step * np.arange(n + 2, dtype=np.int64)
 
     @property
     def camera_stamps(self) -> np.ndarray:
         step = round(1e9 / self.camera_rate_hz)
-        n = int(round(self.duration * 1e9 / step))
+        n = round(self.duration * 1e9 / step)
         return self.t0_ns + step * np.arange(n + 1, dtype=np.int64)
 
 
@@ -83,9 +88,9 @@ def _euroc_vision() -> VisionConfig:
 def _base(name, seed, traj, duration, rng, **kw) -> Scenario:
     """A EuRoC-like set-up (200 Hz IMU with EuRoC noise, cam0 at 20 Hz, room landmarks) around traj."""
     b = rng["biases"]
-    fields = dict(imu_rate_hz=200.0, camera_rate_hz=EUROC_CAMERA_RATE_HZ, imu_params=_imu_params(),
-                  bias_acc0=b.normal(0.0, 0.05, 3), bias_gyro0=b.normal(0.0, 0.02, 3), vision=_euroc_vision(),
-                  landmarks=room_landmarks(rng["landmarks"]))
+    fields = {"imu_rate_hz": 200.0, "camera_rate_hz": EUROC_CAMERA_RATE_HZ, "imu_params": _imu_params(),
+                  "bias_acc0": b.normal(0.0, 0.05, 3), "bias_gyro0": b.normal(0.0, 0.02, 3), "vision": _euroc_vision(),
+                  "landmarks": room_landmarks(rng["landmarks"])}
     fields.update(kw)
     return Scenario(name=name, seed=seed, trajectory=traj, duration=duration, **fields)
 

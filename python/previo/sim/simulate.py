@@ -5,8 +5,6 @@ truth at every IMU stamp (p, q, v, b_g, b_a), in the same in-memory form as a re
 
 from __future__ import annotations
 
-import numpy as np
-
 from previo.datasets.calibration import Calibration
 from previo.datasets.dataset import Dataset
 from previo.datasets.frames import Frames

@@ -186,7 +186,7 @@ class PiecewiseTrajectory(Trajectory):
         self.t_end = float(self.t[-1])
 
     @classmethod
-    def from_inputs(cls, t, R0, p0, v0, a, omega) -> "PiecewiseTrajectory":
+    def from_inputs(cls, t, R0, p0, v0, a, omega) -> PiecewiseTrajectory:
         """Integrates held world accelerations a (K,3) and body rates omega (K,3) from the initial state
         (R0, p0, v0) over the knots t (K+1,): exactly the recursion of Forster eq. (24) without noise."""
         t = np.asarray(t, dtype=float)
