@@ -98,12 +98,11 @@ class MartinelliEkf:
         T = np.eye(4) if T_BC is None else np.asarray(T_BC, float)
         self.R_BC, self.t_BC = T[:3, :3], T[:3, 3]
 
-    def propagate(self, acc, gyro, dt: float) -> None:
+    def transition(self, acc, gyro, dt: float):
+        """(F, Q) of one held IMU sample at the current state: error-state transition and process noise."""
         x, p = self.x, self.params
         a_b = np.asarray(acc, float) - x.bias_acc
         w = (np.asarray(gyro, float) - x.bias_gyro) * dt
-        dR = so3_exp(w)
-        a_w = x.R @ a_b + self.g
         n = x.dim
         F = np.eye(n)
         Ra = x.R @ hat(a_b)
@@ -112,37 +111,44 @@ class MartinelliEkf:
         F[0:3, 11:14] = -0.5 * x.R * dt * dt
         F[3:6, 6:9] = -Ra * dt
         F[3:6, 11:14] = -x.R * dt
-        F[6:9, 6:9] = dR.T
+        F[6:9, 6:9] = so3_exp(w).T
         F[6:9, 14:17] = -_right_jacobian(w) * dt
         Q = np.zeros((n, n))
         Q[3:6, 3:6] = np.eye(3) * p.accel_noise_density**2 * dt
         Q[6:9, 6:9] = np.eye(3) * p.gyro_noise_density**2 * dt
         Q[11:14, 11:14] = np.eye(3) * p.accel_random_walk**2 * dt
         Q[14:17, 14:17] = np.eye(3) * p.gyro_random_walk**2 * dt
+        return F, Q
+
+    def propagate(self, acc, gyro, dt: float) -> None:
+        F, Q = self.transition(acc, gyro, dt)
+        x = self.x
+        a_w = x.R @ (np.asarray(acc, float) - x.bias_acc) + self.g
         x.r = x.r + x.v * dt + 0.5 * a_w * dt * dt
         x.v = x.v + a_w * dt
-        x.R = x.R @ dR
+        x.R = x.R @ so3_exp((np.asarray(gyro, float) - x.bias_gyro) * dt)
         self.P = F @ self.P @ F.T + Q
 
-    def update(self, bearings) -> float:
-        """Bearings (N_f, 3) of f^1, f^2, ... in the camera frame; returns the normalized innovation
-        squared (NIS) of the update."""
+    def measurement(self, bearings):
+        """(y, H): tangent-plane residuals y = B^T z (2 N_f,), predicted 0, and H with y(x [+] d) ~= y - H d
+        (B at the predicted bearing h(x), held fixed)."""
         x = self.x
         z = np.asarray(bearings, float)
         L = x.landmarks()
         if z.shape != L.shape:
             raise ValueError(f"expected bearings of shape {L.shape}, got {z.shape}")
-        n, m = x.dim, L.shape[0]
-        H = np.zeros((2 * m, n))
+        if not np.all(np.isfinite(z)):
+            raise ValueError("non-finite bearing")
+        m = L.shape[0]
+        H = np.zeros((2 * m, x.dim))
         y = np.zeros(2 * m)
         for i in range(m):
             pB = x.R.T @ (L[i] - x.r)
             pC = self.R_BC.T @ (pB - self.t_BC)
             rng = np.linalg.norm(pC)
-            h = pC / rng
-            B = _tangent_basis(h)
+            B = _tangent_basis(pC / rng)
             y[2 * i:2 * i + 2] = B.T @ (z[i] / np.linalg.norm(z[i]))
-            D = B.T @ self.R_BC.T / rng  # d y / d p_B
+            D = B.T @ self.R_BC.T / rng  # d(B^T h) / d p_B
             rows = slice(2 * i, 2 * i + 2)
             H[rows, 0:3] = -D @ x.R.T
             H[rows, 6:9] = D @ hat(pB)
@@ -152,7 +158,14 @@ class MartinelliEkf:
             elif i >= 2:
                 k = 17 + 3 * (i - 2)
                 H[rows, k:k + 3] = D @ x.R.T
-        S = H @ self.P @ H.T + self.sigma**2 * np.eye(2 * m)
+        return y, H
+
+    def update(self, bearings) -> float:
+        """Bearings (N_f, 3) of f^1, f^2, ... in the camera frame; returns the normalized innovation
+        squared (NIS) of the update."""
+        y, H = self.measurement(bearings)
+        x, n = self.x, self.x.dim
+        S = H @ self.P @ H.T + self.sigma**2 * np.eye(y.size)
         K = np.linalg.solve(S, H @ self.P).T
         dx = K @ y
         IKH = np.eye(n) - K @ H
