@@ -78,12 +78,12 @@ def load_track_file(path) -> Dataset:
                 if isinstance(e, DatasetError):
                     raise
                 raise DatasetError(path, f"not a number: '{row[col[field]]}'", line=num, field=field) from None
-    imu_v = np.array(imu_v).reshape(-1, 6)
-    bad = ~np.isfinite(imu_v)
+    imu_arr = np.array(imu_v).reshape(-1, 6)
+    bad = ~np.isfinite(imu_arr)
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise DatasetError(path, "value is not finite", line=imu_lines[i], field=_IMU_COLS[j])
-    imu = check_imu(ImuData(np.array(imu_t, np.int64), imu_v[:, :3], imu_v[:, 3:]), path, imu_lines)
+    imu = check_imu(ImuData(np.array(imu_t, np.int64), imu_arr[:, :3], imu_arr[:, 3:]), path, imu_lines)
     tracks = _tracks(path, vis)
     calibration = _calibration(path, meta)
     if tracks.num_frames > 1:  # the file has no camera rate: take the frames'
@@ -94,7 +94,7 @@ def load_track_file(path) -> Dataset:
 
 def _tracks(path, vis) -> Tracks:
     if not vis:
-        return Tracks(np.zeros(0, np.int64), [], [], np.zeros((0, 2)))
+        return Tracks(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2)))
     t = np.array([v[0] for v in vis], np.int64)
     frame = np.array([v[1] for v in vis], np.int64)
     ids = np.array([v[2] for v in vis], np.int64)
@@ -139,5 +139,5 @@ def _calibration(path, meta: dict) -> Calibration:
     T = np.eye(4)
     T[:3, :3] = quat_to_rot(np.array([vals[k] for k in tkeys[3:]]))
     T[:3, 3] = [vals[k] for k in tkeys[:3]]
-    cam = CameraModel([vals[k] for k in keys])
+    cam = CameraModel(tuple(vals[k] for k in keys))
     return Calibration(cam, T, None, None, None)

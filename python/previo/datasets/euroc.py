@@ -57,7 +57,9 @@ def read_camera_list(path) -> tuple[np.ndarray, list[str], np.ndarray]:
             text = f.read()
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
-    t, names, lines = [], [], []
+    stamps: list[int] = []
+    names: list[str] = []
+    lines: list[int] = []
     for num, ln in enumerate(text.splitlines(), start=1):
         s = ln.strip()
         if not s or s.startswith("#"):
@@ -69,10 +71,10 @@ def read_camera_list(path) -> tuple[np.ndarray, list[str], np.ndarray]:
                                line=num, field="filename" if len(parts) < 2 or not parts[1] else None)
         if not parts[0].isdigit():
             raise DatasetError(path, f"timestamp must be an integer [ns], got '{parts[0]}'", line=num, field="timestamp")
-        t.append(int(parts[0]))
+        stamps.append(int(parts[0]))
         names.append(parts[1])
         lines.append(num)
-    t = np.array(t, dtype=np.int64)
+    t = np.array(stamps, dtype=np.int64)
     d = np.diff(t)
     if (d <= 0).any():
         i = int(np.argmax(d <= 0)) + 1

@@ -136,7 +136,9 @@ def read_tum(path) -> GroundTruth:
             text = f.read()
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
-    t, vals, lines = [], [], []
+    stamps: list[int] = []
+    vals: list[list[float]] = []
+    lines: list[int] = []
     for num, ln in enumerate(text.splitlines(), start=1):
         s = ln.strip()
         if not s or s.startswith("#"):
@@ -147,23 +149,23 @@ def read_tum(path) -> GroundTruth:
                                + (" (truncated line)" if len(parts) < 8 else ""), line=num,
                                field=TUM_FIELDS[len(parts)] if len(parts) < 8 else None)
         try:
-            t.append(_seconds_to_ns(parts[0]))
+            stamps.append(_seconds_to_ns(parts[0]))
         except ValueError:
             raise DatasetError(path, f"not a time in seconds: '{parts[0]}'", line=num, field="timestamp") from None
-        row = []
+        row: list[float] = []
         for j, c in enumerate(parts[1:]):
             try:
-                x = float(c)
+                val = float(c)
             except ValueError:
                 raise DatasetError(path, f"not a number: '{c}'", line=num, field=TUM_FIELDS[j + 1]) from None
-            if not np.isfinite(x):
+            if not np.isfinite(val):
                 raise DatasetError(path, f"value is not finite: '{c}'", line=num, field=TUM_FIELDS[j + 1])
-            row.append(x)
+            row.append(val)
         vals.append(row)
         lines.append(num)
-    if not t:
+    if not stamps:
         raise DatasetError(path, "no data rows")
-    t = np.array(t, dtype=np.int64)
+    t = np.array(stamps, dtype=np.int64)
     _check_increasing(t, np.array(lines), path)
     x = np.array(vals)
     return GroundTruth(t, x[:, 0:3], x[:, [6, 3, 4, 5]])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -59,7 +60,7 @@ def load_rosbag(path, imu_topic: str = IMU_TOPIC, image_topic: str | None = IMAG
         v = np.empty((n, 6))
         for k, (conn, log_ns, raw) in enumerate(tqdm(reader.messages(connections=imu_conns), total=n, desc="imu",
                                                      disable=not progress, leave=False)):
-            m = reader.deserialize(raw, conn.msgtype)
+            m: Any = reader.deserialize(raw, conn.msgtype)
             t[k] = _stamp_ns(m, log_ns)
             w, a = m.angular_velocity, m.linear_acceleration
             v[k] = (w.x, w.y, w.z, a.x, a.y, a.z)
@@ -72,11 +73,12 @@ def load_rosbag(path, imu_topic: str = IMU_TOPIC, image_topic: str | None = IMAG
         frames = None
         if image_topic is not None and image_topic in topics:
             img_conns = [c for c in reader.connections if c.topic == image_topic]
-            stamps, logs = [], []
+            stamp_list: list[int] = []
+            logs: list[int] = []
             for conn, log_ns, raw in reader.messages(connections=img_conns):
-                stamps.append(_stamp_ns(reader.deserialize(raw, conn.msgtype), log_ns))
+                stamp_list.append(_stamp_ns(reader.deserialize(raw, conn.msgtype), log_ns))
                 logs.append(log_ns)
-            stamps = np.array(stamps, np.int64)
+            stamps = np.array(stamp_list, np.int64)
             if np.any(np.diff(stamps) <= 0):
                 i = int(np.argmax(np.diff(stamps) <= 0)) + 1
                 raise DatasetError(path, f"{image_topic} message {i}: stamp {stamps[i]} not after {stamps[i - 1]}",
@@ -113,9 +115,10 @@ def _decode(m, path) -> np.ndarray:
         raise DatasetError(path, f"image encoding '{m.encoding}' not supported ({', '.join(_DTYPES)})", field="encoding")
     dtype, ch = _DTYPES[m.encoding]
     data = np.frombuffer(bytes(m.data), dtype=dtype)
-    if m.is_bigendian and dtype().itemsize > 1:
+    size = np.dtype(dtype).itemsize
+    if m.is_bigendian and size > 1:
         data = data.byteswap()
-    rows = data.reshape(m.height, m.step // dtype().itemsize)
+    rows = data.reshape(m.height, m.step // size)
     img = rows[:, : m.width * ch]
     return img.reshape(m.height, m.width, ch) if ch > 1 else img.copy()
 
@@ -136,14 +139,15 @@ def write_rosbag(dataset: Dataset, path, ros1: bool = True, imu_topic: str = IMU
         stamp = Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
         return Header(seq=seq, stamp=stamp, frame_id=frame) if ros1 else Header(stamp=stamp, frame_id=frame)
 
+    writer: Any
     if ros1:
-        from rosbags.rosbag1 import Writer
+        from rosbags.rosbag1 import Writer as Writer1
 
-        writer = Writer(path)
+        writer = Writer1(path)
     else:
-        from rosbags.rosbag2 import Writer
+        from rosbags.rosbag2 import Writer as Writer2
 
-        writer = Writer(path, version=9)
+        writer = Writer2(path, version=9)
     orient_cov = np.zeros(9)
     orient_cov[0] = -1.0  # REP 145: orientation not provided
     zero9 = np.zeros(9)

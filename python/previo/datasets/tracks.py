@@ -54,9 +54,9 @@ class Tracks:
     frame: np.ndarray
     track_id: np.ndarray
     xn: np.ndarray
-    uv: np.ndarray | None = None
+    uv: np.ndarray = None  # type: ignore[assignment]  # None: unknown, stored as NaN
     outlier: np.ndarray | None = None
-    bearing: np.ndarray | None = None
+    bearing: np.ndarray = None  # type: ignore[assignment]  # None: computed from xn
 
     def __post_init__(self):
         self.frame_t_ns = np.asarray(self.frame_t_ns, dtype=np.int64)

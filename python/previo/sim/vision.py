@@ -58,6 +58,7 @@ def _max_radius(cam: CameraModel) -> float:
     """Largest normalized radius |x_n| seen by the image (undistorted border pixels); points farther out
     that land in the image do so only beyond the fold of a strong radial distortion. Infinite when the
     image sees rays at 90 deg or more (a fisheye)."""
+    assert cam.resolution is not None
     w, h = cam.resolution
     u = np.linspace(0, w - 1, 64)
     v = np.linspace(0, h - 1, 48)
@@ -131,14 +132,14 @@ def simulate_tracks(traj: Trajectory, frame_t_ns: np.ndarray, t0_ns: int, points
             obs_p.append(idx)
             obs_id.append(track_of[idx])
     cat = (lambda xs, dtype: np.concatenate(xs).astype(dtype) if xs else np.zeros(0, dtype))
-    f, pt, tid = cat(obs_f, np.int64), cat(obs_p, np.int64), cat(obs_id, np.int64)
+    fr, pt, tid = cat(obs_f, np.int64), cat(obs_p, np.int64), cat(obs_id, np.int64)
     parts = [_observe(cfg, np.zeros((0, 3)), rng, noise)]
-    for a in range(0, f.shape[0], chunk_obs):  # bounded memory on hour-long runs
-        fa, pa = f[a:a + chunk_obs], pt[a:a + chunk_obs]
+    for a in range(0, fr.shape[0], chunk_obs):  # bounded memory on hour-long runs
+        fa, pa = fr[a:a + chunk_obs], pt[a:a + chunk_obs]
         P_C = ((points_W[pa] - p_WC[fa])[:, None, :] @ R_WC[fa])[:, 0, :]  # R_WC^T (p - p_WC)
         parts.append(_observe(cfg, P_C, rng, noise))
     xn, uv, outl, b = (np.concatenate([p[k] for p in parts]) for k in range(4))
-    tracks = Tracks(frame_t_ns, f, tid, xn, uv, outl, b)
+    tracks = Tracks(frame_t_ns, fr, tid, xn, uv, outl, b)
     tids, pids = cat(lm_track, np.int64), cat(lm_point, np.int64)
     return tracks, Landmarks(tids, pids, points_W[pids])
 
@@ -163,7 +164,7 @@ def _observe(cfg: VisionConfig, P_C: np.ndarray, rng: np.random.Generator, noise
     uv = cam.normalized_to_pixel(xn_true)
     if noise:
         uv += cfg.pixel_sigma * rng.standard_normal(uv.shape)
-        outl = rng.random(M) < cfg.outlier_fraction
+        outl = np.less(rng.random(M), cfg.outlier_fraction)
         if outl.any() and cam.resolution is not None:
             w, h = cam.resolution
             uv[outl] = rng.uniform([0, 0], [w - 1, h - 1], size=(int(outl.sum()), 2))
