@@ -105,6 +105,7 @@ class RoomTexture:
 
     PAD = 16
     LEVELS = 3  # footprints up to 4 texels (2 cm at texel 5 mm: a far wall at grazing view)
+    SCALE = 256.0  # atlas units per grey level
 
     def __init__(self, room: Room, seed: int = 0, source: str = "procedural"):
         rng = np.random.default_rng(seed)
@@ -131,9 +132,12 @@ class RoomTexture:
         atlas = np.zeros((sum(t.shape[0] for t in faces), width), np.float32)
         for t, r in zip(faces, self.row_offset):
             atlas[int(r) - p:int(r) - p + t.shape[0], : t.shape[1]] = t
-        self.levels = [atlas]
+        levels = [atlas]
         for _ in range(self.LEVELS - 1):
-            self.levels.append(cv2.pyrDown(self.levels[-1]))
+            levels.append(cv2.pyrDown(levels[-1]))
+        # Stored as uint16 in 1/256 grey levels: cv2.remap reads half the memory of float32 (2x faster here)
+        # and the quantization (1/256 grey level) is far below the rendered noise.
+        self.levels = [np.clip(np.rint(lv * self.SCALE), 0, 65535).astype(np.uint16) for lv in levels]
 
     def sample(self, face: np.ndarray, u: np.ndarray, v: np.ndarray, lod: np.ndarray) -> np.ndarray:
         """Texture values at face coordinates (u, v) [texels] (inside the face: the padding absorbs the
@@ -152,7 +156,7 @@ class RoomTexture:
             vals = cv2.remap(self.levels[lvl], x * s + half, y * s + half, cv2.INTER_LINEAR,
                              borderMode=cv2.BORDER_REPLICATE)
             out += w * vals
-        return out
+        return out * np.float32(1.0 / self.SCALE)
 
 
 _RAYS_CACHE: dict = {}
