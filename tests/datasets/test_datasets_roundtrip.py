@@ -136,3 +136,9 @@ def test_cli_info_on_real_data(shared_data, capsys):
     assert "458.654" in out and "0.0001697" in out
     assert main(["info", str(shared_data / "eqvio" / "V1_01_easy_first30s_tracks.csv")]) == 0
     assert "13316 observations of 307 tracks in 601 frames" in capsys.readouterr().out
+    assert main(["info", str(shared_data / "groundtruth" / "V1_01_easy.csv")]) == 0
+    assert "ground truth: 2895 states, 20.00 Hz, 144.700 s, 0 gap(s), with velocity, with biases" in capsys.readouterr().out
+    assert main(["info", str(shared_data / "groundtruth" / "V1_01_easy_original.txt")]) == 0
+    assert "ground truth: 28712 states, 200.00 Hz" in capsys.readouterr().out
+    assert main(["info", str(shared_data / "imu" / "MH_04_difficult_imu0.csv")]) == 0
+    assert "imu: 20320 samples, 200.00 Hz" in capsys.readouterr().out

@@ -57,8 +57,9 @@ class Dataset:
         if self.ground_truth is not None:
             g = self.ground_truth
             d = np.diff(g.t_ns)
+            ngap = int(np.sum(d > 1.5 * np.median(d))) if d.size else 0
             out.append(f"ground truth: {len(g)} states, {1e9 / np.median(d) if d.size else float('nan'):.2f} Hz, "
-                       f"{g.duration:.3f} s" + (", with velocity" if g.v is not None else "")
+                       f"{g.duration:.3f} s, {ngap} gap(s)" + (", with velocity" if g.v is not None else "")
                        + (", with biases" if g.b_g is not None else ""))
         if self.landmarks is not None:
             out.append(f"landmarks (truth): {len(self.landmarks.track_id)} tracks of "
