@@ -8,8 +8,16 @@ import os
 
 import numpy as np
 
-from previo.datasets import (Dataset, ImuData, load_euroc, load_rosbag, load_track_file, read_euroc_groundtruth,
-                             read_euroc_imu, read_tum)
+from previo.datasets import (
+    Dataset,
+    ImuData,
+    load_euroc,
+    load_rosbag,
+    load_track_file,
+    read_euroc_groundtruth,
+    read_euroc_imu,
+    read_tum,
+)
 
 
 def _empty_imu() -> ImuData:
