@@ -19,7 +19,6 @@ import time
 
 import cv2
 import numpy as np
-
 from previo.datasets.calibration import Calibration
 from previo.frontend import Frontend, FrontendConfig, camera_rotation
 from previo.sim.render import Renderer, render_frames

@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from frontend_scene import Scene, StaticTrajectory, equidistant_calibration, looking_around, make_scene
-
+from frontend_scene import (
+    Scene,
+    StaticTrajectory,
+    equidistant_calibration,
+    looking_around,
+    make_scene,
+)
 from previo.datasets.calibration import Calibration
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from frontend_scene import equidistant_calibration
-
 from previo.datasets.calibration import Calibration
 from previo.frontend import CameraPoints, FrontendConfig, body_rotation, camera_rotation
 from previo.frontend.keyframes import KeyframeSelector

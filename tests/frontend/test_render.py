@@ -7,11 +7,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from frontend_scene import R_BASE, equidistant_calibration, looking_around
-
 from previo.datasets.calibration import Calibration, read_camera_yaml
 from previo.datasets.camera import CameraModel
 from previo.datasets.euroc import read_camera_list
-from previo.sim.render import Renderer, Room, RoomTexture, render_frames, render_sequence
+from previo.sim.render import (
+    Renderer,
+    Room,
+    RoomTexture,
+    render_frames,
+    render_sequence,
+)
 
 POSE = (R_BASE, np.array([0.4, -0.7, 1.3]))
 

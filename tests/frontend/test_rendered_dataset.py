@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from previo.datasets.euroc import load_euroc
 from previo.datasets.rotations import quat_to_rot
 from previo.datasets.tracks import read_tracks, write_tracks

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from frontend_scene import run
-
 from previo.frontend import Frontend, FrontendConfig
 from previo.sim.render_truth import track_accuracy
 
@@ -124,7 +123,6 @@ def test_real_euroc_standstill_frames(shared_data):
     """The 20 real V1_01 cam0 frames (the MAV standing, rotors vibrating it by < 1.2 px): every track
     survives, the homography model is chosen, and keyframes come only from time."""
     import cv2
-
     from previo.datasets.calibration import read_camera_yaml
     from previo.datasets.euroc import read_camera_list
 

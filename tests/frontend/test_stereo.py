@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 from frontend_scene import looking_around
-
 from previo.datasets.calibration import Calibration, read_camera_yaml
 from previo.frontend import Frontend
-from previo.sim.render import Renderer, RoomTexture, Room, render_frames
+from previo.sim.render import Renderer, Room, RoomTexture, render_frames
 
 
 def _stereo_frames(shared_data, n=8):

@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from frontend_scene import run
-
 from previo.frontend import FrontendConfig
 from previo.sim.render_truth import track_accuracy
 
@@ -61,7 +60,6 @@ def test_tracking_through_motion_blur():
     """20 ms exposure (3 sub-poses) on the sweep: blur is centred on the frame time, so tracks stay on the
     true projection (measured with 5 sub-poses over 2 s: median 0.43 px, p95 1.5 px, 0.3 % outliers)."""
     from frontend_scene import looking_around, make_scene
-
     from previo.datasets.calibration import Calibration
 
     scene = make_scene(Calibration.euroc_default(), looking_around(1.0), np.arange(20) * 0.05, exposure_s=0.02,

@@ -67,7 +67,7 @@ class CameraPoints:
         object.__setattr__(self, "resolution", res)
 
     @classmethod
-    def from_calibration(cls, cal) -> "CameraPoints":
+    def from_calibration(cls, cal) -> CameraPoints:
         """From a previo.datasets CameraModel or Calibration (its .camera), or any object or dict with
         intrinsics, distortion_model, distortion (or distortion_coefficients, as in sensor.yaml), resolution."""
         if isinstance(cal, CameraPoints):

@@ -77,7 +77,7 @@ class FrontendConfig:
             raise ValueError(f"FrontendConfig.detector must be 'fast' or 'gftt', got {self.detector!r}")
 
     @classmethod
-    def from_dict(cls, d: dict, source: str = "front-end config") -> "FrontendConfig":
+    def from_dict(cls, d: dict, source: str = "front-end config") -> FrontendConfig:
         """From a mapping (e.g. the `frontend:` section of a YAML config); unknown keys are errors."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - known)

@@ -3,7 +3,7 @@ hints from the IMU between consecutive frames, into previo.datasets.Tracks (the 
 
 from __future__ import annotations
 
-from typing import Callable, Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -37,7 +37,7 @@ def track_frames(frames, calibration, imu=None, config: FrontendConfig | None = 
 def to_tracks(frame_t_ns, outputs: list[FrameTracks]) -> Tracks:
     """The outputs as previo.datasets.Tracks (frame index, track id, normalized coordinates, pixels)."""
     frame = np.concatenate([np.full(len(o), i, np.int64) for i, o in enumerate(outputs)] or [np.zeros(0, np.int64)])
-    cat = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)  # noqa: E731
+    cat = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)
     return Tracks(np.asarray(frame_t_ns, np.int64), frame, cat([o.ids for o in outputs], 0),
                   cat([o.normalized for o in outputs], (0, 2)), cat([o.pixels for o in outputs], (0, 2)))
 

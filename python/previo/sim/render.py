@@ -110,7 +110,7 @@ class RoomTexture:
     def __init__(self, room: Room, seed: int = 0, source: str = "procedural"):
         rng = np.random.default_rng(seed)
         if source == "procedural":
-            make = lambda shape: procedural_face(shape, rng, room.texel)  # noqa: E731
+            make = lambda shape: procedural_face(shape, rng, room.texel)
         else:
             pattern = os.path.join(source, "*.png") if os.path.isdir(source) else source
             files = sorted(glob.glob(pattern))
@@ -120,7 +120,7 @@ class RoomTexture:
             bad = [f for f, im in zip(files, images) if im is None or min(im.shape) < 240]
             if bad:
                 raise ValueError(f"texture source {source}: unreadable or smaller than 240x240: {bad[0]}")
-            make = lambda shape: image_face(shape, rng, images)  # noqa: E731
+            make = lambda shape: image_face(shape, rng, images)
         p = self.PAD
         faces = []
         for f in range(6):

@@ -57,5 +57,5 @@ def track_accuracy(renderer, R_WB: np.ndarray, p_WB: np.ndarray, frames) -> Trac
         errors.append(np.linalg.norm(uv[ok] - fr.pixels[ok], axis=1))
         ages.append(fr.track_lengths[ok])
         lengths.update({int(lid): int(n) for lid, n in zip(fr.ids, fr.track_lengths)})
-    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)  # noqa: E731
+    cat = lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt)
     return TrackAccuracy(cat(errors, float), cat(ages, int), np.array(list(lengths.values()), int), invisible)
