@@ -142,3 +142,13 @@ def test_cli_info_on_real_data(shared_data, capsys):
     assert "ground truth: 28712 states, 200.00 Hz" in capsys.readouterr().out
     assert main(["info", str(shared_data / "imu" / "MH_04_difficult_imu0.csv")]) == 0
     assert "imu: 20320 samples, 200.00 Hz" in capsys.readouterr().out
+
+
+def test_large_files_show_progress(sim_data, tmp_path, monkeypatch, capsys):
+    from previo.datasets import csvio
+
+    monkeypatch.setattr(csvio, "PROGRESS_BYTES", 0)  # every file counts as large
+    write_euroc(sim_data, tmp_path)
+    assert "writing data.csv" in capsys.readouterr().err
+    load_euroc(tmp_path)
+    assert "reading data.csv" in capsys.readouterr().err

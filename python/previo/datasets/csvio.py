@@ -10,30 +10,34 @@ import os
 import warnings
 
 import numpy as np
+from tqdm import tqdm
 
 from previo.datasets.errors import DatasetError
 
 CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour-long streams
+PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stderr) while read or written
 
 
 def _data_chunks(path):
-    """Yields (line numbers, stripped lines) of the non-empty, non-comment lines, CHUNK_ROWS at a time."""
+    """Yields (line numbers, stripped lines, characters read) of the non-empty, non-comment lines,
+    CHUNK_ROWS at a time."""
     try:
         f = open(path, encoding="utf-8")  # noqa: SIM115 - closed by the with below
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
     with f:
-        numbers, lines = [], []
+        numbers, lines, size = [], [], 0
         for i, ln in enumerate(f, start=1):
+            size += len(ln)
             s = ln.strip()
             if s and not s.startswith("#"):
                 numbers.append(i)
                 lines.append(s)
                 if len(lines) == CHUNK_ROWS:
-                    yield numbers, lines
-                    numbers, lines = [], []
+                    yield numbers, lines, size
+                    numbers, lines, size = [], [], 0
         if lines:
-            yield numbers, lines
+            yield numbers, lines, size
 
 
 def read_table(path, fields: list[str], optional_from: int | None = None, allow_empty: bool = False):
@@ -44,7 +48,11 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     A header line starting with '#' is skipped; a first line that is not numeric is treated as a header too.
     """
     ts, vs, ns = [], [], []
-    for k, (numbers, lines) in enumerate(_data_chunks(path)):
+    total = os.path.getsize(path) if os.path.exists(path) else 0
+    bar = tqdm(total=total, unit="B", unit_scale=True, desc=f"reading {os.path.basename(os.fspath(path))}",
+               disable=total < PROGRESS_BYTES, leave=False)
+    for k, (numbers, lines, size) in enumerate(_data_chunks(path)):
+        bar.update(size)
         if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
             numbers, lines = numbers[1:], lines[1:]  # header without '#'
         if lines:
@@ -52,6 +60,7 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
             ts.append(t)
             vs.append(v)
             ns.append(np.asarray(numbers))
+    bar.close()
     if not ts:
         if allow_empty:
             return np.zeros(0, np.int64), np.zeros((0, len(fields) - 1)), np.zeros(0, int)
@@ -125,9 +134,12 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     t_ns = np.asarray(t_ns, dtype=np.int64)
     values = np.asarray(values, dtype=float).reshape(len(t_ns), -1)
+    rows = range(0, len(t_ns), CHUNK_ROWS)
+    big = len(t_ns) * (values.shape[1] + 1) * 18 > PROGRESS_BYTES  # ~18 characters a cell
     with open(path, "w", encoding="utf-8") as f:
         f.write("#" + header + "\n")
-        for r0 in range(0, len(t_ns), CHUNK_ROWS):
+        for r0 in tqdm(rows, desc=f"writing {os.path.basename(os.fspath(path))}", unit="chunk", disable=not big,
+                       leave=False):
             f.writelines(_format_rows(t_ns[r0:r0 + CHUNK_ROWS], values[r0:r0 + CHUNK_ROWS], blank_nan, int_cols))
 
 
