@@ -92,7 +92,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
         return InMotionInit("standstill", "the IMU shows no motion over the window: use the standstill initializer",
                             t_ns=int(ft[start]))
     out = InMotionInit("insufficient", f"fewer than {min_frames} frames available", t_ns=int(ft[start]))
-    for n in range(max(min_frames, 3), last - start + 1):
+    for n in range(max(min_frames, 2), last - start + 1):
         obs = [frames[start + j] for j in range(n)]
         ids = obs[0].ids
         for o in obs[1:]:
