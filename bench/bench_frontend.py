@@ -86,7 +86,7 @@ def main() -> int:
 
     default_threads = cv2.getNumThreads()
     rows = []
-    outputs = None
+    outputs: list = []
     for threads in (default_threads, 1):
         cv2.setNumThreads(threads)
         run_frontend(frames, hints, cal, cfg)  # warm-up pass
@@ -94,7 +94,7 @@ def main() -> int:
         # interference from other jobs on a shared machine; the table gives the median over frames.
         passes = [run_frontend(frames, hints, cal, cfg) for _ in range(PASSES)]
         out = passes[0][0]
-        outputs = outputs or out
+        outputs = outputs or out  # the default-thread run
         wall = np.min([p[1] for p in passes], axis=0)
         cpu = np.min([p[2] for p in passes], axis=0)
         ref = np.median(np.min([reference_tracker(frames, cfg)[1:] for _ in range(PASSES)], axis=0))

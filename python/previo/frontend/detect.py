@@ -18,7 +18,7 @@ class CornerDetector:
     def __init__(self, config: FrontendConfig, resolution: tuple[int, int]):
         self.cfg = config
         self.width, self.height = resolution
-        self._fast = cv2.FastFeatureDetector_create(config.fast_threshold, True)
+        self._fast = cv2.FastFeatureDetector_create(config.fast_threshold, True)  # type: ignore[attr-defined]
         n_cells = config.grid_cols * config.grid_rows
         self.quota = int(np.ceil(config.max_features / n_cells))
         self._occ_shape = (self.height // config.min_distance + 1, self.width // config.min_distance + 1)
@@ -32,7 +32,8 @@ class CornerDetector:
     def _candidates(self, image: np.ndarray, buckets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Corners (M, 2) float32 and responses (M,) of the given buckets only, best first."""
         cfg = self.cfg
-        pts, resp = [], []
+        pts: list[np.ndarray] = []
+        resp: list[np.ndarray] = []
         for b in buckets:
             r, c = divmod(int(b), cfg.grid_cols)
             x0, x1 = c * self.width // cfg.grid_cols, (c + 1) * self.width // cfg.grid_cols
@@ -41,18 +42,18 @@ class CornerDetector:
             if cfg.detector == "fast":
                 kps = self._fast.detect(roi)
                 if kps:
-                    pts.append(cv2.KeyPoint_convert(kps) + np.float32((x0, y0)))
+                    pts.append(np.asarray(cv2.KeyPoint_convert(kps)) + np.array((x0, y0), np.float32))  # type: ignore[attr-defined]
                     resp.append(np.array([k.response for k in kps]))
             else:
                 q = cv2.goodFeaturesToTrack(roi, 4 * self.quota, cfg.gftt_quality, cfg.min_distance)
                 if q is not None:
-                    pts.append(q.reshape(-1, 2) + np.float32((x0, y0)))
+                    pts.append(np.asarray(q).reshape(-1, 2) + np.array((x0, y0), np.float32))
                     resp.append(-np.arange(len(q), dtype=float))  # returned sorted by quality
         if not pts:
             return np.zeros((0, 2), np.float32), np.zeros(0)
-        pts, resp = np.concatenate(pts).astype(np.float32), np.concatenate(resp)
-        order = np.argsort(-resp, kind="stable")
-        return pts[order], resp[order]
+        all_pts, all_resp = np.concatenate(pts).astype(np.float32), np.concatenate(resp)
+        order = np.argsort(-all_resp, kind="stable")
+        return all_pts[order], all_resp[order]
 
     def detect(self, image: np.ndarray, existing: np.ndarray, n_wanted: int) -> np.ndarray:
         """Up to n_wanted new corners (K, 2) float32 away from the `existing` (N, 2) tracks, searched only

@@ -18,10 +18,10 @@ class KeyframeSelector:
     def __init__(self, config: FrontendConfig, focal: float):
         self.cfg = config
         self.focal = focal
-        self._t = None
+        self._t: int | None = None
         self._ids = np.zeros(0, np.int64)
         self._xn = np.zeros((0, 2))
-        self._R_kf_cur = np.eye(3)
+        self._R_kf_cur: np.ndarray | None = np.eye(3)
 
     def add_rotation(self, R_prev_cur) -> None:
         """Accumulate R_{C_kf C_cur} frame by frame; None (no hint) disables compensation until the next keyframe."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -114,7 +115,7 @@ class Frontend:
     def __init__(self, calibration, config: FrontendConfig | None = None, right=None):
         self.cam = CameraPoints.from_calibration(calibration)
         self.cfg = config or FrontendConfig()
-        self.stereo = None
+        self.stereo: StereoMatcher | None = None
         if right is not None:
             if not (hasattr(calibration, "T_BC") and hasattr(right, "T_BC")):
                 raise ValueError("stereo needs both calibrations with T_BC (camera pose in the body frame)")
@@ -122,7 +123,7 @@ class Frontend:
             self.stereo = StereoMatcher(self.cam, CameraPoints.from_calibration(right), T_C0C1, self.cfg)
         self.detector = CornerDetector(self.cfg, self.cam.resolution)
         self.keyframes = KeyframeSelector(self.cfg, self.cam.focal)
-        self._klt = {"winSize": (self.cfg.klt_window, self.cfg.klt_window), "maxLevel": self.cfg.klt_levels,
+        self._klt: dict[str, Any] = {"winSize": (self.cfg.klt_window, self.cfg.klt_window), "maxLevel": self.cfg.klt_levels,
                          "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, self.cfg.klt_iterations,
                                    self.cfg.klt_epsilon), "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
         # The backward pass starts at the previous positions, where a correct track must return; with a
@@ -135,11 +136,11 @@ class Frontend:
         self._px = np.zeros((0, 2), np.float32)
         self._xn = np.zeros((0, 2))
         self._len = np.zeros(0, int)
-        self._good_img = None  # last good image, tracks are relative to it
-        self._good_t = None
-        self._R_good_cur = np.eye(3)  # rotation since the last good frame (None when a hint was missing)
-        self._last_t = None
-        self._last_raw = None
+        self._good_img: np.ndarray | None = None  # last good image, tracks are relative to it
+        self._good_t: int | None = None
+        self._R_good_cur: np.ndarray | None = np.eye(3)  # rotation since the last good frame (None when a hint was missing)
+        self._last_t: int | None = None
+        self._last_raw: np.ndarray | None = None
         self._intervals: list[float] = []
         self._lost_since_detect = 0
 
@@ -193,13 +194,13 @@ class Frontend:
         img = self._check_image(image)
         if image_right is not None and self.stereo is None:
             raise ValueError("image_right given but the front-end has no right calibration (Frontend(..., right=...))")
-        img_r = self._check_image(image_right, self.stereo.right.resolution) if image_right is not None else None
+        img_r = None if self.stereo is None or image_right is None else self._check_image(image_right, self.stereo.right.resolution)
         R_hint = self._check_hint(rotation_hint)
         t_ns = int(t_ns)
         if self._last_t is not None and t_ns <= self._last_t:
             raise ValueError(f"frame timestamps must increase: t_ns={t_ns} after {self._last_t}")
         stats = FrameStats(t_ns)
-        flags = []
+        flags: list[str] = []
         if self._last_t is not None:
             dt = (t_ns - self._last_t) * 1e-9
             if self._intervals and dt > self.cfg.gap_factor * float(np.median(self._intervals)):
@@ -218,7 +219,7 @@ class Frontend:
             return self._output(stats, keep=False)
 
         reset = False
-        if self._good_img is not None and (t_ns - self._good_t) * 1e-9 > self.cfg.max_gap_s:
+        if self._good_img is not None and self._good_t is not None and (t_ns - self._good_t) * 1e-9 > self.cfg.max_gap_s:
             stats.reset = len(self._ids)
             self._drop(np.zeros(len(self._ids), bool))
             flags.append("reset")
@@ -249,7 +250,7 @@ class Frontend:
         stats.is_keyframe, stats.keyframe_reason, stats.parallax_px = kf, reason, parallax
         stats.flags = tuple(flags)
         out = self._output(stats)
-        if img_r is not None:
+        if img_r is not None and self.stereo is not None:
             t2 = time.perf_counter()
             sr = self.stereo.match(img, img_r, self._px, self._xn)
             out.right_pixels, out.right_normalized = sr.pixels, sr.normalized
@@ -261,6 +262,7 @@ class Frontend:
 
     def _track(self, img: np.ndarray, stats: FrameStats) -> None:
         cfg = self.cfg
+        assert self._good_img is not None
         t0 = time.perf_counter()
         prev = self._px
         R = self._R_good_cur

@@ -116,10 +116,11 @@ class RoomTexture:
             files = sorted(glob.glob(pattern))
             if not files:
                 raise FileNotFoundError(f"texture source {source}: no images found")
-            images = [cv2.imread(f, cv2.IMREAD_GRAYSCALE) for f in files]
-            bad = [f for f, im in zip(files, images) if im is None or min(im.shape) < 240]
+            read = [cv2.imread(f, cv2.IMREAD_GRAYSCALE) for f in files]
+            bad = [f for f, im in zip(files, read) if im is None or min(im.shape) < 240]
             if bad:
                 raise ValueError(f"texture source {source}: unreadable or smaller than 240x240: {bad[0]}")
+            images = [np.asarray(im) for im in read]
             make = lambda shape: image_face(shape, rng, images)
         p = self.PAD
         faces = []
@@ -255,9 +256,13 @@ class Renderer:
     def render(self, R_WB, p_WB, rng: np.random.Generator, gain_sigma: float = 0.0, noise_sigma: float = 0.0) -> np.ndarray:
         """uint8 image at the body pose(s): R_WB (3, 3) or (S, 3, 3) and p_WB (3,) or (S, 3); several poses
         (sub-exposure samples) are averaged (motion blur). Gain ~ 1 + N(0, gain_sigma), noise N(0, noise_sigma)."""
-        R_WB = np.asarray(R_WB, float).reshape(-1, 3, 3)
-        p_WB = np.asarray(p_WB, float).reshape(-1, 3)
-        img = sum(self.render_albedo(R, p) for R, p in zip(R_WB, p_WB)) / len(R_WB)
+        Rs = np.asarray(R_WB, float).reshape(-1, 3, 3)
+        ps = np.asarray(p_WB, float).reshape(-1, 3)
+        img = self.render_albedo(Rs[0], ps[0])
+        for R, p in zip(Rs[1:], ps[1:]):
+            img += self.render_albedo(R, p)
+        if len(Rs) > 1:
+            img *= np.float32(1.0 / len(Rs))
         if gain_sigma > 0:
             img = img * np.float32(1.0 + gain_sigma * rng.standard_normal())
         if noise_sigma > 0:
