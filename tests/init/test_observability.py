@@ -31,3 +31,18 @@ def test_null_space_is_translation_and_yaw(run, calibration):
     np.testing.assert_array_less(r.unobservable_part[observable], 1e-6)
     # ... while yaw does
     assert r.unobservable_part[r.names.index("phi0_z")] > 0.1
+
+
+def test_scale_bound_scales_with_the_bearing_noise_and_shrinks_with_the_window():
+    import dataclasses
+
+    from previo.init.observability import scale_bound
+
+    run = martinelli_vi_run(1, 2.1, imu_noise=False, camera_noise=False)
+    b1 = scale_bound(run, 0.5)
+    half = dataclasses.replace(run, bearing_sigma=run.bearing_sigma / 2)
+    assert abs(scale_bound(half, 0.5) / b1 - 0.5) < 1e-6        # the bound is linear in sigma
+    assert scale_bound(run, 2.0) < 0.5 * b1                     # longer windows constrain the scale more
+    assert scale_bound(run, 0.5, known_biases=False) >= b1      # unknown biases can only lose information
+    # section VI's 0.5 s window at 1 deg: the bound is far above the paper's 8% (docs/martinelli.md)
+    assert b1 > 0.5

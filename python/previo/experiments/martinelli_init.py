@@ -13,6 +13,7 @@ import pathlib
 import numpy as np
 
 from previo.experiments.martinelli_common import closed_form_start
+from previo.init.observability import scale_bound
 from previo.sim.martinelli_vi import martinelli_vi_run
 
 
@@ -47,6 +48,10 @@ def run(args) -> int:
             res, err, att = r, e, a
         print(f"{label:34s}{'scale error [%]':22s}" + "".join(f"{np.percentile(e, p):9.2f}" for p in q) + f"{'8':>11s}")
         print(f"{'':34s}{'attitude error [deg]':22s}" + "".join(f"{np.percentile(a, p):9.3f}" for p in q) + f"{'0.7':>11s}")
+    crb = [scale_bound(martinelli_vi_run(args.seed * 100003 + k, 0.1 * args.frames, False, False),
+                       0.1 * (args.frames - 1)) * 100 for k in range(min(args.runs, 50))]
+    print(f"{'Cramer-Rao bound (IMU exact,':34s}{'scale std [%]':22s}" + "".join(f"{np.percentile(crb, p):9.1f}" for p in q))
+    print(f"{' b_a, b_g, |g| known)':34s}(first {len(crb)} runs: no estimator from this window can do better)")
     print(f"full noise: runs within the paper's bounds: scale {np.mean(err <= 8) * 100:.1f}%, attitude "
           f"{np.mean(att <= 0.7) * 100:.1f}%; two admissible solutions in {np.mean(res[:, 2] > 1) * 100:.1f}% of the runs")
     out = pathlib.Path(args.out)

@@ -22,7 +22,9 @@ from previo.datasets.rotations import hat, so3_exp
 class ObservabilityReport:
     """names (n,) of the parameters; singular_values of J (descending); rank; null_space (n, n - rank);
     expected (n, 4): the translation and yaw directions; principal_angles_deg between the two subspaces;
-    unobservable_part[k]: |projection of parameter k's unit vector on the null space| (0 = observable)."""
+    unobservable_part[k]: |projection of parameter k's unit vector on the null space| (0 = observable);
+    information: J^T J (n, n) with J whitened by the bearing sigma (its pseudo-inverse is the Cramer-Rao
+    bound of any gauge-invariant function of theta)."""
 
     names: list
     singular_values: np.ndarray
@@ -31,6 +33,7 @@ class ObservabilityReport:
     expected: np.ndarray
     principal_angles_deg: np.ndarray
     unobservable_part: np.ndarray
+    information: np.ndarray
 
 
 def _names(nf: int, calibration: bool) -> list:
@@ -122,4 +125,21 @@ def observability(run, duration: float = 2.0, calibration: bool = False, h: floa
         unobs = np.linalg.norm(N, axis=1)
     else:
         angles, unobs = np.zeros(0), np.zeros(n)
-    return ObservabilityReport(names, sv, rank, N, E, angles, unobs)
+    return ObservabilityReport(names, sv, rank, N, E, angles, unobs, J.T @ J)
+
+
+def scale_bound(run, duration: float, known_biases: bool = True) -> float:
+    """Cramer-Rao bound on the relative standard deviation of the scale (the distance from the vehicle to
+    the first feature at t = 0) from the bearings over [0, duration], with the IMU exact and, if
+    known_biases, b_a, b_g and |g| known. Any unbiased estimator from this window has at least this spread."""
+    r = observability(run, duration)
+    d = run.features[0] - run.p[0]
+    dist = np.linalg.norm(d)
+    grad = np.zeros(len(r.names))
+    grad[0:3] = -d / dist
+    k = r.names.index("f1_x")
+    grad[k:k + 3] = d / dist
+    keep = np.array([i for i, nm in enumerate(r.names)
+                     if not (known_biases and (nm.startswith(("ba_", "bg_")) or nm == "g"))])
+    C = np.linalg.pinv(r.information[np.ix_(keep, keep)], rcond=1e-12, hermitian=True)
+    return float(np.sqrt(grad[keep] @ C @ grad[keep]) / dist)
