@@ -68,6 +68,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenarios", action="store_true",
+                    help="also: tracking accuracy against rendered truth on several scenarios, with and without gyro")
     args = ap.parse_args()
 
     sc = scenario("euroc-like", seed=args.seed, duration=args.seconds)
@@ -127,7 +129,34 @@ def main() -> int:
           f"{render_ms[1]:.1f} ms CPU; with 5-sample motion blur {blur_ms[0]:.1f} ms wall, {blur_ms[1]:.1f} ms CPU")
     print(f"20 s at 20 Hz (400 frames): {400 * render_ms[0] / 1e3:.1f} s wall, {400 * render_ms[1] / 1e3:.1f} s CPU "
           f"({400 * blur_ms[0] / 1e3:.1f} s / {400 * blur_ms[1] / 1e3:.1f} s blurred)")
+    if args.scenarios:
+        accuracy_table(args.seconds, args.seed, cal)
     return 0
+
+
+def accuracy_table(seconds: float, seed: int, cal) -> None:
+    """Track accuracy against rendered truth per scenario (images along the ground-truth motion)."""
+    from previo.sim.simulate import truth_trajectory
+
+    print()
+    print(f"tracking accuracy against rendered truth ({seconds:g} s per scenario, seed {seed})")
+    print(f"{'scenario':>17} | {'gyro':>4} | {'median px':>9} | {'p95 px':>6} | {'> 3 px %':>8} | {'track len':>9} | "
+          f"{'min tracks':>10} | keyframes")
+    for name in ("euroc-like", "standstill-start", "figure-eight", "pure-rotation"):
+        sc = scenario(name, seed=seed, duration=seconds)
+        traj = truth_trajectory(sc)
+        times = (sc.camera_stamps - sc.t0_ns) * 1e-9
+        renderer = Renderer(cal, seed=seed)
+        frames = list(render_frames(renderer, traj, times, seed=seed))
+        s = traj.evaluate(times)
+        R_BC = cal.T_BC[:3, :3]
+        hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+        for gyro in (True, False):
+            out, _, _ = run_frontend(frames, hints if gyro else [None] * len(frames), cal, FrontendConfig())
+            acc = track_accuracy(renderer, s.R, s.p, out)
+            print(f"{name:>17} | {'yes' if gyro else 'no':>4} | {acc.median_error():9.3f} | {acc.percentile(95):6.2f} | "
+                  f"{100 * acc.outlier_rate():8.2f} | {np.median(acc.track_lengths):9.0f} | "
+                  f"{min(len(f) for f in out):10d} | {sum(f.is_keyframe for f in out)}")
 
 
 if __name__ == "__main__":
