@@ -56,3 +56,20 @@ def _frame(tracks, i, stats):
         first_seen.setdefault(int(t), int(f))
     lengths = np.array([i - first_seen[int(t)] + 1 for t in ids])  # tracks are continuous
     return FrameTracks(int(tracks.frame_t_ns[i]), ids, tracks.xn[m], tracks.uv[m], lengths, stats)
+
+
+def test_an_imu_gap_withholds_the_rotation_hint(rendered):
+    """0.5 s without IMU samples: the frames inside get no gyro hint (not a held sample), tracking goes on."""
+    from previo.datasets.imu import ImuData
+    from previo.frontend.run import imu_covers, track_frames
+
+    _, ds = rendered
+    t = ds.imu.t_ns
+    gap = (t > t[0] + 500_000_000) & (t < t[0] + 1_000_000_000)
+    imu = ImuData(t[~gap], ds.imu.gyro[~gap], ds.imu.acc[~gap])
+    f = ds.frames.t_ns
+    covered = [imu_covers(imu, int(a), int(b)) for a, b in zip(f[:-1], f[1:])]
+    inside = (f[1:] > t[0] + 500_000_000) & (f[:-1] < t[0] + 1_000_000_000)
+    assert not any(np.array(covered)[inside]) and all(np.array(covered)[~inside])
+    out = list(track_frames(ds.frames, ds.calibration, imu))
+    assert len(out) == len(f) and min(o.stats.tracked for o in out[1:]) > 100

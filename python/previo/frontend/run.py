@@ -13,12 +13,23 @@ from previo.frontend.gyro import body_rotation, camera_rotation
 from previo.frontend.tracker import FrameStats, FrameTracks, Frontend
 
 
+def imu_covers(imu, t0_ns: int, t1_ns: int, max_gap_factor: float = 3.0) -> bool:
+    """True when IMU samples span [t0_ns, t1_ns] with no interval longer than max_gap_factor times the
+    median sample interval (an IMU gap would otherwise be bridged by holding one sample)."""
+    if imu is None or len(imu) < 2 or imu.t_ns[0] > t0_ns or imu.t_ns[-1] < t1_ns:
+        return False
+    i0 = int(np.searchsorted(imu.t_ns, t0_ns, side="right")) - 1
+    i1 = int(np.searchsorted(imu.t_ns, t1_ns, side="left"))
+    steps = np.diff(imu.t_ns[i0:i1 + 1])
+    return bool(steps.size == 0 or steps.max() <= max_gap_factor * np.median(np.diff(imu.t_ns)))
+
+
 def track_frames(frames, calibration, imu=None, config: FrontendConfig | None = None, bias_gyro=None,
                  progress: Callable[[int, int], None] | None = None) -> Iterator[FrameTracks]:
     """FrameTracks for every frame of `frames` (previo.datasets.Frames with images). calibration: with
     .camera and .T_BC; imu: previo.datasets.ImuData or None. With an IMU the rotation hint of each frame
     is the gyro rotation since the previous frame (bias_gyro subtracted), mapped to the camera by T_BC;
-    where the IMU does not cover the interval the frame gets no hint."""
+    where the IMU does not cover the interval, or has a gap in it (imu_covers), the frame gets no hint."""
     if not frames.has_images:
         raise ValueError("the dataset's frames have no images (timestamps only): nothing to track")
     fe = Frontend(calibration, config)
@@ -26,7 +37,7 @@ def track_frames(frames, calibration, imu=None, config: FrontendConfig | None = 
     n = len(frames)
     for i in range(n):
         hint = None
-        if i and imu is not None and len(imu) and imu.t_ns[0] <= frames.t_ns[i - 1] and imu.t_ns[-1] >= frames.t_ns[i]:
+        if i and imu_covers(imu, int(frames.t_ns[i - 1]), int(frames.t_ns[i])):
             R_B = body_rotation(imu.t_ns, imu.gyro, int(frames.t_ns[i - 1]), int(frames.t_ns[i]), bias_gyro)
             hint = camera_rotation(R_BC, R_B)
         yield fe.process(int(frames.t_ns[i]), frames.image(i), hint)
