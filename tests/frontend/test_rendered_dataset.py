@@ -4,6 +4,8 @@ agree with the rendered truth and convert to previo.datasets.Tracks."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from previo.datasets.euroc import load_euroc
@@ -68,7 +70,7 @@ def test_an_imu_gap_withholds_the_rotation_hint(rendered):
     gap = (t > t[0] + 500_000_000) & (t < t[0] + 1_000_000_000)
     imu = ImuData(t[~gap], ds.imu.gyro[~gap], ds.imu.acc[~gap])
     f = ds.frames.t_ns
-    covered = [imu_covers(imu, int(a), int(b)) for a, b in zip(f[:-1], f[1:])]
+    covered = [imu_covers(imu, int(a), int(b)) for a, b in itertools.pairwise(f)]
     inside = (f[1:] > t[0] + 500_000_000) & (f[:-1] < t[0] + 1_000_000_000)
     assert not any(np.array(covered)[inside]) and all(np.array(covered)[~inside])
     out = list(track_frames(ds.frames, ds.calibration, imu))
