@@ -25,8 +25,8 @@ class CornerDetector:
 
     def _bucket_of(self, p: np.ndarray) -> np.ndarray:
         cfg = self.cfg
-        col = np.minimum(p[:, 0] * cfg.grid_cols // self.width, cfg.grid_cols - 1)
-        row = np.minimum(p[:, 1] * cfg.grid_rows // self.height, cfg.grid_rows - 1)
+        col = np.clip(p[:, 0] * cfg.grid_cols // self.width, 0, cfg.grid_cols - 1)
+        row = np.clip(p[:, 1] * cfg.grid_rows // self.height, 0, cfg.grid_rows - 1)
         return (row * cfg.grid_cols + col).astype(int)
 
     def _candidates(self, image: np.ndarray, buckets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
