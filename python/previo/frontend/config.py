@@ -38,6 +38,7 @@ class FrontendConfig:
     kf_max_interval_s: float = 0.5
     # Stereo (when a right camera is given): KLT from the bearing at a nominal depth, epipolar check.
     stereo_depth_guess_m: float = 3.0
+    stereo_levels: int = 2  # pyramid levels above the base (the depth guess leaves tens of pixels at most)
     stereo_epipolar_px: float = 1.0
     # Unusable frames: intensity std below this is "black"; a frame identical to the previous one is
     # "frozen"; both are skipped and the next good frame is tracked from the last good one, unless the
@@ -54,7 +55,7 @@ class FrontendConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 raise ValueError(f"FrontendConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("klt_levels", "fb_levels", "border_px", "redetect_min_missing"):
+        for name in ("klt_levels", "fb_levels", "stereo_levels", "border_px", "redetect_min_missing"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ValueError(f"FrontendConfig.{name} must be an integer >= 0, got {v!r}")

@@ -41,7 +41,8 @@ class StereoMatcher:
         tx = np.array([[0, -self.t_10[2], self.t_10[1]], [self.t_10[2], 0, -self.t_10[0]],
                        [-self.t_10[1], self.t_10[0], 0]])
         self.E = tx @ self.R_10
-        self._klt: dict[str, Any] = {"winSize": (config.klt_window, config.klt_window), "maxLevel": config.klt_levels,
+        self._klt: dict[str, Any] = {"winSize": (config.klt_window, config.klt_window),
+                                     "maxLevel": config.stereo_levels,
                          "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, config.klt_iterations,
                                    config.klt_epsilon), "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
 
