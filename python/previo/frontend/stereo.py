@@ -41,10 +41,10 @@ class StereoMatcher:
         tx = np.array([[0, -self.t_10[2], self.t_10[1]], [self.t_10[2], 0, -self.t_10[0]],
                        [-self.t_10[1], self.t_10[0], 0]])
         self.E = tx @ self.R_10
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, config.klt_iterations, config.klt_epsilon)
         self._klt: dict[str, Any] = {"winSize": (config.klt_window, config.klt_window),
-                                     "maxLevel": config.stereo_levels,
-                         "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, config.klt_iterations,
-                                   config.klt_epsilon), "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
+                                     "maxLevel": config.stereo_levels, "criteria": criteria,
+                                     "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
 
     def match(self, img_left: np.ndarray, img_right: np.ndarray, px_left: np.ndarray, xn_left: np.ndarray) -> StereoResult:
         n = len(px_left)
