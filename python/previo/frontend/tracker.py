@@ -123,9 +123,10 @@ class Frontend:
             self.stereo = StereoMatcher(self.cam, CameraPoints.from_calibration(right), T_C0C1, self.cfg)
         self.detector = CornerDetector(self.cfg, self.cam.resolution)
         self.keyframes = KeyframeSelector(self.cfg, self.cam.focal)
-        self._klt: dict[str, Any] = {"winSize": (self.cfg.klt_window, self.cfg.klt_window), "maxLevel": self.cfg.klt_levels,
-                         "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, self.cfg.klt_iterations,
-                                   self.cfg.klt_epsilon), "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
+        cfg = self.cfg
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, cfg.klt_iterations, cfg.klt_epsilon)
+        self._klt: dict[str, Any] = {"winSize": (cfg.klt_window, cfg.klt_window), "maxLevel": cfg.klt_levels,
+                                     "criteria": criteria, "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
         # The backward pass starts at the previous positions, where a correct track must return; with a
         # gyro prediction few forward tracks are wrong and fb_levels pyramid levels suffice (measured on the
         # 3.5 rad/s burst: same outlier rate), without one it searches the full pyramid (1 % outliers
