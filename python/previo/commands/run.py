@@ -1,0 +1,46 @@
+"""`previo run DATASET --out DIR`: the VIO pipeline on an EuRoC folder, a ROS bag or a feature-track file
+(docs/pipeline.md); writes the run directory that `previo eval` and `previo report` read."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from previo.pipeline import run_dataset
+
+
+def run(args: argparse.Namespace) -> int:
+    result, summary = run_dataset(args.dataset, args.out, args.config, args.imu_yaml, args.calib, args.groundtruth,
+                                  progress=not args.quiet and sys.stderr.isatty(),
+                                  echo=None if args.quiet else print)
+    c = summary["frames"]
+    print(f"{c['posed']} of {c['processed']} frames posed, {summary['keyframes']} keyframes, "
+          f"{summary['reinitializations']} re-initialization(s), {summary['imu_only_frames']} IMU-only frames; "
+          f"{result.realtime_factor:.1f}x real time")
+    if args.timing:
+        t = summary["timing"]
+        fmt = lambda v: "-" if v is None else f"{v:.2f}"
+        print(f"{'stage':24s} {'median [ms]':>11s}")
+        for name, key in (("image load / frame", "load_ms_per_frame"), ("front-end / frame", "frontend_ms_per_frame"),
+                          ("back-end / keyframe", "backend_ms_per_keyframe"), ("whole / frame", "total_ms_per_frame")):
+            print(f"{name:24s} {fmt(t[key]):>11s}")
+    print(f"run directory: {args.out}")
+    if result.stopped:
+        print(f"previo run: stopped early: {result.stopped} (estimates up to then are written)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run the VIO pipeline on a dataset (EuRoC folder, ROS bag, track file)")
+    p.add_argument("dataset", help="EuRoC ASL folder, ROS 1 .bag / ROS 2 folder, or a feature-track csv")
+    p.add_argument("--out", required=True, help="output run directory (created)")
+    p.add_argument("--config", help="YAML config (sections frontend, input, backend, init, tracking; docs/pipeline.md)")
+    p.add_argument("--imu-yaml", help="IMU noise (Kalibr / EuRoC imu sensor.yaml); default: the dataset's, "
+                   "else the EuRoC ADIS16448 values")
+    p.add_argument("--calib", help="camera sensor.yaml or Kalibr camchain.yaml (needed for ROS bags)")
+    p.add_argument("--groundtruth", help="reference trajectory recorded in run.json for `previo report` "
+                   "(default: the EuRoC folder's state_groundtruth_estimate0)")
+    p.add_argument("--timing", action="store_true", help="print per-stage median timings")
+    p.add_argument("--quiet", action="store_true", help="no log lines and no progress bar")
+    p.set_defaults(func=run)

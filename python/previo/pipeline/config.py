@@ -1,0 +1,182 @@
+"""Pipeline settings (`PipelineConfig`) with their defaults and the YAML loader; every key is documented in
+docs/pipeline.md. A YAML config has one optional section per part:
+
+    frontend: {max_features: 150, ...}   # previo.frontend.FrontendConfig
+    backend:  {window: 10, ...}          # BackendConfig
+    init:     {standstill_acc_std: 0.4, ...}   # InitConfig
+    tracking: {min_features: 8, ...}     # TrackingConfig
+    input:    {source: auto, ...}        # InputConfig
+
+Unknown sections or keys and values of the wrong type are errors naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass, field, fields
+
+import yaml
+
+from previo.frontend.config import FrontendConfig
+
+
+@dataclass
+class InputConfig:
+    # "auto": images through the front-end when the dataset has them, else its feature tracks;
+    # "images" or "tracks" force one.
+    source: str = "auto"
+    # Track files and datasets whose tracks are used directly: every k-th frame is a keyframe.
+    keyframe_every: int = 1
+    # Process only frames in [start_s, end_s] seconds after the first frame (end_s 0: to the end).
+    start_s: float = 0.0
+    end_s: float = 0.0
+
+
+@dataclass
+class BackendConfig:
+    # Fixed-lag smoother (previo.backend): keyframes in the window, pixel noise, landmark model, robust loss.
+    window: int = 10
+    pixel_sigma: float = 1.0
+    model: str = "structureless"
+    loss: str = "cauchy"
+    loss_threshold: float = 3.0
+    max_iterations: int = 8
+    min_parallax_deg: float = 1.0
+    max_speed: float = 30.0
+
+
+@dataclass
+class InitConfig:
+    # Standstill test on the IMU at the start (previo.backend.detect_standstill): windows of `standstill_window_s`
+    # whose |acc| and |gyro| spreads stay below these thresholds. The defaults allow the rotor vibration of
+    # the EuRoC MAV standing on the ground (|acc| std 0.12-0.34 m/s^2 in V1_01's first 3.5 s).
+    standstill_window_s: float = 0.5
+    standstill_acc_std: float = 0.4
+    standstill_gyro_std: float = 0.05
+    # Closed-form in-motion initializer (previo.init.initialize_in_motion) when the start is not still.
+    in_motion: bool = True
+    in_motion_min_frames: int = 4
+    in_motion_max_frames: int = 15
+    # Prior of the first keyframe (standard deviations).
+    sigma_yaw: float = 1e-3
+    sigma_pos: float = 1e-3
+    sigma_vel: float = 0.01
+    sigma_vel_in_motion: float = 0.1
+    sigma_acc_bias: float = 0.1
+    sigma_gyro_bias: float = 0.01
+
+
+@dataclass
+class TrackingConfig:
+    # A keyframe with fewer observations than `min_features` is "lost": the state is propagated with the
+    # IMU only; after `max_imu_only_s` of loss (or an IMU gap longer than `max_imu_gap_s`) the smoother is
+    # re-initialized at the next usable keyframe.
+    min_features: int = 8
+    max_imu_only_s: float = 1.0
+    max_imu_gap_s: float = 0.05
+    # Prior of a re-initialization (standard deviations; rotation in rad, position in m).
+    reinit_sigma_rot: float = 0.05
+    reinit_sigma_pos: float = 0.5
+    reinit_sigma_vel: float = 1.0
+
+
+_SECTIONS = {"input": InputConfig, "backend": BackendConfig, "init": InitConfig, "tracking": TrackingConfig}
+_CHOICES = {("input", "source"): ("auto", "images", "tracks"), ("backend", "model"): ("structureless", "landmark"),
+            ("backend", "loss"): ("cauchy", "huber", "none")}
+
+
+@dataclass
+class PipelineConfig:
+    frontend: FrontendConfig = field(default_factory=FrontendConfig)
+    input: InputConfig = field(default_factory=InputConfig)
+    backend: BackendConfig = field(default_factory=BackendConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+
+    def __post_init__(self):
+        for name in _SECTIONS:
+            _check_section(name, getattr(self, name), "pipeline config")
+
+    def to_dict(self) -> dict:
+        return {"frontend": self.frontend.to_dict(), **{n: asdict(getattr(self, n)) for n in _SECTIONS}}
+
+    @classmethod
+    def from_dict(cls, d: dict | None, source: str = "pipeline config") -> PipelineConfig:
+        d = d or {}
+        if not isinstance(d, dict):
+            raise ValueError(f"{source}: expected a mapping of sections, got {type(d).__name__}")
+        known = ["frontend", *_SECTIONS]
+        unknown = sorted(set(d) - set(known))
+        if unknown:
+            raise ValueError(f"{source}: unknown section(s) {unknown}; known: {known}")
+        parts = {}
+        for name, value in d.items():
+            if value is None:
+                continue
+            if not isinstance(value, dict):
+                raise ValueError(f"{source}: section '{name}' must be a mapping, got {value!r}")
+            if name == "frontend":
+                parts[name] = FrontendConfig.from_dict(value, f"{source}: frontend")
+            else:
+                parts[name] = _section(name, value, source)
+        return cls(**parts)
+
+
+def _section(name: str, values: dict, source: str):
+    klass = _SECTIONS[name]
+    defaults = klass()
+    known = {f.name for f in fields(klass)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"{source}: unknown key(s) {unknown} in section '{name}'; known: {sorted(known)}")
+    for key, v in values.items():
+        want = type(getattr(defaults, key))
+        ok = isinstance(v, want) and not (want is not bool and isinstance(v, bool))
+        if want is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+            values = {**values, key: v}
+            ok = True
+        if not ok:
+            raise ValueError(f"{source}: {name}.{key} must be a {want.__name__}, got {v!r}")
+    return klass(**values)
+
+
+def _check_section(name: str, sec, source: str) -> None:
+    for f in fields(sec):
+        v = getattr(sec, f.name)
+        key = f"{source}: {name}.{f.name}"
+        if (name, f.name) in _CHOICES:
+            if v not in _CHOICES[(name, f.name)]:
+                raise ValueError(f"{key} must be one of {list(_CHOICES[(name, f.name)])}, got {v!r}")
+        elif isinstance(v, bool):
+            continue
+        elif f.name in ("start_s", "end_s"):
+            if not v >= 0:
+                raise ValueError(f"{key} must be >= 0, got {v!r}")
+        elif isinstance(v, (int, float)) and not v > 0:
+            raise ValueError(f"{key} must be > 0, got {v!r}")
+    if name == "init" and sec.in_motion_min_frames > sec.in_motion_max_frames:
+        raise ValueError(f"{source}: init.in_motion_min_frames ({sec.in_motion_min_frames}) exceeds "
+                         f"in_motion_max_frames ({sec.in_motion_max_frames})")
+
+
+def load_config(path=None) -> PipelineConfig:
+    """The defaults, overridden by a YAML file's sections when a path is given."""
+    if path is None:
+        return PipelineConfig()
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"config file {path} not found") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise ValueError(f"{path}{where}: invalid YAML: {getattr(e, 'problem', e)}") from None
+    return PipelineConfig.from_dict(data, path)
+
+
+def write_config(path, config: PipelineConfig) -> None:
+    with open(path, "w", encoding="utf-8") as f:
+        yaml.safe_dump(config.to_dict(), f, sort_keys=False)

@@ -1,0 +1,362 @@
+"""The VIO loop (docs/pipeline.md): frames in time order -> keyframes with the IMU preintegrated between
+them -> initialization (standstill, else the closed form of previo.init) -> fixed-lag smoother ->
+camera-rate poses (IMU-propagated from the latest keyframe) and the keyframe trajectory.
+
+Tracking loss: a keyframe with fewer than tracking.min_features observations (or a black / frozen frame)
+is not given to the smoother; frames are IMU-propagated from the last keyframe for at most
+tracking.max_imu_only_s, then the smoother is closed and re-initialized at the next usable frame, with
+position and yaw (unobservable: gauge) taken from the last estimate. An IMU gap longer than
+tracking.max_imu_gap_s also re-initializes: the zero-order hold across it is no measurement. Each
+smoother run between (re-)initializations is a segment.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from previo.backend import FixedLagOptions, FixedLagSmoother, ImuStream, KeyframeState, vision_options
+from previo.backend.standstill import detect_standstill, standstill_init
+from previo.datasets.imu import ImuData
+from previo.datasets.tracks import Tracks
+from previo.init import initialize_in_motion
+from previo.pipeline.config import PipelineConfig
+from previo.pipeline.sources import FrameInput
+
+
+class PipelineStop(RuntimeError):
+    """A stage failed: the run stops, what was estimated before is kept."""
+
+
+@dataclass
+class FrameEstimate:
+    t_ns: int
+    status: str  # "tracking" (vision at the last keyframe) or "imu_only" (tracking lost, propagated)
+    keyframe: bool
+    segment: int
+    anchor: int  # keyframe index within the segment the pose is propagated from
+    causal: KeyframeState  # the online estimate at this frame
+
+
+@dataclass
+class Segment:
+    t0_ns: int
+    method: str  # "standstill" or "in-motion", and "re-" for re-initializations
+    keyframe_t_ns: list = field(default_factory=list)
+    causal: list = field(default_factory=list)  # KeyframeState right after each update
+    smoothed: list = field(default_factory=list)  # fixed-lag estimates when the segment closed
+    resets: int = 0  # divergence resets inside the smoother
+
+
+@dataclass
+class RunResult:
+    frames: list  # FrameEstimate per frame with a pose
+    segments: list  # Segment per (re-)initialization
+    events: list  # dicts t_ns, kind, message
+    timing: list  # per processed frame: (t_ns, load_ms, frontend_ms, backend_ms, total_ms)
+    counts: dict  # frames: processed, posed, uninitialized, lost, no_imu, skipped (black/frozen)
+    stopped: str | None  # message when the run stopped early
+    wall_s: float
+    data_s: float  # sensor time processed
+    imu_params: object = None
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.data_s / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+def _copy(x) -> KeyframeState:
+    """A KeyframeState detached from the smoother (`latest` is a view into its window, which changes)."""
+    return KeyframeState(np.array(x.R), np.array(x.p), np.array(x.v), np.array(x.bias_acc), np.array(x.bias_gyro))
+
+
+def _yaw_alignment(R_ref: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The rotation about world z closest to taking R to R_ref (2-D Procrustes of R_ref R^T)."""
+    M = R_ref @ R.T
+    a = np.arctan2(M[1, 0] - M[0, 1], M[0, 0] + M[1, 1])
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class Pipeline:
+    """Runs one dataset: imu (previo.datasets.ImuData), calibration (with T_BC and the camera),
+    imu_params (previo.ImuParams), config (PipelineConfig); log(message) receives the log lines."""
+
+    def __init__(self, imu: ImuData, calibration, imu_params, config: PipelineConfig | None = None,
+                 log: Callable[[str], None] | None = None):
+        self.cfg = config or PipelineConfig()
+        self.imu_data = imu
+        self.imu = ImuStream(imu.t_ns, imu.acc, imu.gyro)
+        self.params = imu_params
+        self.calibration = calibration
+        b = self.cfg.backend
+        focal = float(calibration.camera.intrinsics[0])
+        self.vision = vision_options(calibration.T_BC, b.pixel_sigma / focal, b.model, b.loss, b.loss_threshold,
+                                     b.min_parallax_deg)
+        self.options = FixedLagOptions()
+        self.options.window = b.window
+        self.options.max_speed = b.max_speed
+        self.options.solver.max_iterations = b.max_iterations
+        self.log = log or (lambda m: None)
+        dt = np.diff(imu.t_ns)
+        big = np.flatnonzero(dt * 1e-9 > self.cfg.tracking.max_imu_gap_s)
+        self._gaps = [(int(imu.t_ns[i]), int(imu.t_ns[i + 1])) for i in big]
+        for a, b_ in self._gaps:
+            self.log(f"imu: gap of {(b_ - a) * 1e-9:.3f} s after t = {a} ns")
+        self._reset_state()
+
+    # ----------------------------------------------------------------------------------------------
+    def _reset_state(self):
+        self.smoother = None
+        self.segment: Segment | None = None
+        self.segments: list[Segment] = []
+        self.frames: list[FrameEstimate] = []
+        self.events: list[dict] = []
+        self.buffer: list[FrameInput] = []
+        self.reference: KeyframeState | None = None  # gauge (position, yaw) for a re-initialization
+        self.lost_since: int | None = None
+        self.last_kf_t: int | None = None
+
+    def bias_gyro(self) -> np.ndarray:
+        return np.array(self.smoother.latest.x.bias_gyro) if self.smoother is not None else np.zeros(3)
+
+    def event(self, t_ns: int, kind: str, message: str) -> None:
+        self.events.append({"t_ns": int(t_ns), "kind": kind, "message": message})
+        self.log(f"t = {(t_ns - self.t_first) * 1e-9:8.3f} s: {kind}: {message}")
+
+    # ----------------------------------------------------------------------------------------------
+    def run(self, source, progress: Callable[[FrameInput, float], None] | None = None) -> RunResult:
+        """Processes every FrameInput of `source`; progress(frame, realtime_factor) after each."""
+        import cv2
+
+        cv2.setRNGSeed(0)  # RANSAC in the front-end: deterministic runs
+        self._reset_state()
+        counts = dict(processed=0, posed=0, uninitialized=0, lost=0, no_imu=0, skipped=0)
+        timing = []
+        stopped = None
+        self.t_first = None
+        start = time.perf_counter()
+        t_last = None
+        it = iter(source)
+        while True:
+            try:
+                fr = next(it)
+            except StopIteration:
+                break
+            except (ValueError, RuntimeError, OSError, cv2.error) as e:  # a frame could not be read or tracked
+                stopped = f"frame source failed after {counts['processed']} frames: {e}"
+                break
+            except KeyboardInterrupt:
+                stopped = "interrupted"
+                break
+            if self.t_first is None:
+                self.t_first = fr.t_ns
+            t_last = fr.t_ns
+            counts["processed"] += 1
+            if "black" in fr.flags or "frozen" in fr.flags:
+                counts["skipped"] += 1
+            b_start = time.perf_counter()
+            try:
+                status = self._step(fr)
+            except PipelineStop as e:
+                stopped = str(e)
+                self.event(fr.t_ns, "stopped", stopped)
+                break
+            except KeyboardInterrupt:
+                stopped = "interrupted"
+                break
+            except Exception as e:  # noqa: BLE001 - a bug must not lose the run: stop, keep what exists
+                self.log("internal error:\n" + traceback.format_exc())
+                stopped = f"internal error at t = {fr.t_ns} ns: {type(e).__name__}: {e}"
+                break
+            b_ms = (time.perf_counter() - b_start) * 1e3
+            counts[status] = counts.get(status, 0) + 1
+            load = fr.load_ms if np.isfinite(fr.load_ms) else 0.0
+            timing.append((fr.t_ns, fr.load_ms, fr.frontend_ms, b_ms,
+                           load + (fr.frontend_ms if np.isfinite(fr.frontend_ms) else 0.0) + b_ms))
+            if progress is not None:
+                wall = time.perf_counter() - start
+                progress(fr, (fr.t_ns - self.t_first) * 1e-9 / wall if wall > 0 else float("nan"))
+        self._close_segment()
+        counts["posed"] = len(self.frames)
+        counts["uninitialized"] = counts["processed"] - counts["posed"] - counts["lost"] - counts["no_imu"]
+        wall = time.perf_counter() - start
+        data_s = (t_last - self.t_first) * 1e-9 if t_last is not None else 0.0
+        return RunResult(self.frames, self.segments, self.events, timing, counts, stopped, wall, data_s, self.params)
+
+    # ----------------------------------------------------------------------------------------------
+    def _step(self, fr: FrameInput) -> str:
+        """One frame; returns its status for the counts: posed, uninitialized, lost, no_imu."""
+        t = fr.t_ns
+        if not (self.imu.t[0] <= t <= self.imu.t[-1]) or any(a < t < b for a, b in self._gaps):
+            return "no_imu"
+        if self.smoother is None:
+            return self._initialize(fr)
+        gap = next(((a, b) for a, b in self._gaps if self.last_kf_t <= a < t), None)
+        if gap is not None:
+            self.event(t, "imu_gap", f"IMU gap of {(gap[1] - gap[0]) * 1e-9:.3f} s since the last keyframe: "
+                       "re-initializing")
+            self._lose(t, propagate=False)
+            return self._initialize(fr)
+        usable = len(fr.ids) >= self.cfg.tracking.min_features and not ("black" in fr.flags or "frozen" in fr.flags)
+        if usable and (fr.keyframe or self.lost_since is not None):
+            if self.lost_since is not None:
+                self.event(t, "tracking_recovered", f"after {(t - self.lost_since) * 1e-9:.3f} s of IMU-only propagation")
+                self.lost_since = None
+            self._add_keyframe(fr)
+            return "posed"
+        if not usable and self.lost_since is None:
+            self.lost_since = t
+            why = ", ".join(fl for fl in fr.flags if fl in ("black", "frozen")) or f"{len(fr.ids)} features"
+            self.event(t, "tracking_lost", f"{why} (< {self.cfg.tracking.min_features}): IMU-only propagation")
+        if self.lost_since is not None and (t - self.last_kf_t) * 1e-9 > self.cfg.tracking.max_imu_only_s:
+            self.event(t, "reinit_needed", f"no vision for {(t - self.last_kf_t) * 1e-9:.3f} s "
+                       f"(> max_imu_only_s = {self.cfg.tracking.max_imu_only_s} s): re-initializing")
+            self._lose(t, propagate=True)
+            return self._initialize(fr) if usable else "lost"
+        x = self._propagate(t)
+        self.frames.append(FrameEstimate(t, "imu_only" if self.lost_since is not None else "tracking", False,
+                                         len(self.segments), len(self.segment.causal) - 1, x))
+        return "posed"
+
+    def _propagate(self, t: int) -> KeyframeState:
+        x = _copy(self.smoother.latest.x)
+        if t == self.last_kf_t:
+            return x
+        pim = self.imu.preintegrate(self.params, self.last_kf_t, t, x.bias_acc, x.bias_gyro)
+        R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
+        return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)
+
+    def _add_keyframe(self, fr: FrameInput) -> None:
+        x = self.smoother.latest.x
+        pim = self.imu.preintegrate(self.params, self.last_kf_t, fr.t_ns, x.bias_acc, x.bias_gyro)
+        try:
+            up = self.smoother.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn)
+        except (ValueError, RuntimeError) as e:
+            raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
+        if up.reset:
+            self.segment.resets += 1
+            self.event(fr.t_ns, "smoother_reset", f"divergence reset of the window ({up.report.message or up.report.status})")
+        self.last_kf_t = fr.t_ns
+        xn = _copy(self.smoother.latest.x)
+        self.segment.keyframe_t_ns.append(fr.t_ns)
+        self.segment.causal.append(xn)
+        self.frames.append(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), len(self.segment.causal) - 1, xn))
+
+    # ----------------------------------------------------------------------------------------------
+    def _lose(self, t: int, propagate: bool) -> None:
+        """Closes the segment; the last estimate (propagated to t when possible) becomes the gauge reference."""
+        ref = _copy(self.smoother.latest.x)
+        if propagate:
+            ref = self._propagate(t)
+        self._close_segment()
+        self.reference = ref
+        self.lost_since = None
+
+    def _close_segment(self) -> None:
+        if self.smoother is None:
+            return
+        hist = self.smoother.history()
+        self.segment.smoothed = [_copy(h.x) for h in hist]
+        self.segment.resets = max(self.segment.resets, self.smoother.num_resets)
+        if len(hist) != len(self.segment.causal):
+            raise PipelineStop(f"internal: smoother history has {len(hist)} keyframes, expected {len(self.segment.causal)}")
+        self.segments.append(self.segment)
+        self.smoother, self.segment, self.buffer = None, None, []
+
+    def _initialize(self, fr: FrameInput) -> str:
+        """Tries to initialize at this frame (standstill) or over the buffered frames (in motion)."""
+        ini = self.cfg.init
+        if len(fr.ids) < self.cfg.tracking.min_features:
+            self.buffer = []
+            return "uninitialized"
+        re = "re-" if self.reference is not None else ""
+        sel = self.imu.t >= fr.t_ns
+        try:
+            t_end = detect_standstill(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel], ini.standstill_window_s,
+                                      ini.standstill_gyro_std, ini.standstill_acc_std)
+        except ValueError:
+            t_end = None
+        if t_end is not None and (t_end - fr.t_ns) * 1e-9 >= ini.standstill_window_s:
+            pos = self.reference.p if self.reference is not None else np.zeros(3)
+            sig_yaw = ini.sigma_yaw if not re else self.cfg.tracking.reinit_sigma_rot
+            sig_pos = ini.sigma_pos if not re else self.cfg.tracking.reinit_sigma_pos
+            r = standstill_init(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel], t_end, self.params.gravity, pos,
+                                sigma_yaw=sig_yaw, sigma_pos=sig_pos, sigma_vel=ini.sigma_vel,
+                                sigma_acc_bias=ini.sigma_acc_bias)
+            x0 = r.state
+            if self.reference is not None:
+                A = _yaw_alignment(self.reference.R, x0.R)
+                x0 = KeyframeState(A @ x0.R, x0.p, x0.v, x0.bias_acc, x0.bias_gyro)
+            self._start(fr, x0, r.covariance, f"{re}standstill",
+                        f"still for {(t_end - fr.t_ns) * 1e-9:.2f} s ({r.samples} IMU samples), "
+                        f"b_g = {np.round(x0.bias_gyro, 5).tolist()}")
+            return "posed"
+        if not ini.in_motion:
+            self.buffer = []
+            return "uninitialized"
+        self.buffer.append(fr)
+        if len(self.buffer) < ini.in_motion_min_frames:
+            return "uninitialized"
+        res = initialize_in_motion(self.imu_data, _tracks_of(self.buffer), self.calibration,
+                                   min_frames=ini.in_motion_min_frames, max_frames=ini.in_motion_max_frames,
+                                   imu_params=self.params)
+        if res.status != "unique":
+            if len(self.buffer) >= ini.in_motion_max_frames:
+                self.buffer.pop(0)
+            return "uninitialized"
+        first, rest = self.buffer[0], self.buffer[1:]
+        R, v = np.asarray(res.state.R), np.asarray(res.state.v)
+        p = np.zeros(3)
+        sig_yaw, sig_pos = ini.sigma_yaw, ini.sigma_pos
+        if self.reference is not None:
+            A = _yaw_alignment(self.reference.R, R)
+            R, v, p = A @ R, A @ v, self.reference.p
+            sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, self.cfg.tracking.reinit_sigma_pos
+        x0 = KeyframeState(R, p, v, res.bias_acc, res.bias_gyro)
+        P0 = np.diag(np.r_[[sig_yaw] * 3, [sig_pos] * 3, [ini.sigma_vel_in_motion] * 3, [ini.sigma_acc_bias] * 3,
+                           [ini.sigma_gyro_bias] * 3] ** 2)
+        self._start(first, x0, P0, f"{re}in-motion", res.reason)
+        for f in rest:  # replay the window's frames through the smoother
+            self._step(f)
+        return "posed"
+
+    def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str) -> None:
+        self.smoother = FixedLagSmoother(self.vision, self.options)
+        self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float))
+        self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])
+        self.last_kf_t = fr.t_ns
+        self.buffer = []
+        self.reference = None
+        self.lost_since = None
+        self.frames.append(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), 0, x0))
+        self.event(fr.t_ns, "initialized", f"{method}: {detail}")
+
+
+def _tracks_of(frames: list[FrameInput]) -> Tracks:
+    """The buffered frames as previo.datasets.Tracks (for the in-motion initializer)."""
+    order = [np.argsort(f.ids, kind="stable") for f in frames]
+    frame = np.concatenate([np.full(len(f.ids), i, np.int64) for i, f in enumerate(frames)])
+    ids = np.concatenate([f.ids[o] for f, o in zip(frames, order)])
+    xn = np.concatenate([f.xn[o] for f, o in zip(frames, order)]).reshape(-1, 2)
+    return Tracks(np.array([f.t_ns for f in frames], np.int64), frame, ids, xn)
+
+
+def smoothed_states(result: RunResult, imu: ImuStream, params) -> list[KeyframeState]:
+    """Per posed frame: its keyframe's final fixed-lag estimate, IMU-propagated to the frame time."""
+    out = []
+    for f in result.frames:
+        seg = result.segments[f.segment]
+        x = seg.smoothed[f.anchor]
+        t_kf = seg.keyframe_t_ns[f.anchor]
+        if f.t_ns == t_kf:
+            out.append(x)
+            continue
+        pim = imu.preintegrate(params, t_kf, f.t_ns, x.bias_acc, x.bias_gyro)
+        R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
+        out.append(KeyframeState(R, p, v, x.bias_acc, x.bias_gyro))
+    return out

@@ -1,0 +1,64 @@
+"""Frame sources of the pipeline: camera images through the front-end, or feature tracks used directly
+(a track file, a simulated dataset). Both yield `FrameInput`s in time order."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from previo.frontend import Frontend, body_rotation, camera_rotation
+
+
+@dataclass
+class FrameInput:
+    t_ns: int
+    ids: np.ndarray  # (N,) int64 landmark / track ids
+    xn: np.ndarray  # (N, 2) undistorted normalized coordinates
+    keyframe: bool  # the source's keyframe decision
+    frontend_ms: float = float("nan")  # front-end time (NaN when the tracks come from a file)
+    load_ms: float = float("nan")  # image reading and decoding
+    flags: tuple = ()  # front-end flags: "black", "frozen", "gap", "reset"
+
+
+def frame_range(t_ns: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
+    """Indices of the frames within [start_s, end_s] s after the first (end_s 0: to the end)."""
+    rel = (np.asarray(t_ns, np.int64) - t_ns[0]) * 1e-9 if len(t_ns) else np.zeros(0)
+    keep = rel >= start_s - 1e-9
+    if end_s > 0:
+        keep &= rel <= end_s + 1e-9
+    return np.flatnonzero(keep)
+
+
+def track_source(tracks, keyframe_every: int, start_s: float = 0.0, end_s: float = 0.0) -> Iterator[FrameInput]:
+    """Frames of a previo.datasets.Tracks; every keyframe_every-th frame (of those in range) is a keyframe.
+    Observations with a non-finite coordinate (bearings pointing backwards) are dropped."""
+    for k, i in enumerate(frame_range(tracks.frame_t_ns, start_s, end_s)):
+        f = tracks[int(i)]
+        ok = np.isfinite(f.xn).all(axis=1)
+        yield FrameInput(int(f.t_ns), np.ascontiguousarray(f.ids[ok], np.int64), np.ascontiguousarray(f.xn[ok], float),
+                         k % keyframe_every == 0)
+
+
+def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.ndarray], start_s: float = 0.0,
+                 end_s: float = 0.0) -> Iterator[FrameInput]:
+    """Frames of a previo.datasets.Frames with images through previo.frontend.Frontend, with the gyro
+    rotation since the previous frame as the rotation hint (bias_gyro(): the current estimate)."""
+    fe = Frontend(calibration, config)
+    R_BC = np.asarray(calibration.T_BC, float)[:3, :3]
+    prev = None
+    for i in frame_range(frames.t_ns, start_s, end_s):
+        t = int(frames.t_ns[i])
+        start = time.perf_counter()
+        image = frames.image(int(i))
+        loaded = time.perf_counter()
+        hint = None
+        if prev is not None and imu.t_ns[0] <= prev and imu.t_ns[-1] >= t:
+            hint = camera_rotation(R_BC, body_rotation(imu.t_ns, imu.gyro, prev, t, bias_gyro()))
+        out = fe.process(t, image, hint)
+        done = time.perf_counter()
+        prev = t
+        yield FrameInput(t, out.ids, out.normalized, out.is_keyframe, (done - loaded) * 1e3, (loaded - start) * 1e3,
+                         tuple(out.stats.flags))
