@@ -9,6 +9,8 @@ import sys
 
 # Subcommand modules, in the order `previo --help` lists them.
 COMMAND_MODULES = [
+    "previo.commands.run",
+    "previo.commands.demo",
     "previo.commands.eval",
     "previo.commands.report",
     "previo.commands.reproduce",
