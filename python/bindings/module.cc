@@ -5,4 +5,5 @@ NB_MODULE(_core, m) {
   previo::py::bindGeometry(m);
   previo::py::bindImu(m);
   previo::py::bindInit(m);
+  previo::py::bindLiu(m);
 }

@@ -1,0 +1,82 @@
+"""Python API of the Euler-angle preintegration and the naive factor (previo.liu): agreement with the
+manifold preintegration, gimbal-lock errors, bad input."""
+
+import numpy as np
+import pytest
+
+import previo
+from previo.geometry import so3_exp
+from previo._core import KeyframeState, Problem
+from previo.liu import (EulerImuFactor, EulerPreintegratedImu, GimbalLockError, NaiveImuFactor, add_naive_imu_chain,
+                        euler_rate_matrix, euler_rate_matrix_inverse, euler_to_rotation, rotation_to_euler)
+
+PARAMS = previo.ImuParams(1.7e-4, 2.0e-3, 1.9e-5, 3.0e-3)
+
+
+def samples(n, seed=0):
+    r = np.random.default_rng(seed)
+    return r.normal(0, 2, (n, 3)) + [0, 0, 9.81], r.normal(0, 1, (n, 3)), np.full(n, 0.005)
+
+
+def test_euler_conventions():
+    A = np.array([0.3, -0.4, 2.0])
+    R = euler_to_rotation(A)
+    np.testing.assert_allclose(rotation_to_euler(R), A, atol=1e-12)
+    # R = Rx Ry Rz of frame rotations: first row [cb cg, cb sg, -sb] (Liu A.1)
+    cb, sb, cg, sg = np.cos(A[1]), np.sin(A[1]), np.cos(A[2]), np.sin(A[2])
+    np.testing.assert_allclose(R[0], [cb * cg, cb * sg, -sb], atol=1e-15)
+    np.testing.assert_allclose(euler_rate_matrix_inverse(A) @ euler_rate_matrix(A), np.eye(3), atol=1e-12)
+    with pytest.raises(GimbalLockError, match="gimbal lock"):
+        euler_rate_matrix_inverse(np.array([0.0, np.pi / 2, 0.0]))
+
+
+def test_matches_manifold_deltas():
+    acc, gyro, dt = samples(50)
+    e = EulerPreintegratedImu(PARAMS, bias_acc=np.full(3, 0.05), bias_gyro=np.full(3, 0.01))
+    m = previo.PreintegratedImu(PARAMS, bias_acc=np.full(3, 0.05), bias_gyro=np.full(3, 0.01))
+    e.integrate_batch(acc, gyro, dt)
+    m.integrate_batch(acc, gyro, dt)
+    np.testing.assert_allclose(e.delta_R, m.delta_R, atol=1e-12)
+    np.testing.assert_allclose(e.delta_p, m.delta_p, atol=1e-12)
+    np.testing.assert_allclose(e.delta_v, m.delta_v, atol=1e-12)
+    np.testing.assert_allclose(euler_to_rotation(e.delta_A).T, m.delta_R, atol=1e-12)
+    assert e.num_samples == 50 and e.delta_t == pytest.approx(0.25)
+    assert e.covariance.shape == (9, 9) and e.bias_jacobian.shape == (9, 6)
+
+
+def test_gimbal_lock_is_reported_and_batch_is_all_or_nothing():
+    n = 400  # 90 deg/s about body y for 2 s: beta of Delta A passes +90 deg
+    acc, gyro, dt = np.tile([0, 0, 9.81], (n, 1)).astype(float), np.tile([0, np.pi / 2, 0], (n, 1)).astype(float), np.full(n, 0.005)
+    e = EulerPreintegratedImu(PARAMS)
+    with pytest.raises(GimbalLockError, match="gimbal lock"):
+        e.integrate_batch(acc, gyro, dt)
+    assert e.num_samples == 0
+    assert issubclass(GimbalLockError, ValueError)
+    e.integrate_batch(acc[:100], gyro[:100], dt[:100])  # 45 deg: fine
+    assert e.delta_A[1] == pytest.approx(np.pi / 4, abs=1e-9)
+    x = KeyframeState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    y = KeyframeState(so3_exp(np.array([0, np.pi / 2, 0])), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(GimbalLockError):
+        EulerImuFactor(0, 1, e).evaluate(x, y)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="dt"):
+        EulerPreintegratedImu(PARAMS).integrate(np.zeros(3), np.zeros(3), 0.0)
+    with pytest.raises(ValueError, match="min_cos_beta"):
+        EulerPreintegratedImu(PARAMS, min_cos_beta=1.5)
+    with pytest.raises(ValueError, match="shape"):
+        EulerPreintegratedImu(PARAMS).integrate_batch(np.zeros((3, 2)), np.zeros((3, 3)), np.full(3, 0.01))
+    with pytest.raises(ValueError, match="empty"):
+        EulerImuFactor(0, 1, EulerPreintegratedImu(PARAMS))
+    with pytest.raises(ValueError, match="dt"):
+        NaiveImuFactor(0, 1, np.zeros(3), np.zeros(3), -1.0, PARAMS)
+    p = Problem()
+    for _ in range(3):
+        p.add_keyframe(KeyframeState())
+    acc, gyro, dt = samples(3)
+    with pytest.raises(ValueError, match="not all in the problem"):
+        add_naive_imu_chain(p, 0, acc, gyro, dt, PARAMS)
+    dt[1] = np.nan
+    with pytest.raises(ValueError, match="sample 1"):
+        add_naive_imu_chain(p, 0, acc[:2], gyro[:2], dt[:2], PARAMS)
