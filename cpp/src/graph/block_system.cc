@@ -85,21 +85,33 @@ Eigen::VectorXd BlockSystem::diagonal() const {
 }
 
 Eigen::MatrixXd BlockSystem::dense() const {
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim(), dim());
+  Eigen::MatrixXd H(dim(), dim());
+  fillDense(&H);
+  return H;
+}
+
+// Lower triangle from the stored upper blocks (the diagonal blocks are accumulated symmetric up to
+// round-off; their lower halves are taken from the upper ones so the result is exactly symmetric).
+void BlockSystem::fillDense(Eigen::MatrixXd* H) const {
+  H->setZero(dim(), dim());
   for (std::size_t b = 0; b < blocks_.size(); ++b) {
     const int i = block_ij_[b].first, j = block_ij_[b].second;
-    H.block<15, 15>(15 * i, 15 * j) = blocks_[b];
-    if (i != j) H.block<15, 15>(15 * j, 15 * i) = blocks_[b].transpose();
+    if (i != j) {
+      H->block<15, 15>(15 * i, 15 * j) = blocks_[b];
+      H->block<15, 15>(15 * j, 15 * i) = blocks_[b].transpose();
+    } else {
+      H->block<15, 15>(15 * i, 15 * i).triangularView<Eigen::Upper>() = blocks_[b];
+      H->block<15, 15>(15 * i, 15 * i).triangularView<Eigen::StrictlyLower>() = blocks_[b].transpose();
+    }
   }
-  // The diagonal blocks are accumulated symmetric up to round-off; make them exactly so.
-  return 0.5 * (H + H.transpose());
 }
 
 bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
   if (dim() <= dense_max_dim_) {
-    dense_ = dense();
+    fillDense(&dense_);
     dense_.diagonal() += damping;
-    llt_ = std::make_unique<Eigen::LLT<Eigen::MatrixXd>>(dense_);
+    if (!llt_) llt_ = std::make_unique<Eigen::LLT<Eigen::MatrixXd>>(dim());
+    llt_->compute(dense_);
     return llt_->info() == Eigen::Success;
   }
   double* val = sparse_.valuePtr();

@@ -92,15 +92,14 @@ class Linearizer {
       }
     }
     if (const LinearPrior* pr = p_.linearPrior()) {
-      Eigen::VectorXd rp;
-      Eigen::MatrixXd Jp;
-      linearizePrior(*pr, states, &rp, &Jp);
-      cost += 0.5 * rp.squaredNorm();
+      Eigen::MatrixXd Hp;
+      Eigen::VectorXd gp;
+      cost += linearizePrior(*pr, states, &Hp, &gp);
       const auto& keys = pr->keys;
       for (std::size_t a = 0; a < keys.size(); ++a) {
-        g_.segment<15>(15 * keys[a]).noalias() += Jp.middleCols<15>(15 * a).transpose() * rp;
+        g_.segment<15>(15 * keys[a]) += gp.segment<15>(15 * a);
         for (std::size_t b = a; b < keys.size(); ++b) {
-          const Mat15 M = Jp.middleCols<15>(15 * a).transpose() * Jp.middleCols<15>(15 * b);
+          const Mat15 M = Hp.block<15, 15>(15 * a, 15 * b);
           sys_.add(keys[a], keys[b], M);
           if (a != b && keys[a] == keys[b]) sys_.add(keys[a], keys[b], M.transpose());
         }

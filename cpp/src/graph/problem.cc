@@ -61,8 +61,8 @@ void Problem::setLandmarkPoint(int id, const Vec3& p) {
 }
 
 void Problem::setLinearPrior(const LinearPrior& p) {
-  if (p.keys.size() != p.linearization.size() || p.S.cols() != 15 * static_cast<long>(p.keys.size()) ||
-      p.S.rows() != p.r0.size())
+  const long n = 15 * static_cast<long>(p.keys.size());
+  if (p.keys.size() != p.linearization.size() || p.H.rows() != n || p.H.cols() != n || p.b.size() != n)
     throw std::invalid_argument("Problem::setLinearPrior: inconsistent sizes");
   for (int k : p.keys)
     if (k < 0 || k >= numKeyframes()) throw std::invalid_argument("Problem::setLinearPrior: unknown keyframe");
@@ -77,8 +77,9 @@ bool Problem::triangulateLandmark(Landmark* l) const {
     uv.push_back(o.uv);
   }
   Vec3 p;
-  const TriangulationStatus s =
-      triangulate(poses, uv, vision_.camera, vision_.triangulation, &p, l->has_point ? &l->point : nullptr);
+  TriangulationOptions opt = vision_.triangulation;
+  if (l->has_point) opt.gauss_newton_iterations = std::min(opt.gauss_newton_iterations, 3);  // warm start
+  const TriangulationStatus s = triangulate(poses, uv, vision_.camera, opt, &p, l->has_point ? &l->point : nullptr);
   switch (s) {
     case TriangulationStatus::kOk:
       l->point = p;
@@ -118,10 +119,10 @@ double Problem::visionCost(const Landmark& l) const {
 
 double Problem::priorCost() const {
   if (!prior_) return 0.0;
-  Eigen::VectorXd r = prior_->r0;
+  Eigen::VectorXd d(prior_->b.size());
   for (std::size_t k = 0; k < prior_->keys.size(); ++k)
-    r.noalias() += prior_->S.middleCols(15 * k, 15) * prior_->linearization[k].local(states_[prior_->keys[k]]);
-  return 0.5 * r.squaredNorm();
+    d.segment<15>(15 * k) = prior_->linearization[k].local(states_[prior_->keys[k]]);
+  return 0.5 * d.dot(prior_->H * d) + prior_->b.dot(d);
 }
 
 double Problem::cost() const {
@@ -130,15 +131,28 @@ double Problem::cost() const {
   return c;
 }
 
-void linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::VectorXd* r,
-                    Eigen::MatrixXd* J) {
-  *r = p.r0;
-  J->resize(p.S.rows(), p.S.cols());
-  for (std::size_t k = 0; k < p.keys.size(); ++k) {
+double linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::MatrixXd* H,
+                      Eigen::VectorXd* g) {
+  const std::size_t n = p.keys.size();
+  Eigen::VectorXd d(15 * n);
+  std::vector<Mat15> J(n);
+  for (std::size_t k = 0; k < n; ++k) {
     const KeyframeState& x = states[p.keys[k]];
-    r->noalias() += p.S.middleCols(15 * k, 15) * p.linearization[k].local(x);
-    J->middleCols(15 * k, 15).noalias() = p.S.middleCols(15 * k, 15) * localJacobian(p.linearization[k], x);
+    d.segment<15>(15 * k) = p.linearization[k].local(x);
+    J[k] = localJacobian(p.linearization[k], x);
   }
+  const Eigen::VectorXd grad_d = p.H * d + p.b;
+  g->resize(15 * n);
+  H->resize(15 * n, 15 * n);
+  for (std::size_t a = 0; a < n; ++a) {
+    g->segment<15>(15 * a).noalias() = J[a].transpose() * grad_d.segment<15>(15 * a);
+    for (std::size_t c = a; c < n; ++c) {
+      const Mat15 B = J[a].transpose() * p.H.block<15, 15>(15 * a, 15 * c) * J[c];
+      H->block<15, 15>(15 * a, 15 * c) = B;
+      H->block<15, 15>(15 * c, 15 * a) = B.transpose();
+    }
+  }
+  return 0.5 * d.dot(p.H * d) + p.b.dot(d);
 }
 
 }  // namespace previo

@@ -71,7 +71,7 @@ bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Ve
     const Vec3 dp = -ldlt.solve(g);
     if (!dp.allFinite()) return false;
     p += dp;
-    if (dp.norm() < 1e-10 * (1.0 + p.norm())) break;
+    if (dp.norm() < 1e-9 * (1.0 + p.norm())) break;
   }
   for (const NavState* x : poses)
     if (!(pointInCamera(*x, cam, p).z() > min_depth)) return false;

@@ -38,6 +38,7 @@ class BlockSystem {
   // information matrix. Returns false if H is not positive definite.
   bool inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols);
   Eigen::MatrixXd dense() const;
+  void fillDense(Eigen::MatrixXd* H) const;
 
  private:
   bool factorize(const Eigen::VectorXd& damping);

@@ -40,13 +40,15 @@ struct Landmark {
   LandmarkStatus status = LandmarkStatus::kTooFewViews;
 };
 
-// Gaussian factor over several keyframes, linear in the tangent spaces at its linearization points:
-// r = S [local(x0_k, x_k)]_k + r0 (the prior left by marginalization).
+// Gaussian factor over several keyframes in information form, quadratic in the tangent spaces at its
+// linearization points: with d = [local(x0_k, x_k)]_k, cost = 1/2 d^T H d + b^T d (the prior left by
+// marginalization: H and b are the Schur complement's Hessian and gradient; H is positive
+// semi-definite with b in its range).
 struct LinearPrior {
   std::vector<int> keys;
   std::vector<KeyframeState> linearization;
-  Eigen::MatrixXd S;
-  Eigen::VectorXd r0;
+  Eigen::MatrixXd H;
+  Eigen::VectorXd b;
 };
 
 class Problem {
@@ -96,8 +98,9 @@ class Problem {
   std::shared_ptr<LinearPrior> prior_;
 };
 
-// Whitened residual and Jacobian (rows x 15 per key) of a linear prior at the given states.
-void linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::VectorXd* r,
-                    Eigen::MatrixXd* J);
+// Gauss-Newton Hessian and gradient of a linear prior wrt the right perturbations of its keys at the
+// given states (the chart Jacobians of local() applied to H and b); returns its cost there.
+double linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::MatrixXd* H,
+                      Eigen::VectorXd* g);
 
 }  // namespace previo

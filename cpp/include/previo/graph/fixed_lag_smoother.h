@@ -1,0 +1,97 @@
+// Fixed-lag sliding-window smoother over keyframes (Forster et al. section VI formulation, solved over a
+// bounded window instead of by iSAM2). Each update adds a keyframe with the preintegrated IMU since
+// the previous one and its feature observations, solves the window with Levenberg-Marquardt, and, when
+// the window is full, marginalizes the oldest keyframe by the Schur complement into a dense linear
+// prior (graph/problem.h LinearPrior) linearized at the current estimates. Consistency (no first-
+// estimate Jacobians; the prior keeps its Jacobian in the tangent space of its linearization point),
+// landmark handling at marginalization and the divergence reset: docs/backend.md.
+#pragma once
+#include <deque>
+#include <map>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "previo/graph/levenberg_marquardt.h"
+#include "previo/imu/bias_factor.h"
+#include "previo/imu/imu_factor.h"
+
+namespace previo {
+
+struct FixedLagOptions {
+  int window = 10;  // keyframes in the window (>= 2)
+  SolverOptions solver;
+  // At marginalization, the landmarks seen by the oldest keyframe are marginalized with it (all their
+  // window observations go into the prior and the track restarts: consistent), or (false) only the
+  // oldest keyframe's observations are dropped (less information, tracks stay whole).
+  bool marginalize_landmarks = true;
+  // Divergence: a solve that fails, or a speed above this [m/s], resets the window.
+  double max_speed = 30.0;
+  // Prior kept on the latest keyframe after a reset.
+  double reset_sigma_rot = 0.01, reset_sigma_pos = 0.01, reset_sigma_vel = 0.5;
+  double reset_sigma_acc_bias = 0.1, reset_sigma_gyro_bias = 0.01;
+  FixedLagOptions() {
+    solver.max_iterations = 8;
+    solver.relative_cost_tol = 1e-4;
+  }
+};
+
+struct KeyframeEstimate {
+  int id;
+  double t;
+  KeyframeState x;
+};
+
+struct FixedLagUpdate {
+  SolveReport report;
+  bool reset = false;            // the window was reset after this update (divergence)
+  double marginalize_time_s = 0.0;
+};
+
+class FixedLagSmoother {
+ public:
+  FixedLagSmoother(const VisionOptions& vision, const FixedLagOptions& options = FixedLagOptions());
+
+  // First keyframe, its estimate and the covariance (15x15, tangent order) of the prior on it.
+  void initialize(double t, const KeyframeState& x0, const Mat15& prior_covariance);
+  // Next keyframe: IMU preintegrated since the previous keyframe (any bias linearization point) and its
+  // observations (landmark id, undistorted normalized uv). The initial guess is the IMU prediction.
+  // Throws std::logic_error before initialize() and std::invalid_argument on bad input.
+  FixedLagUpdate addKeyframe(double t, const PreintegratedImu& pim,
+                             const std::vector<std::pair<int, Vec2>>& observations);
+
+  const KeyframeEstimate& latest() const { return window_.back(); }
+  std::vector<KeyframeEstimate> window() const { return {window_.begin(), window_.end()}; }
+  // Every keyframe so far: marginalized ones at their estimate when they left the window, the others
+  // at the current window estimate.
+  std::vector<KeyframeEstimate> history() const;
+  // The estimate of each keyframe right after the update that added it (causal).
+  const std::vector<KeyframeEstimate>& causalHistory() const { return causal_; }
+  // Marginal covariance (15x15) of the latest keyframe in the current window.
+  Mat15 latestCovariance();
+  int numResets() const { return resets_; }
+
+ private:
+  struct Edge {  // IMU and bias factors from the previous window keyframe to this one
+    std::shared_ptr<ImuFactor> imu;
+    std::shared_ptr<BiasRandomWalkFactor> bias;
+  };
+  Problem buildProblem(bool only_oldest) const;
+  void marginalizeOldest();
+  void resetWindow(const KeyframeState& x);
+
+  VisionOptions vision_;
+  FixedLagOptions opt_;
+  std::deque<KeyframeEstimate> window_;
+  std::deque<Edge> edges_;  // edges_[k] connects window_[k] to window_[k + 1]
+  // landmark id -> observations (keyframe id, uv), and its last point
+  std::map<int, std::vector<std::pair<int, Vec2>>> tracks_;
+  std::map<int, Vec3> points_;
+  // Prior over keyframe ids (keys are ids, not window positions).
+  LinearPrior prior_;
+  std::vector<KeyframeEstimate> done_, causal_;
+  int next_id_ = 0;
+  int resets_ = 0;
+};
+
+}  // namespace previo

@@ -1,0 +1,195 @@
+#include "previo/graph/fixed_lag_smoother.h"
+
+#include <Eigen/Cholesky>
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+#include <string>
+
+#include "previo/imu/bias_factor.h"
+
+namespace previo {
+
+namespace {
+bool finiteState(const KeyframeState& x) {
+  return x.nav.R.allFinite() && x.nav.p.allFinite() && x.nav.v.allFinite() && x.ba.allFinite() && x.bg.allFinite();
+}
+}  // namespace
+
+FixedLagSmoother::FixedLagSmoother(const VisionOptions& vision, const FixedLagOptions& options)
+    : vision_(vision), opt_(options) {
+  if (options.window < 2) throw std::invalid_argument("FixedLagOptions.window must be >= 2");
+}
+
+void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15& cov) {
+  Eigen::LLT<Mat15> llt(cov);
+  if (llt.info() != Eigen::Success)
+    throw std::invalid_argument("FixedLagSmoother::initialize: prior covariance is not positive definite");
+  if (!finiteState(x0)) throw std::invalid_argument("FixedLagSmoother::initialize: non-finite state");
+  window_.clear();
+  edges_.clear();
+  tracks_.clear();
+  points_.clear();
+  done_.clear();
+  causal_.clear();
+  next_id_ = 0;
+  window_.push_back({next_id_++, t, x0});
+  causal_.push_back(window_.back());
+  prior_ = LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)};
+}
+
+Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
+  Problem p(vision_);
+  const int id0 = window_.front().id;
+  for (const auto& e : window_) p.addKeyframe(e.x);
+  const std::size_t nedges = only_oldest ? std::min<std::size_t>(1, edges_.size()) : edges_.size();
+  for (std::size_t k = 0; k < nedges; ++k) {
+    const std::vector<int> keys{static_cast<int>(k), static_cast<int>(k + 1)};
+    p.addFactor(edges_[k].imu->cloneWithKeys(keys));
+    p.addFactor(edges_[k].bias->cloneWithKeys(keys));
+  }
+  LinearPrior pr = prior_;
+  for (int& k : pr.keys) k -= id0;
+  p.setLinearPrior(pr);
+  for (const auto& kv : tracks_) {
+    // Marginalization takes the oldest keyframe's landmarks only when they leave with it.
+    if (only_oldest && (!opt_.marginalize_landmarks || kv.second.front().first != id0)) continue;
+    for (const auto& o : kv.second) p.addObservation(kv.first, o.first - id0, o.second);
+    auto it = points_.find(kv.first);
+    if (it != points_.end()) p.setLandmarkPoint(kv.first, it->second);
+  }
+  return p;
+}
+
+FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& pim,
+                                             const std::vector<std::pair<int, Vec2>>& obs) {
+  if (window_.empty()) throw std::logic_error("FixedLagSmoother::addKeyframe before initialize()");
+  if (!(t > window_.back().t))
+    throw std::invalid_argument("FixedLagSmoother::addKeyframe: time " + std::to_string(t) +
+                                " is not after the previous keyframe's " + std::to_string(window_.back().t));
+  if (!(pim.deltaT() > 0.0)) throw std::invalid_argument("FixedLagSmoother::addKeyframe: empty preintegration");
+  std::set<int> seen;
+  for (const auto& o : obs) {
+    if (!o.second.allFinite())
+      throw std::invalid_argument("FixedLagSmoother::addKeyframe: landmark " + std::to_string(o.first) +
+                                  ": non-finite uv");
+    if (!seen.insert(o.first).second)
+      throw std::invalid_argument("FixedLagSmoother::addKeyframe: landmark " + std::to_string(o.first) +
+                                  " observed twice in one keyframe");
+  }
+  FixedLagUpdate up;
+  const KeyframeState& prev = window_.back().x;
+  const KeyframeState predicted(pim.predict(prev.nav, prev.ba, prev.bg), prev.ba, prev.bg);
+  const int id = next_id_++;
+  window_.push_back({id, t, predicted});
+  edges_.push_back({std::make_shared<ImuFactor>(0, 1, pim),
+                    std::make_shared<BiasRandomWalkFactor>(0, 1, pim.deltaT(), pim.params())});
+  for (const auto& o : obs) tracks_[o.first].emplace_back(id, o.second);
+
+  Problem p = buildProblem(false);
+  up.report = solve(p, opt_.solver);
+  bool diverged = up.report.status == SolveStatus::kFailed;
+  for (int k = 0; k < p.numKeyframes() && !diverged; ++k)
+    diverged = !finiteState(p.state(k)) || p.state(k).nav.v.norm() > opt_.max_speed;
+  if (diverged) {
+    up.reset = true;
+    ++resets_;
+    resetWindow(predicted);
+    causal_.push_back(window_.back());
+    return up;
+  }
+  for (int k = 0; k < p.numKeyframes(); ++k) window_[k].x = p.state(k);
+  for (const auto& kv : p.landmarks())
+    if (kv.second.has_point && kv.second.status == LandmarkStatus::kActive) points_[kv.first] = kv.second.point;
+  causal_.push_back(window_.back());
+  if (static_cast<int>(window_.size()) > opt_.window) {
+    const auto t0 = std::chrono::steady_clock::now();
+    marginalizeOldest();
+    up.marginalize_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return up;
+}
+
+// Schur complement of the oldest keyframe in the factors that touch it (docs/backend.md,
+// "Marginalization").
+void FixedLagSmoother::marginalizeOldest() {
+  const int id0 = window_.front().id;
+  Problem p = buildProblem(true);
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  linearizeDense(p, &H, &g);
+  std::vector<int> rest;  // window positions coupled to the oldest keyframe
+  for (int k = 1; k < p.numKeyframes(); ++k)
+    if (H.block<15, 15>(15 * k, 15 * k).cwiseAbs().maxCoeff() > 0.0) rest.push_back(k);
+  const int m = 15 * static_cast<int>(rest.size());
+  Eigen::MatrixXd Hrr(m, m), Hr0(m, 15);
+  Eigen::VectorXd gr(m);
+  for (std::size_t a = 0; a < rest.size(); ++a) {
+    Hr0.middleRows<15>(15 * a) = H.block<15, 15>(15 * rest[a], 0);
+    gr.segment<15>(15 * a) = g.segment<15>(15 * rest[a]);
+    for (std::size_t b = 0; b < rest.size(); ++b)
+      Hrr.block<15, 15>(15 * a, 15 * b) = H.block<15, 15>(15 * rest[a], 15 * rest[b]);
+  }
+  const Eigen::LDLT<Mat15> H00(H.topLeftCorner<15, 15>());
+  Hrr -= Hr0 * H00.solve(Hr0.transpose());
+  gr -= Hr0 * H00.solve(g.head<15>());
+  LinearPrior np;
+  for (int k : rest) {
+    np.keys.push_back(window_[k].id);
+    np.linearization.push_back(window_[k].x);
+  }
+  np.H = 0.5 * (Hrr + Hrr.transpose());
+  np.b = gr;
+  prior_ = np;
+
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    auto& obs = it->second;
+    const bool seen_by_oldest = obs.front().first == id0;
+    const auto lm = p.landmarks().find(it->first);
+    const bool in_prior = seen_by_oldest && lm != p.landmarks().end() && lm->second.status == LandmarkStatus::kActive;
+    if (in_prior && opt_.marginalize_landmarks) {
+      points_.erase(it->first);
+      it = tracks_.erase(it);
+      continue;
+    }
+    if (seen_by_oldest) obs.erase(obs.begin());
+    if (obs.empty()) {
+      points_.erase(it->first);
+      it = tracks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  done_.push_back(window_.front());
+  window_.pop_front();
+  edges_.pop_front();
+}
+
+void FixedLagSmoother::resetWindow(const KeyframeState& x) {
+  KeyframeEstimate last = window_.back();
+  last.x = x;
+  for (std::size_t k = 0; k + 1 < window_.size(); ++k) done_.push_back(window_[k]);
+  window_ = {last};
+  edges_.clear();
+  tracks_.clear();
+  points_.clear();
+  Vec15 s;
+  s << Vec3::Constant(opt_.reset_sigma_rot), Vec3::Constant(opt_.reset_sigma_pos), Vec3::Constant(opt_.reset_sigma_vel),
+      Vec3::Constant(opt_.reset_sigma_acc_bias), Vec3::Constant(opt_.reset_sigma_gyro_bias);
+  prior_ = LinearPrior{{last.id}, {x}, Eigen::MatrixXd(s.cwiseAbs2().cwiseInverse().asDiagonal()), Eigen::VectorXd::Zero(15)};
+}
+
+std::vector<KeyframeEstimate> FixedLagSmoother::history() const {
+  std::vector<KeyframeEstimate> h = done_;
+  h.insert(h.end(), window_.begin(), window_.end());
+  return h;
+}
+
+Mat15 FixedLagSmoother::latestCovariance() {
+  if (window_.empty()) throw std::logic_error("FixedLagSmoother::latestCovariance before initialize()");
+  Problem p = buildProblem(false);
+  return marginalCovariance(p, {p.numKeyframes() - 1});
+}
+
+}  // namespace previo

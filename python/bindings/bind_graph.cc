@@ -1,0 +1,237 @@
+// Back-end bindings: keyframe states, factors, vision options, Problem, the LM solver, covariances and
+// the fixed-lag smoother (C++: previo/graph/, previo/imu/imu_factor.h, bias_factor.h, previo/vision/).
+#include <nanobind/eigen/dense.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/map.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/shared_ptr.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include <map>
+#include <stdexcept>
+
+#include "bindings.h"
+#include "previo/graph/fixed_lag_smoother.h"
+#include "previo/graph/prior_factor.h"
+#include "previo/imu/bias_factor.h"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace previo::py {
+
+namespace {
+using IntArray = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using UvArray = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+
+std::vector<std::pair<int, Vec2>> observationList(const IntArray& ids, const UvArray& uv) {
+  if (uv.shape(1) != 2) throw nb::value_error("uv must have shape (N, 2)");
+  if (ids.shape(0) != uv.shape(0)) throw nb::value_error("landmark_ids and uv must have the same length");
+  std::vector<std::pair<int, Vec2>> out(ids.shape(0));
+  for (std::size_t k = 0; k < ids.shape(0); ++k)
+    out[k] = {static_cast<int>(ids(k)), Vec2(uv(k, 0), uv(k, 1))};
+  return out;
+}
+
+// Residual and per-key Jacobians of a keyframe factor at the given states.
+nb::tuple linearizeFactor(const KeyframeFactor& f, const std::vector<KeyframeState>& xs) {
+  if (xs.size() != f.keys().size()) throw nb::value_error("one state per factor key is required");
+  std::vector<const KeyframeState*> ptr;
+  for (const auto& x : xs) ptr.push_back(&x);
+  FactorResidual r;
+  FactorJacobian J[8];
+  f.linearize(ptr.data(), &r, J);
+  nb::list js;
+  for (std::size_t k = 0; k < xs.size(); ++k) js.append(Eigen::MatrixXd(J[k]));
+  return nb::make_tuple(Eigen::VectorXd(r), js);
+}
+}  // namespace
+
+void bindGraph(nb::module_& m) {
+  nb::class_<KeyframeState>(m, "KeyframeState",
+                            "Back-end keyframe variable (R, p, v, b_a, b_g); tangent [dphi, dp, dv, db_a, db_g].")
+      .def(nb::init<>())
+      .def(
+          "__init__",
+          [](KeyframeState* s, const Mat3& R, const Vec3& p, const Vec3& v, const Vec3& ba, const Vec3& bg) {
+            new (s) KeyframeState(NavState(R, p, v), ba, bg);
+          },
+          "R"_a, "p"_a, "v"_a, "bias_acc"_a, "bias_gyro"_a)
+      .def_rw("nav", &KeyframeState::nav)
+      .def_prop_rw("R", [](const KeyframeState& s) { return s.nav.R; }, [](KeyframeState& s, const Mat3& R) { s.nav.R = R; })
+      .def_prop_rw("p", [](const KeyframeState& s) { return s.nav.p; }, [](KeyframeState& s, const Vec3& p) { s.nav.p = p; })
+      .def_prop_rw("v", [](const KeyframeState& s) { return s.nav.v; }, [](KeyframeState& s, const Vec3& v) { s.nav.v = v; })
+      .def_rw("bias_acc", &KeyframeState::ba)
+      .def_rw("bias_gyro", &KeyframeState::bg)
+      .def("retract", &KeyframeState::retract, "delta"_a)
+      .def("local", &KeyframeState::local, "other"_a);
+
+  nb::class_<KeyframeFactor>(m, "KeyframeFactor", "Factor on keyframes (whitened residual, 15-column Jacobians).")
+      .def_prop_ro("keys", &KeyframeFactor::keys)
+      .def_prop_ro("dim", &KeyframeFactor::dim)
+      .def("linearize", &linearizeFactor, "states"_a, "(whitened residual, [Jacobian per key]) at the states.")
+      .def(
+          "residual",
+          [](const KeyframeFactor& f, const std::vector<KeyframeState>& xs) {
+            return Eigen::VectorXd(nb::cast<Eigen::VectorXd>(linearizeFactor(f, xs)[0]));
+          },
+          "states"_a, "Whitened residual.");
+
+  nb::class_<ImuFactor, KeyframeFactor>(m, "ImuFactor", "Preintegrated IMU factor, Forster eq. (37), on x_i, b_i, x_j.")
+      .def(nb::init<int, int, const PreintegratedImu&>(), "i"_a, "j"_a, "pim"_a)
+      .def(
+          "evaluate",
+          [](const ImuFactor& f, const KeyframeState& xi, const KeyframeState& xj) {
+            FactorJacobian Ji, Jj;
+            const Vec9 r = f.evaluate(xi, xj, &Ji, &Jj);
+            return nb::make_tuple(r, Eigen::MatrixXd(Ji), Eigen::MatrixXd(Jj));
+          },
+          "xi"_a, "xj"_a, "Unwhitened residual [r_R, r_p, r_v] and its 9x15 Jacobians wrt x_i, x_j.")
+      .def_prop_ro("sqrt_information", &ImuFactor::sqrtInformation);
+  nb::class_<BiasRandomWalkFactor, KeyframeFactor>(m, "BiasRandomWalkFactor", "Bias random walk, Forster eq. (40).")
+      .def(nb::init<int, int, double, const ImuParams&>(), "i"_a, "j"_a, "dt"_a, "params"_a);
+  nb::class_<PriorFactor, KeyframeFactor>(m, "PriorFactor", "Prior on one keyframe: r = W local(x0, x).")
+      .def_static("pose", &PriorFactor::pose, "key"_a, "prior"_a, "sigma_rot"_a, "sigma_pos"_a)
+      .def_static("velocity", &PriorFactor::velocity, "key"_a, "prior"_a, "sigma_vel"_a)
+      .def_static("bias", &PriorFactor::bias, "key"_a, "prior"_a, "sigma_acc"_a, "sigma_gyro"_a)
+      .def_static("from_covariance", &PriorFactor::fromCovariance, "key"_a, "prior"_a, "covariance"_a);
+
+  nb::class_<CameraExtrinsics>(m, "CameraExtrinsics", "T_BC: camera pose in the body frame.")
+      .def(nb::init<>())
+      .def(
+          "__init__",
+          [](CameraExtrinsics* c, const Mat3& R, const Vec3& t) { new (c) CameraExtrinsics{R, t}; }, "R_BC"_a, "t_BC"_a)
+      .def_rw("R_BC", &CameraExtrinsics::R_BC)
+      .def_rw("t_BC", &CameraExtrinsics::t_BC);
+
+  nb::enum_<LossKind>(m, "LossKind").value("NONE", LossKind::kNone).value("HUBER", LossKind::kHuber).value("CAUCHY", LossKind::kCauchy);
+  nb::enum_<VisionModel>(m, "VisionModel")
+      .value("LANDMARK", VisionModel::kLandmark)
+      .value("STRUCTURELESS", VisionModel::kStructureless);
+
+  nb::class_<VisionOptions>(m, "VisionOptions", "Camera, measurement noise, robust loss and landmark model.")
+      .def(nb::init<>())
+      .def_rw("camera", &VisionOptions::camera)
+      .def_rw("sigma", &VisionOptions::sigma, "std of a normalized image coordinate")
+      .def_prop_rw("loss", [](const VisionOptions& o) { return o.loss.kind; }, [](VisionOptions& o, LossKind k) { o.loss.kind = k; })
+      .def_prop_rw("loss_threshold", [](const VisionOptions& o) { return o.loss.c; }, [](VisionOptions& o, double c) { o.loss.c = c; },
+                   "robust loss threshold in sigmas")
+      .def_rw("model", &VisionOptions::model)
+      .def_prop_rw("min_parallax_deg", [](const VisionOptions& o) { return o.triangulation.min_parallax_deg; },
+                   [](VisionOptions& o, double v) { o.triangulation.min_parallax_deg = v; })
+      .def_prop_rw("min_depth", [](const VisionOptions& o) { return o.triangulation.min_depth; },
+                   [](VisionOptions& o, double v) { o.triangulation.min_depth = v; });
+
+  nb::enum_<SolveStatus>(m, "SolveStatus")
+      .value("CONVERGED", SolveStatus::kConverged)
+      .value("MAX_ITERATIONS", SolveStatus::kMaxIterations)
+      .value("NO_DECREASE", SolveStatus::kNoDecrease)
+      .value("FAILED", SolveStatus::kFailed);
+  nb::class_<SolverOptions>(m, "SolverOptions", "Levenberg-Marquardt / Gauss-Newton options.")
+      .def(nb::init<>())
+      .def_rw("max_iterations", &SolverOptions::max_iterations)
+      .def_rw("gauss_newton", &SolverOptions::gauss_newton)
+      .def_rw("initial_lambda", &SolverOptions::initial_lambda)
+      .def_rw("max_lambda", &SolverOptions::max_lambda)
+      .def_rw("relative_cost_tol", &SolverOptions::relative_cost_tol)
+      .def_rw("step_tol", &SolverOptions::step_tol)
+      .def_rw("dense_max_dim", &SolverOptions::dense_max_dim);
+  nb::class_<SolveReport>(m, "SolveReport", "Per-solve report.")
+      .def_ro("status", &SolveReport::status)
+      .def_ro("iterations", &SolveReport::iterations)
+      .def_ro("linearizations", &SolveReport::linearizations)
+      .def_ro("initial_cost", &SolveReport::initial_cost)
+      .def_ro("final_cost", &SolveReport::final_cost)
+      .def_ro("time_s", &SolveReport::time_s)
+      .def_ro("active_landmarks", &SolveReport::active_landmarks)
+      .def_ro("inactive_landmarks", &SolveReport::inactive_landmarks)
+      .def_ro("message", &SolveReport::message)
+      .def("__repr__", [](const SolveReport& r) {
+        return std::string("SolveReport(status=") + toString(r.status) + ", iterations=" + std::to_string(r.iterations) +
+               ", initial_cost=" + std::to_string(r.initial_cost) + ", final_cost=" + std::to_string(r.final_cost) +
+               ", time_s=" + std::to_string(r.time_s) + ")";
+      });
+
+  nb::class_<Problem>(m, "Problem", "MAP problem over keyframes with IMU/bias/prior factors and vision tracks.")
+      .def(nb::init<const VisionOptions&>(), "vision"_a = VisionOptions())
+      .def("add_keyframe", &Problem::addKeyframe, "initial"_a, "Adds a keyframe variable; returns its index.")
+      .def("add_factor", &Problem::addFactor, "factor"_a)
+      .def("add_observation", &Problem::addObservation, "landmark_id"_a, "keyframe"_a, "uv"_a)
+      .def(
+          "add_observations",
+          [](Problem& p, int keyframe, const IntArray& ids, const UvArray& uv) {
+            for (const auto& o : observationList(ids, uv)) p.addObservation(o.first, keyframe, o.second);
+          },
+          "keyframe"_a, "landmark_ids"_a, "uv"_a, "All observations of one keyframe: ids (N,), uv (N, 2).")
+      .def("set_landmark_point", &Problem::setLandmarkPoint, "landmark_id"_a, "p_W"_a)
+      .def_prop_ro("num_keyframes", &Problem::numKeyframes)
+      .def("state", &Problem::state, "k"_a)
+      .def("set_state", &Problem::setState, "k"_a, "x"_a)
+      .def_prop_ro("states", &Problem::states)
+      .def("cost", &Problem::cost)
+      .def(
+          "landmark_points",
+          [](const Problem& p) {
+            std::map<int, Vec3> out;
+            for (const auto& kv : p.landmarks())
+              if (kv.second.status == LandmarkStatus::kActive) out[kv.first] = kv.second.point;
+            return out;
+          },
+          "Active landmarks' points (after a solve).")
+      .def(
+          "landmark_status",
+          [](const Problem& p) {
+            std::map<int, std::string> out;
+            for (const auto& kv : p.landmarks()) out[kv.first] = toString(kv.second.status);
+            return out;
+          },
+          "Status of each landmark at the last linearization.")
+      .def(
+          "triangulate_landmarks",
+          [](Problem& p) {
+            std::map<int, Vec3> out;
+            for (auto& kv : p.mutableLandmarks())
+              if (p.triangulateLandmark(&kv.second)) out[kv.first] = kv.second.point;
+            return out;
+          },
+          "Triangulates every landmark at the current keyframe states; returns the points that succeed.");
+
+  m.def("solve", &solve, "problem"_a, "options"_a = SolverOptions(),
+        "Levenberg-Marquardt (or Gauss-Newton) on the manifold; updates the problem in place.");
+  m.def("marginal_covariance", &marginalCovariance, "problem"_a, "keyframes"_a, "options"_a = SolverOptions(),
+        "Marginal covariance (15k x 15k) of the keyframes at the current values.");
+
+  nb::class_<FixedLagOptions>(m, "FixedLagOptions")
+      .def(nb::init<>())
+      .def_rw("window", &FixedLagOptions::window)
+      .def_rw("solver", &FixedLagOptions::solver)
+      .def_rw("marginalize_landmarks", &FixedLagOptions::marginalize_landmarks)
+      .def_rw("max_speed", &FixedLagOptions::max_speed);
+  nb::class_<FixedLagUpdate>(m, "FixedLagUpdate")
+      .def_ro("report", &FixedLagUpdate::report)
+      .def_ro("reset", &FixedLagUpdate::reset)
+      .def_ro("marginalize_time_s", &FixedLagUpdate::marginalize_time_s);
+  nb::class_<KeyframeEstimate>(m, "KeyframeEstimate")
+      .def_ro("id", &KeyframeEstimate::id)
+      .def_ro("t", &KeyframeEstimate::t)
+      .def_ro("x", &KeyframeEstimate::x);
+  nb::class_<FixedLagSmoother>(m, "FixedLagSmoother", "Sliding-window smoother with Schur-complement marginalization.")
+      .def(nb::init<const VisionOptions&, const FixedLagOptions&>(), "vision"_a, "options"_a = FixedLagOptions())
+      .def("initialize", &FixedLagSmoother::initialize, "t"_a, "x0"_a, "prior_covariance"_a)
+      .def(
+          "add_keyframe",
+          [](FixedLagSmoother& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv) {
+            return s.addKeyframe(t, pim, observationList(ids, uv));
+          },
+          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a)
+      .def_prop_ro("latest", &FixedLagSmoother::latest)
+      .def("window", &FixedLagSmoother::window)
+      .def("history", &FixedLagSmoother::history)
+      .def("causal_history", &FixedLagSmoother::causalHistory)
+      .def("latest_covariance", &FixedLagSmoother::latestCovariance)
+      .def_prop_ro("num_resets", &FixedLagSmoother::numResets);
+}
+
+}  // namespace previo::py

@@ -1,0 +1,98 @@
+"""Standstill initializer: gravity direction, gyro bias and v = 0 from a still interval at the start of a
+sequence (EuRoC's recordings start with the MAV standing still).
+
+At rest the accelerometer measures the specific force f_B = R_WB^T (0, 0, g) + b_a and the gyroscope
+measures b_g (the Earth rate is below the noise of MEMS gyros). The mean gyro is the gyro bias; the mean
+accelerometer direction gives roll and pitch (yaw is unobservable and set to 0: a gauge freedom of VIO);
+the part of b_a along gravity is |f| - g, the tilt absorbs the rest (it is not separable from the
+attitude at rest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from previo._core import KeyframeState
+
+
+@dataclass
+class StandstillResult:
+    state: KeyframeState     # R_WB (yaw 0), p given, v = 0, b_a along gravity, b_g = mean gyro
+    covariance: np.ndarray   # 15x15 prior covariance in the keyframe tangent order
+    t_end_ns: int            # end of the still interval used
+    samples: int
+
+
+def detect_standstill(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, window_s: float = 0.5,
+                      gyro_dev_max: float = 0.01, acc_dev_max: float = 0.15) -> int:
+    """End stamp (ns) of the still interval at the start: consecutive windows of `window_s` whose mean
+    gyro and accelerometer stay within the thresholds of the first window's means. Window means, not
+    per-sample spreads, because a standing MAV vibrates (EuRoC V1_01: accelerometer std ~0.3 m/s^2
+    while still). Raises ValueError if the first two windows already differ."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    acc, gyro = np.asarray(acc, float).reshape(-1, 3), np.asarray(gyro, float).reshape(-1, 3)
+    if t_ns.size < 4:
+        raise ValueError("detect_standstill: need at least 4 IMU samples")
+    step = max(2, int(round(window_s / (np.median(np.diff(t_ns)) * 1e-9))))
+    a0, g0 = acc[:step].mean(axis=0), gyro[:step].mean(axis=0)
+    end = 0
+    for k in range(step, t_ns.size - step + 1, step):
+        da = np.linalg.norm(acc[k:k + step].mean(axis=0) - a0)
+        dg = np.linalg.norm(gyro[k:k + step].mean(axis=0) - g0)
+        if da > acc_dev_max or dg > gyro_dev_max:
+            break
+        end = k + step - 1
+    if end == 0:
+        raise ValueError(f"detect_standstill: the IMU moves within the first {2 * window_s} s (no still start)")
+    return int(t_ns[end])
+
+
+def standstill_init(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, t_end_ns: int | None = None,
+                    gravity: float = 9.81, position=(0.0, 0.0, 0.0), sigma_yaw: float = 1e-3,
+                    sigma_pos: float = 1e-3, sigma_vel: float = 0.01, sigma_acc_bias: float = 0.1,
+                    sigma_tilt: float | None = None) -> StandstillResult:
+    """State and prior covariance at the end of the still interval [t_ns[0], t_end_ns] (detected with
+    detect_standstill when None). The gyro-bias sigma is the standard error of the mean; the tilt sigma
+    (default) is the accelerometer-bias sigma over g, the attitude error an unknown b_a causes."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    acc, gyro = np.asarray(acc, float).reshape(-1, 3), np.asarray(gyro, float).reshape(-1, 3)
+    if t_end_ns is None:
+        t_end_ns = detect_standstill(t_ns, acc, gyro)
+    sel = t_ns <= t_end_ns
+    n = int(sel.sum())
+    if n < 10:
+        raise ValueError(f"standstill_init: only {n} IMU samples in the still interval (need >= 10)")
+    f = acc[sel].mean(axis=0)
+    bg = gyro[sel].mean(axis=0)
+    fn = np.linalg.norm(f)
+    if not 0.5 * gravity < fn < 1.5 * gravity:
+        raise ValueError(f"standstill_init: mean specific force {fn:.3f} m/s^2 is not near g = {gravity}")
+    R = _rotation_to_up(f / fn)
+    ba = (fn - gravity) * f / fn
+    state = KeyframeState(R, np.asarray(position, float), np.zeros(3), ba, bg)
+    sigma_bg = gyro[sel].std(axis=0).max() / np.sqrt(n / 20.0) + 1e-6  # vibration is correlated over ~20 samples
+    tilt = sigma_acc_bias / gravity if sigma_tilt is None else sigma_tilt
+    # Rotation error is on the right (body frame); the world yaw direction in body coordinates is R^T e_z.
+    up_B = R.T @ np.array([0.0, 0.0, 1.0])
+    C_rot = tilt**2 * (np.eye(3) - np.outer(up_B, up_B)) + sigma_yaw**2 * np.outer(up_B, up_B)
+    C = np.zeros((15, 15))
+    C[0:3, 0:3] = C_rot
+    C[3:6, 3:6] = sigma_pos**2 * np.eye(3)
+    C[6:9, 6:9] = sigma_vel**2 * np.eye(3)
+    C[9:12, 9:12] = sigma_acc_bias**2 * np.eye(3)
+    C[12:15, 12:15] = sigma_bg**2 * np.eye(3)
+    return StandstillResult(state, C, int(t_ns[sel][-1]), n)
+
+
+def _rotation_to_up(u: np.ndarray) -> np.ndarray:
+    """R_WB with R u = e_z and zero yaw (the body x axis projected on the world xy plane is along +x,
+    or, when body x is vertical, body z is projected instead)."""
+    # Rows of R are the world axes in body coordinates: row 2 is u.
+    ref = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    x_B = ref - u * (u @ ref)
+    x_B /= np.linalg.norm(x_B)
+    y_B = np.cross(u, x_B)
+    R = np.vstack([x_B, y_B, u])
+    return R

@@ -1,0 +1,109 @@
+"""`Vio`: IMU samples and frames of feature tracks in, keyframe states out, through the C++ fixed-lag
+smoother (previo._core.FixedLagSmoother); `batch_problem` builds the whole-sequence MAP problem."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from previo._core import (BiasRandomWalkFactor, FixedLagOptions, FixedLagSmoother, ImuFactor, KeyframeState,
+                          PriorFactor, Problem)
+from previo.backend.keyframes import ImuStream, frames_of, vision_options
+from previo.datasets.groundtruth import GroundTruth
+from previo.datasets.rotations import rot_to_quat
+
+
+@dataclass
+class VioResult:
+    t_ns: np.ndarray                      # keyframe stamps
+    states: list                          # KeyframeState per keyframe (fixed-lag smoothed)
+    causal_states: list                   # estimate right after the update that added the keyframe
+    update_time_s: np.ndarray             # wall time of each add_keyframe (solve + marginalization)
+    reports: list = field(default_factory=list)
+    resets: int = 0
+
+    def trajectory(self, causal: bool = False) -> GroundTruth:
+        xs = self.causal_states if causal else self.states
+        return GroundTruth(self.t_ns, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])),
+                           np.array([x.v for x in xs]), np.array([x.bias_gyro for x in xs]),
+                           np.array([x.bias_acc for x in xs]))
+
+
+class Vio:
+    """Visual-inertial odometry back-end over keyframes.
+
+    imu_params: previo.ImuParams; T_BC: 4x4 camera pose in the body frame; pixel_sigma / focal: the
+    measurement noise in normalized coordinates; window: keyframes in the fixed-lag window; model:
+    "structureless" (Forster section VI) or "landmark"; loss: "cauchy", "huber" or "none" (threshold in
+    sigmas); keyframe_every: use every k-th frame as a keyframe."""
+
+    def __init__(self, imu_params, T_BC, pixel_sigma: float = 1.0, focal: float = 458.0, window: int = 10,
+                 model: str = "structureless", loss: str = "cauchy", loss_threshold: float = 3.0,
+                 keyframe_every: int = 1, marginalize_landmarks: bool = True, max_iterations: int = 8,
+                 min_parallax_deg: float = 1.0):
+        if keyframe_every < 1:
+            raise ValueError("keyframe_every must be >= 1")
+        self.params = imu_params
+        self.vision = vision_options(T_BC, pixel_sigma / focal, model, loss, loss_threshold, min_parallax_deg)
+        self.options = FixedLagOptions()
+        self.options.window = int(window)
+        self.options.marginalize_landmarks = bool(marginalize_landmarks)
+        self.options.solver.max_iterations = int(max_iterations)
+        self.keyframe_every = int(keyframe_every)
+
+    def run(self, imu_t_ns, imu_acc, imu_gyro, tracks, x0: KeyframeState, P0: np.ndarray,
+            progress: bool = False) -> VioResult:
+        """Runs the fixed-lag smoother from the first frame (state x0, prior covariance P0 15x15) over
+        every keyframe of `tracks` (previo.datasets.Tracks or [(t_ns, ids, uv)]) inside the IMU span."""
+        imu = ImuStream(imu_t_ns, imu_acc, imu_gyro)
+        frames = [f for f in frames_of(tracks)[:: self.keyframe_every] if imu.t[0] <= f[0] <= imu.t[-1]]
+        if not frames:
+            raise ValueError("Vio.run: no frame inside the IMU time span")
+        s = FixedLagSmoother(self.vision, self.options)
+        t0 = frames[0][0]
+        s.initialize(t0 * 1e-9, x0, np.asarray(P0, float))
+        times, reports = [0.0], []
+        it = frames[1:]
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, desc="vio", unit="kf")
+        prev_t = t0
+        for t, ids, uv in it:
+            x = s.latest.x
+            pim = imu.preintegrate(self.params, prev_t, t, x.bias_acc, x.bias_gyro)
+            start = time.perf_counter()
+            up = s.add_keyframe(t * 1e-9, pim, ids, uv)
+            times.append(time.perf_counter() - start)
+            reports.append(up.report)
+            prev_t = t
+        hist, causal = s.history(), s.causal_history()
+        return VioResult(np.array([f[0] for f in frames], dtype=np.int64), [h.x for h in hist], [h.x for h in causal],
+                         np.array(times), reports, s.num_resets)
+
+
+def batch_problem(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial: list, P0: np.ndarray,
+                  pixel_sigma: float = 1.0, focal: float = 458.0, model: str = "structureless", loss: str = "cauchy",
+                  loss_threshold: float = 3.0, keyframe_every: int = 1) -> tuple[Problem, np.ndarray]:
+    """The whole-sequence problem: one keyframe per (k-th) frame with initial values `initial`
+    (KeyframeState per keyframe), IMU and bias factors between consecutive keyframes (preintegrated at
+    the initial biases), a prior (covariance P0) on the first, and every observation. Returns the
+    problem and the keyframe stamps; solve it with previo._core.solve."""
+    imu = ImuStream(imu_t_ns, imu_acc, imu_gyro)
+    frames = [f for f in frames_of(tracks)[::keyframe_every] if imu.t[0] <= f[0] <= imu.t[-1]]
+    if len(initial) != len(frames):
+        raise ValueError(f"batch_problem: {len(initial)} initial states for {len(frames)} keyframes")
+    p = Problem(vision_options(T_BC, pixel_sigma / focal, model, loss, loss_threshold))
+    for x in initial:
+        p.add_keyframe(x)
+    p.add_factor(PriorFactor.from_covariance(0, initial[0], np.asarray(P0, float)))
+    for k, (t, ids, uv) in enumerate(frames):
+        if k > 0:
+            x = initial[k - 1]
+            pim = imu.preintegrate(imu_params, frames[k - 1][0], t, x.bias_acc, x.bias_gyro)
+            p.add_factor(ImuFactor(k - 1, k, pim))
+            p.add_factor(BiasRandomWalkFactor(k - 1, k, pim.delta_t, imu_params))
+        p.add_observations(k, ids, uv)
+    return p, np.array([f[0] for f in frames], dtype=np.int64)
