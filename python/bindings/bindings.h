@@ -5,6 +5,7 @@
 namespace previo::py {
 void bindGeometry(nanobind::module_& m);
 void bindImu(nanobind::module_& m);
+void bindGraph(nanobind::module_& m);
 void bindInit(nanobind::module_& m);
 void bindLiu(nanobind::module_& m);
 }  // namespace previo::py
