@@ -55,13 +55,19 @@ class InitConfig:
     standstill_gyro_std: float = 0.05
     # Closed-form in-motion initializer (previo.init.initialize_in_motion) when the start is not still.
     in_motion: bool = True
-    in_motion_min_frames: int = 4
-    in_motion_max_frames: int = 15
+    # With 1 px noise the closed form over 4 frames (0.15 s) gets the velocity wrong by ~0.7 m/s on the
+    # euroc-like scenario and the smoother diverges; 10 frames (0.45 s) start it within its reach.
+    in_motion_min_frames: int = 10
+    in_motion_max_frames: int = 20
     # Prior of the first keyframe (standard deviations).
     sigma_yaw: float = 1e-3
     sigma_pos: float = 1e-3
     sigma_vel: float = 0.01
-    sigma_vel_in_motion: float = 0.1
+    # In-motion start. The closed form errs by ~4 deg in tilt and ~0.2 m/s over 10 frames, but a tilt prior
+    # that admits it lets the early window diverge (euroc-like seed 0: 180 m instead of 3.5 cm ATE), so the
+    # tilt is held tight and the velocity loose (docs/pipeline.md, measured).
+    sigma_tilt_in_motion: float = 0.001
+    sigma_vel_in_motion: float = 1.0
     sigma_acc_bias: float = 0.1
     sigma_gyro_bias: float = 0.01
 

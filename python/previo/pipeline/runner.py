@@ -74,6 +74,13 @@ def _copy(x) -> KeyframeState:
     return KeyframeState(np.array(x.R), np.array(x.p), np.array(x.v), np.array(x.bias_acc), np.array(x.bias_gyro))
 
 
+def _rotation_covariance(R_WB: np.ndarray, sigma_tilt: float, sigma_yaw: float) -> np.ndarray:
+    """Covariance of the right rotation error: sigma_tilt about horizontal axes, sigma_yaw about the
+    world vertical (in body coordinates u = R^T e_z)."""
+    u = R_WB.T @ np.array([0.0, 0.0, 1.0])
+    return sigma_tilt**2 * (np.eye(3) - np.outer(u, u)) + sigma_yaw**2 * np.outer(u, u)
+
+
 def _yaw_alignment(R_ref: np.ndarray, R: np.ndarray) -> np.ndarray:
     """The rotation about world z closest to taking R to R_ref (2-D Procrustes of R_ref R^T)."""
     M = R_ref @ R.T
@@ -318,8 +325,9 @@ class Pipeline:
             R, v, p = A @ R, A @ v, self.reference.p
             sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, self.cfg.tracking.reinit_sigma_pos
         x0 = KeyframeState(R, p, v, res.bias_acc, res.bias_gyro)
-        P0 = np.diag(np.r_[[sig_yaw] * 3, [sig_pos] * 3, [ini.sigma_vel_in_motion] * 3, [ini.sigma_acc_bias] * 3,
+        P0 = np.diag(np.r_[[0.0] * 3, [sig_pos] * 3, [ini.sigma_vel_in_motion] * 3, [ini.sigma_acc_bias] * 3,
                            [ini.sigma_gyro_bias] * 3] ** 2)
+        P0[:3, :3] = _rotation_covariance(R, ini.sigma_tilt_in_motion, sig_yaw)
         self._start(first, x0, P0, f"{re}in-motion", res.reason)
         for f in rest:  # replay the window's frames through the smoother
             self._step(f)
