@@ -60,6 +60,7 @@ def test_long_black_interval_reinitializes(rendered_flight, tmp_path):
     result, s = run_dataset(run, tmp_path)
     assert result.stopped is None
     assert "reinit_needed" in _kinds(s)
+    assert [g["method"] for g in s["segments"]] == ["standstill", "re-in-motion"]  # measured: at 6.0 s
     # IMU-only poses only within the bound: none later than max_imu_only_s after the last keyframe.
     lost = [f for f in result.frames if f.status == "imu_only"]
     assert lost and (lost[-1].t_ns - lost[0].t_ns) * 1e-9 <= 1.0 + 1e-9
@@ -109,7 +110,7 @@ def test_imu_gap_of_half_a_second(rendered_flight, tmp_path):
     assert s["frames"]["no_imu"] > 0  # frames inside the gap get no pose
     before = [f for f in result.frames if (f.t_ns - ds.frames.t_ns[0]) * 1e-9 <= 5.0]
     assert len(before) == sum(_rel(ds, i) <= 5.0 for i in range(len(ds.frames)))
-    assert s["segments"][0]["method"] == "standstill"
+    assert [g["method"] for g in s["segments"]] == ["standstill", "re-in-motion"]  # measured: re-init at 5.5 s
 
 
 def test_fast_rotation_burst(rendered_burst, tmp_path):

@@ -143,8 +143,10 @@ def _section(name: str, values: dict, source: str):
             values = {**values, key: v}
             ok = True
         if not ok:
-            raise ValueError(f"{source}: {name}.{key} must be a {want.__name__}, got {v!r}")
-    return klass(**values)
+            raise ValueError(f"{source}: {name}.{key} must be of type {want.__name__}, got {v!r}")
+    sec = klass(**values)
+    _check_section(name, sec, source)
+    return sec
 
 
 def _check_section(name: str, sec, source: str) -> None:

@@ -1,0 +1,121 @@
+"""End-to-end accuracy and behaviour: simulated tracks (several trajectories and seeds), rendered images,
+the real V1_01 tracks and images through `previo run`; camera-rate poses, determinism, the log."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+from previo.cli import main
+from previo.eval import ate, load_trajectory
+from previo.pipeline import Pipeline, PipelineConfig, run_dataset, smoothed_states, track_source
+from previo.pipeline.output import _gt
+from previo.sim import scenario, simulate
+
+DATA = "/work/shared/data"
+TRACKS = f"{DATA}/eqvio/V1_01_easy_first30s_tracks.csv"
+GT = f"{DATA}/groundtruth/V1_01_easy.csv"
+
+
+def _sim_run(name, seed, duration, keyframe_every=2, config=None):
+    ds = simulate(scenario(name, seed, duration))
+    p = Pipeline(ds.imu, ds.calibration, ds.calibration.imu, config)
+    r = p.run(track_source(ds.tracks, keyframe_every))
+    est = _gt([f.t_ns for f in r.frames], smoothed_states(r, p.imu, ds.calibration.imu))
+    return ds, r, est
+
+
+@pytest.mark.parametrize("name, seed, duration, bound_cm", [
+    ("standstill-start", 0, 15.0, 2.0),   # measured 1.0 cm (20 s)
+    ("standstill-start", 3, 15.0, 3.0),
+    ("euroc-like", 2, 15.0, 5.0),         # in-motion start; measured 1.9 cm (20 s)
+])
+def test_simulated_tracks_ate(name, seed, duration, bound_cm):
+    ds, r, est = _sim_run(name, seed, duration)
+    assert r.stopped is None and r.counts["posed"] == r.counts["processed"] - r.counts["uninitialized"]
+    assert r.segments[0].method == ("standstill" if name == "standstill-start" else "in-motion")
+    a = ate(est, ds.ground_truth)
+    assert a.rmse * 100 < bound_cm, a.summary()
+
+
+def test_camera_rate_poses_between_keyframes_are_imu_propagated():
+    ds, r, est = _sim_run("standstill-start", 0, 8.0, keyframe_every=4)
+    kf = np.array([f.keyframe for f in r.frames])
+    assert kf.sum() * 4 >= len(kf) >= kf.sum() * 4 - 3 and len(r.frames) == ds.tracks.num_frames
+    a = ate(est, ds.ground_truth)
+    # the propagated frames are as good as the keyframes: 0.2 s of IMU at the smoothed bias
+    err = a.errors
+    assert np.median(err[~kf]) < 2 * np.median(err[kf]) + 1e-3 and a.rmse < 0.02
+
+
+def test_simulated_runs_are_deterministic():
+    _, _, a = _sim_run("standstill-start", 0, 6.0)
+    _, _, b = _sim_run("standstill-start", 0, 6.0)
+    assert np.array_equal(a.p, b.p) and np.array_equal(a.q, b.q)
+
+
+def test_rendered_runs_are_deterministic(rendered_still, tmp_path):
+    run_dataset(rendered_still, tmp_path / "a")
+    run_dataset(rendered_still, tmp_path / "b")
+    assert (tmp_path / "a" / "trajectory.txt").read_bytes() == (tmp_path / "b" / "trajectory.txt").read_bytes()
+
+
+def test_rendered_images_ate_and_run_directory(rendered_flight, tmp_path):
+    result, s = run_dataset(rendered_flight, tmp_path)
+    for name in ("trajectory.txt", "trajectory_causal.txt", "keyframes.txt", "states.csv", "frames.csv", "timing.csv",
+                 "config.yaml", "log.txt", "run.json"):
+        assert os.path.exists(tmp_path / name), name
+    assert s["input"] == "images" and s["groundtruth"].endswith("state_groundtruth_estimate0/data.csv")
+    a = ate(load_trajectory(tmp_path / "trajectory.txt"), load_trajectory(s["groundtruth"]))
+    assert a.rmse < 0.02, a.summary()  # measured 0.3 cm
+    header = (tmp_path / "timing.csv").read_text().splitlines()[0]
+    assert header == "t_ns,load_ms,frontend_ms,backend_ms,total_ms"
+    assert s["timing"]["frontend_ms_per_frame"] > 0 and s["timing"]["backend_ms_per_keyframe"] > 0
+
+
+needs_data = pytest.mark.skipif(not os.path.exists(TRACKS), reason=f"real data not found at {DATA} (see its README)")
+
+
+@needs_data
+def test_real_v101_tracks_through_the_command_line(tmp_path, capsys):
+    out = tmp_path / "v101"
+    assert main(["run", TRACKS, "--out", str(out), "--groundtruth", GT, "--timing"]) == 0
+    printed = capsys.readouterr().out
+    assert "imu noise: EuRoC ADIS16448 defaults" in printed and "front-end / frame" in printed
+    assert "EuRoC ADIS16448 defaults" in (out / "log.txt").read_text()
+    assert main(["eval", str(out / "trajectory.txt"), GT, "--window", "5.6", "30", "--json", str(tmp_path / "e.json")]) == 0
+    rmse = json.loads((tmp_path / "e.json").read_text())["ate"]["rmse"]
+    # measured 5.03 cm (OpenVINS 1.27 cm on the same window); same as previo.backend.Vio on these tracks
+    assert rmse < 0.07
+    info = json.loads((out / "run.json").read_text())
+    assert info["frames"]["posed"] == 601 and info["segments"][0]["method"] == "standstill"
+
+
+@needs_data
+def test_real_tracks_with_imu_yaml_says_so(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("input:\n  end_s: 1.0\n")
+    imu_yaml = f"{DATA}/euroc/V1_01_easy/mav0/imu0/sensor.yaml"
+    _, s = run_dataset(TRACKS, tmp_path / "o", str(cfg), imu_yaml=imu_yaml)
+    assert s["imu_noise"] == f"--imu-yaml {imu_yaml}" and s["frames"]["processed"] == 21
+
+
+@needs_data
+def test_real_euroc_images(tmp_path):
+    """The 20 real V1_01 images (the MAV standing): standstill start, every frame posed, no drift."""
+    _, s = run_dataset(f"{DATA}/euroc/V1_01_easy", tmp_path)
+    assert s["input"] == "images" and s["frames"]["posed"] == 20
+    assert s["segments"][0]["method"] == "standstill"
+    traj = np.loadtxt(tmp_path / "trajectory.txt")
+    assert np.linalg.norm(traj[:, 1:4] - traj[0, 1:4], axis=1).max() < 0.02
+
+
+def test_missing_dataset_and_bad_kind(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 1
+    assert "nope not found" in capsys.readouterr().err
+    f = tmp_path / "x.csv"
+    f.write_text("a,b\n1,2\n")
+    assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 1
+    assert "not an EuRoC folder" in capsys.readouterr().err
