@@ -64,6 +64,16 @@ def test_incremental_reaches_the_one_off_map_on_a_short_sequence():
         solve_incremental(seq, "naive")
 
 
+def test_head_is_the_same_data():
+    seq = make_sequence(6, 4, seed=0)
+    h = seq.head(3)
+    assert h.num_frames == 3 and len(h.dt) == 8 and len(h.p) == 9
+    np.testing.assert_array_equal(h.acc, seq.acc[:8])
+    np.testing.assert_array_equal(h.obs[2][1], seq.obs[2][1])
+    with pytest.raises(ValueError, match="num_frames"):
+        seq.head(7)
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="num_frames"):
         make_sequence(1, 10)

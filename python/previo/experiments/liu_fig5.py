@@ -4,6 +4,7 @@ One-off (Fig. 5a): all frames initialized at once by dead reckoning from the fir
 with zero biases, then one solve. Incremental (Fig. 5b): frames introduced one at a time, each initialized
 by the IMU prediction from the current estimate of the previous frame, the whole problem solved after each
 (one pass over the longest sequence; the error after n frames is that of the estimate of those n frames).
+Both see the same data: the one-off runs use the first n frames of the longest sequence.
 Same sequence and solver as liu-table1, zero initial biases and, for both, a prior on the first biases
 (estimators.BIAS_PRIOR: with two or three frames the biases are not observable); manifold by default.
 """
@@ -37,7 +38,7 @@ def run_fig5(lengths: list[int], K: int, seed: int, method: str, log=print) -> l
     solve_incremental(seq, method, on_frame=on_frame, bias_prior=BIAS_PRIOR)
     rows = []
     for n in lengths:
-        e = solve_one_off(make_sequence(n, K, seed=seed), method, bias_prior=BIAS_PRIOR)
+        e = solve_one_off(seq.head(n), method, bias_prior=BIAS_PRIOR)
         log(f"  one-off, {n} frames: position RMSE {e.errors['position']:.4g} m ({e.reports[0].status})", flush=True)
         rows.append(dict(frames=n, one_off=e.errors, one_off_status=str(e.reports[0].status).split(".")[-1],
                          incremental=incremental[n]))

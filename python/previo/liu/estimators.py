@@ -95,15 +95,16 @@ def _add_frame_observations(problem: Problem, seq: LiuSequence, frame: int, key:
     problem.add_observations(key, ids, xn)
 
 
-def _preintegrated_factor(method: str, seq: LiuSequence, j: int, i_key: int, bias_acc, bias_gyro):
+def _preintegrated_factor(method: str, seq: LiuSequence, j: int, bias_acc, bias_gyro):
+    """The preintegrated IMU factor from frame j to frame j + 1 (keys j, j + 1)."""
     acc, gyro, dt = seq.imu_between(j)
     if method == "manifold":
         pim = PreintegratedImu(seq.params, bias_acc, bias_gyro)
         pim.integrate_batch(acc, gyro, dt)
-        return ImuFactor(i_key, i_key + 1, pim), pim
+        return ImuFactor(j, j + 1, pim)
     pim = EulerPreintegratedImu(seq.params, bias_acc, bias_gyro)
     pim.integrate_batch(acc, gyro, dt)
-    return EulerImuFactor(i_key, i_key + 1, pim), pim
+    return EulerImuFactor(j, j + 1, pim)
 
 
 def _peak_rss_mb() -> float:
@@ -131,7 +132,7 @@ def solve_one_off(seq: LiuSequence, method: str, options: SolverOptions | None =
         for f in seq.frames:
             problem.add_keyframe(init[f])
         for j in range(seq.num_frames - 1):
-            problem.add_factor(_preintegrated_factor(method, seq, j, j, start.bias_acc, start.bias_gyro)[0])
+            problem.add_factor(_preintegrated_factor(method, seq, j, start.bias_acc, start.bias_gyro))
             problem.add_factor(BiasRandomWalkFactor(j, j + 1, float(np.sum(seq.imu_between(j)[2])), seq.params))
         keys = list(range(seq.num_frames))
     _add_priors(problem, start, bias_prior)
@@ -164,7 +165,7 @@ def solve_incremental(seq: LiuSequence, method: str = "manifold", options: Solve
     solve_time = 0.0
     for j in range(seq.num_frames - 1):
         xj = problem.state(j)
-        factor, _ = _preintegrated_factor(method, seq, j, j, start.bias_acc, start.bias_gyro)
+        factor = _preintegrated_factor(method, seq, j, start.bias_acc, start.bias_gyro)
         a, b = seq.frames[j], seq.frames[j + 1]
         pred = dead_reckoning(seq, xj, a, b)[-1]
         problem.add_keyframe(pred)

@@ -43,6 +43,16 @@ class LiuSequence:
         return KeyframeState(self.R[k], self.p[k], self.v[k], self.bias_acc[k] if with_bias else z,
                              self.bias_gyro[k] if with_bias else z)
 
+    def head(self, num_frames: int) -> "LiuSequence":
+        """The first num_frames frames (>= 2) and the samples between them: the same data, shorter."""
+        if not 2 <= num_frames <= self.num_frames:
+            raise ValueError(f"head: num_frames must be in [2, {self.num_frames}], not {num_frames}")
+        n = self.frames[num_frames - 1]
+        return dataclasses.replace(self, acc=self.acc[:n], gyro=self.gyro[:n], dt=self.dt[:n], R=self.R[:n + 1],
+                                   p=self.p[:n + 1], v=self.v[:n + 1], bias_acc=self.bias_acc[:n + 1],
+                                   bias_gyro=self.bias_gyro[:n + 1], frames=self.frames[:num_frames],
+                                   obs=self.obs[:num_frames])
+
     def imu_between(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The samples from frame j to frame j + 1."""
         a, b = self.frames[j], self.frames[j + 1]
@@ -78,7 +88,7 @@ def make_sequence(num_frames: int, samples_per_frame: int = 10, seed: int = 0, i
     T_BC = s.vision.T_BC
     vo = VisionOptions()
     vo.camera = CameraExtrinsics(T_BC[:3, :3], T_BC[:3, 3])
-    vo.sigma = s.vision.pixel_sigma / s.vision.camera.intrinsics[0] if camera_noise else 1.0 / s.vision.camera.intrinsics[0]
+    vo.sigma = s.vision.pixel_sigma / s.vision.camera.intrinsics[0]  # 1 px in normalized coordinates
     vo.loss = LossKind.NONE
     vo.model = VisionModel.LANDMARK
     return LiuSequence(params=s.imu_params, acc=np.ascontiguousarray(d.imu.acc[:n]),
