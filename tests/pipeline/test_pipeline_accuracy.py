@@ -119,3 +119,18 @@ def test_missing_dataset_and_bad_kind(tmp_path, capsys):
     f.write_text("a,b\n1,2\n")
     assert main(["run", str(f), "--out", str(tmp_path / "o")]) == 1
     assert "not an EuRoC folder" in capsys.readouterr().err
+
+
+def test_ros_bag_input(rendered_still, tmp_path, capsys):
+    """A ROS 1 bag of the rendered still sequence: refused without --calib (bags carry none), then run."""
+    from previo.datasets import load_euroc, write_rosbag
+
+    bag = tmp_path / "still.bag"
+    write_rosbag(load_euroc(rendered_still), bag, ros1=True)
+    assert main(["run", str(bag), "--out", str(tmp_path / "o")]) == 1
+    assert "give --calib" in capsys.readouterr().err
+    calib = os.path.join(rendered_still, "cam0", "sensor.yaml")
+    assert main(["run", str(bag), "--out", str(tmp_path / "o"), "--calib", calib, "--quiet"]) == 0
+    info = json.loads((tmp_path / "o" / "run.json").read_text())
+    assert info["kind"] == "rosbag" and info["input"] == "images" and info["frames"]["posed"] == info["frames"]["processed"]
+    assert info["imu_noise"].startswith("EuRoC ADIS16448 defaults")
