@@ -4,7 +4,7 @@
     python bench/bench_preintegration.py        (or: previo bench preintegration)
 
 Every row integrates the same 200-sample random sequence (rates ~1.7 rad/s, dt 5 ms) with the full
-covariance and bias Jacobians; medians of 9 repeats; ratio = row / previo integrate_batch(200)."""
+covariance and bias Jacobians; medians of 9 repeats of CPU time; ratio = row / previo integrate_batch(200)."""
 
 from __future__ import annotations
 
@@ -23,21 +23,24 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
 def median_ns_per_sample(fn, n_samples, repeats=9, min_time=0.2):
+    """Median over repeats of the process CPU time per sample (CPU time, not wall time: the machines
+    are shared; every row is single-threaded)."""
+    clock = time.process_time
     loops = 1
     while True:  # calibrate the loop count to ~min_time per repeat
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(loops):
             fn()
-        if time.perf_counter() - t0 > min_time / 4:
+        if clock() - t0 > min_time / 4:
             break
         loops *= 2
-    loops = max(1, int(loops * min_time / max(time.perf_counter() - t0, 1e-9) * 4) // 4)
+    loops = max(1, int(loops * min_time / max(clock() - t0, 1e-9) * 4) // 4)
     out = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(loops):
             fn()
-        out.append((time.perf_counter() - t0) / (loops * n_samples) * 1e9)
+        out.append((clock() - t0) / (loops * n_samples) * 1e9)
     return float(np.median(out))
 
 

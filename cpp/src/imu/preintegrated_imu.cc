@@ -9,12 +9,16 @@ namespace previo {
 namespace {
 bool finite3(const Vec3& x) { return std::isfinite(x.x()) && std::isfinite(x.y()) && std::isfinite(x.z()); }
 
-void checkSample(const Vec3& acc, const Vec3& gyro, double dt, const std::string& where) {
-  if (!(dt > 0.0) || !std::isfinite(dt))
-    throw std::invalid_argument("PreintegratedImu: dt must be finite and > 0" + where + ", got " +
-                                std::to_string(dt));
-  if (!finite3(acc)) throw std::invalid_argument("PreintegratedImu: non-finite accelerometer sample" + where);
-  if (!finite3(gyro)) throw std::invalid_argument("PreintegratedImu: non-finite gyroscope sample" + where);
+// Empty if the sample is valid, else what is wrong with it.
+const char* sampleError(const Vec3& acc, const Vec3& gyro, double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt)) return "dt must be finite and > 0";
+  if (!finite3(acc)) return "non-finite accelerometer sample";
+  if (!finite3(gyro)) return "non-finite gyroscope sample";
+  return nullptr;
+}
+
+[[noreturn]] void throwSampleError(const char* what, double dt, const std::string& where) {
+  throw std::invalid_argument(std::string("PreintegratedImu: ") + what + where + " (dt = " + std::to_string(dt) + ")");
 }
 }  // namespace
 
@@ -41,7 +45,7 @@ void PreintegratedImu::reset(const Vec3& bias_acc, const Vec3& bias_gyro) {
 }
 
 void PreintegratedImu::integrate(const Vec3& acc, const Vec3& gyro, double dt) {
-  checkSample(acc, gyro, dt, "");
+  if (const char* e = sampleError(acc, gyro, dt)) throwSampleError(e, dt, "");
   step(acc, gyro, dt);
 }
 
@@ -49,9 +53,11 @@ void PreintegratedImu::integrateBatch(const double* acc, const double* gyro, con
                                       std::size_t n, std::size_t dt_count) {
   if (dt_count != 1 && dt_count != n)
     throw std::invalid_argument("PreintegratedImu: dt must have 1 or n entries");
-  for (std::size_t k = 0; k < n; ++k)
-    checkSample(Eigen::Map<const Vec3>(acc + 3 * k), Eigen::Map<const Vec3>(gyro + 3 * k), dt[dt_count == 1 ? 0 : k],
-                " (row " + std::to_string(k) + ")");
+  for (std::size_t k = 0; k < n; ++k) {
+    const double dtk = dt[dt_count == 1 ? 0 : k];
+    if (const char* e = sampleError(Eigen::Map<const Vec3>(acc + 3 * k), Eigen::Map<const Vec3>(gyro + 3 * k), dtk))
+      throwSampleError(e, dtk, " in row " + std::to_string(k));
+  }
   for (std::size_t k = 0; k < n; ++k)
     step(Eigen::Map<const Vec3>(acc + 3 * k), Eigen::Map<const Vec3>(gyro + 3 * k), dt[dt_count == 1 ? 0 : k]);
 }
