@@ -11,6 +11,7 @@
 namespace previo {
 
 namespace {
+constexpr int kDenseResolvabilityColumns = 300;
 
 ClosedFormSolution unpack(const InitWindow& w, const CameraImuTransform& cam, const XiSystem& s,
                           const Eigen::VectorXd& X, const Vec3& dbg) {
@@ -75,12 +76,20 @@ ClosedFormResult solveClosedForm(const InitWindow& w, const CameraImuTransform& 
   if (!cam.R_BC.allFinite() || !cam.t_BC.allFinite() ||
       (cam.R_BC.transpose() * cam.R_BC - Mat3::Identity()).norm() > 1e-6)
     throw std::invalid_argument("closed-form init: camera-IMU rotation R_BC must be a finite rotation matrix");
-  const XiSystem s = buildXi(w, cam, o.estimate_acc_bias);
+  // Depths eliminated block by block (reduceXi); the dense SVD of Xi only decides Theorem 3 for small
+  // windows, where it also names degenerate layouts.
+  const ReducedXi red = reduceXi(w, cam, o.estimate_acc_bias);
+  const XiSystem& s = red.layout;
+  const int cols = s.firstDepthColumn() + s.n_frames * s.n_features;
   ClosedFormResult out;
-  out.resolvability = analyzeResolvability(s, o.null_tolerance);
+  out.resolvability = cols <= kDenseResolvabilityColumns
+                          ? analyzeResolvability(buildXi(w, cam, o.estimate_acc_bias), o.null_tolerance)
+                          : analyzeReducedResolvability(red, o.null_tolerance);
   if (out.resolvability.count == SolutionCount::Infinite)
     throw std::invalid_argument("closed-form init: not resolvable: " + out.resolvability.reason);
-  for (const SphereStationaryPoint& p : sphereConstrainedStationaryPoints(s.Xi, s.S, o.gravity)) {
+  for (SphereStationaryPoint p : sphereConstrainedStationaryPoints(red.A, red.b, o.gravity)) {
+    p.x = expandReduced(w, cam, o.estimate_acc_bias, p.x);
+    p.cost = xiCost(w, cam, o.estimate_acc_bias, p.x);
     ClosedFormSolution sol = unpack(w, cam, s, p.x, Vec3::Zero());
     sol.cost = p.cost;
     sol.multiplier = p.multiplier;

@@ -1,7 +1,9 @@
 #include "previo/init/resolvability.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -79,6 +81,48 @@ Resolvability analyzeResolvability(const XiSystem& s, double rel_tol) {
     else if (s.n_frames == 3 && s.n_features == 1) why = "; n_i = 3 with N_f = 1: 6 equations, 9 unknowns";
     why += layoutHints(s);
     out.reason = "dim N(Xi) = " + std::to_string(out.nullity) + " >= 2: infinite solutions (Theorem 3); " + shape + why;
+  }
+  return out;
+}
+
+Resolvability analyzeReducedResolvability(const ReducedXi& red, double rel_tol) {
+  Resolvability out;
+  const XiSystem& L = red.layout;
+  const std::string shape = "reduced system of n_i = " + std::to_string(L.n_frames) + ", N_f = " +
+                            std::to_string(L.n_features);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(red.N);
+  const Eigen::Index k = red.N.rows();
+  out.singular_values = es.eigenvalues().cwiseMax(0.0).cwiseSqrt().reverse();
+  const double smax = out.singular_values[0];
+  int rank = 0;
+  // The normal equations square the condition number: null singular values come out at ~sqrt(eps) smax.
+  const double tol = std::max(rel_tol, 1e-7);
+  for (Eigen::Index l = 0; l < k; ++l) rank += out.singular_values[l] > tol * smax;
+  const int null_y = static_cast<int>(k) - rank;
+  out.null_space = es.eigenvectors().leftCols(null_y);
+  out.nullity = null_y + red.no_parallax;
+  const std::string np = red.no_parallax ? "; " + std::to_string(red.no_parallax) +
+                                               " feature(s) with all bearings parallel (no parallax, depth free)"
+                                         : "";
+  if (L.n_frames <= 2 || (L.n_frames == 3 && L.n_features == 1)) {
+    out.count = SolutionCount::Infinite;  // Property 1 and Table I: the reduced count would hide the depth nullity
+    out.nullity = std::max(out.nullity, 3);
+    out.reason = "n_i = " + std::to_string(L.n_frames) + ", N_f = " + std::to_string(L.n_features) +
+                 ": infinite solutions (Property 1: n_i <= 2 gives dim N(Xi) >= 3; n_i = 3 with N_f = 1: 6 "
+                 "equations, 9 unknowns)";
+  } else if (out.nullity == 0) {
+    out.count = SolutionCount::Unique;
+    out.reason = "N(Xi) = {0}: unique solution (Theorem 3); " + shape;
+  } else if (out.nullity == 1 && null_y == 1) {
+    out.gravity_component = out.null_space.col(0).head<3>().norm();
+    const bool two = out.gravity_component > 1e-6;
+    out.count = two ? SolutionCount::Two : SolutionCount::Infinite;
+    out.reason = "dim N(Xi) = 1 and |Pi n| = " + fmt(out.gravity_component) +
+                 (two ? " != 0: two solutions (Theorem 3); " : " = 0: infinite solutions (constant speed, Property 6); ") +
+                 shape;
+  } else {
+    out.count = SolutionCount::Infinite;
+    out.reason = "dim N(Xi) = " + std::to_string(out.nullity) + " >= 2: infinite solutions (Theorem 3); " + shape + np;
   }
   return out;
 }

@@ -22,4 +22,10 @@ struct Resolvability {
 
 Resolvability analyzeResolvability(const XiSystem& system, double rel_tol = 1e-9);
 
+// The same decision from the reduced normal equations (large windows): dim N(Xi) = (features without
+// parallax) + dim N(N); singular_values are those of the reduced system (sqrt of the eigenvalues of N),
+// null_space its null vectors in y = [G, V, (b_a)], gravity_component the G part of the unit null vector in y.
+// The threshold is max(rel_tol, 1e-7): the normal equations square the condition number.
+Resolvability analyzeReducedResolvability(const ReducedXi& reduced, double rel_tol = 1e-9);
+
 }  // namespace previo

@@ -28,6 +28,26 @@ struct XiSystem {
 XiSystem buildXi(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias,
                  const Vec3& dbg = Vec3::Zero());
 
+// Schur-reduced form of the same least squares, for windows with many features: each lambda_j^i (j >= 2) is
+// eliminated from its own 3 rows (projection orthogonal to mu_j^i), then lambda_1^i from the rows of feature
+// i, leaving |Xi X - S|^2 = |A y - b|^2 + offset over y = [G, V, (b_a)] at the best depths. O(n_i N_f).
+struct ReducedXi {
+  Eigen::MatrixXd A;        // k x k with A^T A = N (k = 6, or 9 with b_a)
+  Eigen::VectorXd b;
+  double offset = 0.0;
+  Eigen::MatrixXd N;        // normal matrix of y
+  int no_parallax = 0;      // features whose depth column vanishes after the projection (depth free)
+  XiSystem layout;          // sizes only: Xi and S are left empty
+};
+ReducedXi reduceXi(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias);
+
+// The full X of eq. (16) from y = [G, V, (b_a)]: the depths that minimize the residual for that y.
+Eigen::VectorXd expandReduced(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias,
+                              const Eigen::VectorXd& y);
+
+// |Xi X - S|^2 block by block, without forming Xi.
+double xiCost(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias, const Eigen::VectorXd& X);
+
 // d(Xi(dbg) X - S(dbg)) / d dbg, (rows of Xi) x 3.
 Eigen::MatrixXd xiResidualGyroBiasJacobian(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias,
                                            const Eigen::VectorXd& X, const Vec3& dbg);
