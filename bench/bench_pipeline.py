@@ -5,10 +5,11 @@
 
 Speed: a rendered standstill-start sequence (752 x 480 EuRoC cam0, 20 Hz, as `previo demo`) and the real
 V1_01 tracks (../shared/data/eqvio, back-end only) run through previo.pipeline.run_dataset with
-cv2.setNumThreads(1) (one core); each run is repeated `passes` times and per frame the least time of the
+cv2.setNumThreads(1): the images once on one thread (input.prefetch off) and once with the image decoding
+prefetched in a second thread (the default); each run is repeated `passes` times and per frame the least time of the
 passes counts (the machines here are shared; runs are deterministic, so the frames and keyframes are the
 same in every pass). The table gives medians over frames, the real-time factor 50 ms / median whole-frame
-time at 20 Hz, and the whole-run factor from CPU time (sensor seconds / process seconds, best pass).
+time at 20 Hz, and the whole-run factors from wall and CPU time (sensor seconds / process seconds).
 Targets: front-end <= 4 ms per frame, whole pipeline >= 10x real time on one core; OpenVINS documents
 12.8 ms per frame for its monocular pipeline (about 4x real time at 20 Hz).
 
@@ -27,7 +28,13 @@ import time
 import cv2
 import numpy as np
 from previo.eval import ate, load_trajectory
-from previo.pipeline import Pipeline, run_dataset, smoothed_states, track_source
+from previo.pipeline import (
+    Pipeline,
+    PipelineConfig,
+    run_dataset,
+    smoothed_states,
+    track_source,
+)
 from previo.pipeline.output import _gt
 from previo.sim import scenario, simulate
 from previo.sim.render_dataset import write_rendered_euroc
@@ -38,17 +45,19 @@ if not os.path.exists(TRACKS):
     TRACKS = "/work/shared/data/eqvio/V1_01_easy_first30s_tracks.csv"
 
 
-def timed_passes(dataset, passes: int, out: str):
-    """Per-frame least times over the passes: (timing (F, 5) array, keyframe mask, best CPU s, data s)."""
-    best, cpu = None, []
+def timed_passes(dataset, passes: int, out: str, config: PipelineConfig):
+    """Per-frame least times over the passes: (timing (F, 5) array, keyframe mask, best CPU s, best wall s,
+    data s)."""
+    best, cpu, wall = None, [], []
     for k in range(passes):
-        c0 = time.process_time()
-        result, _ = run_dataset(dataset, os.path.join(out, f"pass{k}"))
+        c0, w0 = time.process_time(), time.perf_counter()
+        result, _ = run_dataset(dataset, os.path.join(out, f"pass{k}"), config)
         cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
         t = np.array(result.timing, float)
         best = t if best is None else np.fmin(best, t)
     kf = {f.t_ns for f in result.frames if f.keyframe}
-    return best, np.array([r[0] in kf for r in result.timing]), min(cpu), result.data_s
+    return best, np.array([r[0] in kf for r in result.timing]), min(cpu), min(wall), result.data_s
 
 
 def med(x) -> float:
@@ -62,22 +71,26 @@ def speed(args) -> None:
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
         s = scenario("standstill-start", args.seed, args.seconds)
         data = write_rendered_euroc(s, os.path.join(tmp, "data"))
-        sets = [(f"rendered standstill-start {args.seconds:g} s (images)", data)]
+        one = PipelineConfig()
+        one.input.prefetch = False
+        sets = [(f"rendered {args.seconds:g} s, images, 1 thread", data, one),
+                (f"rendered {args.seconds:g} s, images, prefetch", data, PipelineConfig())]
         if os.path.exists(TRACKS):
-            sets.append(("real V1_01 30 s (tracks file)", TRACKS))
-        for name, path in sets:
-            t, kf, cpu, data_s = timed_passes(path, args.passes, os.path.join(tmp, "out"))
+            sets.append(("real V1_01 30 s, track file", TRACKS, PipelineConfig()))
+        for name, path, cfg in sets:
+            t, kf, cpu, wall, data_s = timed_passes(path, args.passes, os.path.join(tmp, "out"), cfg)
             rows.append((name, len(t), int(kf.sum()), med(t[:, 1]), med(t[:, 2]), med(t[kf, 3]), med(t[:, 3]),
-                         med(t[:, 4]), data_s / cpu))
-    print(f"{'sequence':40s} {'frames':>6s} {'kf':>4s} {'load':>6s} {'front':>6s} {'back/kf':>7s} {'back/fr':>7s} "
-          f"{'whole':>6s} {'RTF':>6s} {'RTF-noIO':>8s} {'RTF cpu':>7s}")
-    for name, n, nk, load, fe, bk, bf, whole, cpu_rtf in rows:
-        no_io = whole - (load if np.isfinite(load) else 0.0)
+                         med(t[:, 4]), data_s / wall, data_s / cpu))
+    print(f"{'sequence':38s} {'frames':>6s} {'kf':>4s} {'load':>6s} {'front':>6s} {'back/kf':>7s} {'back/fr':>7s} "
+          f"{'whole':>6s} {'RTF med':>7s} {'RTF run':>7s} {'RTF cpu':>7s}")
+    for name, n, nk, load, fe, bk, bf, whole, wall_rtf, cpu_rtf in rows:
         f = lambda v: "     -" if not np.isfinite(v) else f"{v:6.2f}"
-        print(f"{name:40s} {n:6d} {nk:4d} {f(load)} {f(fe)} {f(bk):>7s} {f(bf):>7s} {f(whole)} {50.0 / whole:5.1f}x "
-              f"{50.0 / no_io:7.1f}x {cpu_rtf:6.1f}x")
-    print("ms medians per frame (back/kf: per keyframe); RTF = 50 ms / whole; RTF-noIO without PNG decoding; "
-          "RTF cpu = sensor s / process CPU s of the whole run. Targets: front <= 4 ms, RTF >= 10x; OpenVINS ~4x.")
+        print(f"{name:38s} {n:6d} {nk:4d} {f(load)} {f(fe)} {f(bk):>7s} {f(bf):>7s} {f(whole)} {50.0 / whole:6.1f}x "
+              f"{wall_rtf:6.1f}x {cpu_rtf:6.1f}x")
+    print("ms: medians over frames of the per-frame least of the passes (load: PNG decoding, or waiting for the "
+          "prefetched image; back/kf per keyframe). RTF med = 50 ms / median whole-frame time; RTF run = sensor s / "
+          "wall s of the best whole run; RTF cpu = sensor s / process CPU s. Targets: front <= 4 ms, RTF >= 10x "
+          "on one core; OpenVINS ~4x.")
 
 
 def accuracy(args) -> None:
@@ -89,7 +102,7 @@ def accuracy(args) -> None:
             s = scenario(name, seed, args.seconds)
             data = write_rendered_euroc(s, os.path.join(tmp, f"{name}-{seed}"))
             out = os.path.join(tmp, f"{name}-{seed}-run")
-            result, summ = run_dataset(data, out)
+            _, summ = run_dataset(data, out)
             try:
                 a_img = ate(load_trajectory(os.path.join(out, "trajectory.txt")), load_trajectory(summ["groundtruth"]))
                 img = f"{a_img.rmse * 100:15.2f}"

@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 from previo.cli import main
 from previo.eval import ate, load_trajectory
-from previo.pipeline import Pipeline, PipelineConfig, run_dataset, smoothed_states, track_source
+from previo.pipeline import (
+    Pipeline,
+    run_dataset,
+    smoothed_states,
+    track_source,
+)
 from previo.pipeline.output import _gt
 from previo.sim import scenario, simulate
 
@@ -63,7 +68,7 @@ def test_rendered_runs_are_deterministic(rendered_still, tmp_path):
 
 
 def test_rendered_images_ate_and_run_directory(rendered_flight, tmp_path):
-    result, s = run_dataset(rendered_flight, tmp_path)
+    _, s = run_dataset(rendered_flight, tmp_path)
     for name in ("trajectory.txt", "trajectory_causal.txt", "keyframes.txt", "states.csv", "frames.csv", "timing.csv",
                  "config.yaml", "log.txt", "run.json"):
         assert os.path.exists(tmp_path / name), name

@@ -138,10 +138,9 @@ def test_unreadable_frame_stops_and_keeps_the_estimates(rendered_flight, tmp_pat
     def corrupt(i, img):
         if i == bad:
             raise OSError(f"cannot read frame {i}: simulated I/O error")
-        return None
 
     ds.frames = _frames_with(ds, corrupt)
-    result, s = run_dataset(run, tmp_path)
+    result, _ = run_dataset(run, tmp_path)
     assert result.stopped is not None and "simulated I/O error" in result.stopped
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["status"] == "stopped" and "simulated I/O error" in info["stopped"]

@@ -1,8 +1,14 @@
 """The VIO pipeline (docs/pipeline.md): dataset -> front-end or tracks -> keyframes with preintegrated IMU
 -> initialization -> fixed-lag smoother -> camera-rate and keyframe trajectories -> run directory."""
 
-from previo.pipeline.config import (BackendConfig, InitConfig, InputConfig, PipelineConfig, TrackingConfig,
-                                    load_config)
+from previo.pipeline.config import (
+                                    BackendConfig,
+                                    InitConfig,
+                                    InputConfig,
+                                    PipelineConfig,
+                                    TrackingConfig,
+                                    load_config,
+)
 from previo.pipeline.inputs import RunInput, open_dataset
 from previo.pipeline.runner import Pipeline, RunResult, smoothed_states
 from previo.pipeline.session import run_dataset

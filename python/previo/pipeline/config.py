@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 import yaml
 
@@ -30,6 +31,8 @@ class InputConfig:
     # Process only frames in [start_s, end_s] seconds after the first frame (end_s 0: to the end).
     start_s: float = 0.0
     end_s: float = 0.0
+    # Decode the next image in a worker thread while the current one is tracked (a second core).
+    prefetch: bool = True
 
 
 @dataclass
@@ -110,17 +113,17 @@ class PipelineConfig:
     def from_dict(cls, d: dict | None, source: str = "pipeline config") -> PipelineConfig:
         d = d or {}
         if not isinstance(d, dict):
-            raise ValueError(f"{source}: expected a mapping of sections, got {type(d).__name__}")
+            raise ValueError(f"{source}: expected a mapping of sections, got {type(d).__name__}")  # noqa: TRY004 - a user-facing config error
         known = ["frontend", *_SECTIONS]
         unknown = sorted(set(d) - set(known))
         if unknown:
             raise ValueError(f"{source}: unknown section(s) {unknown}; known: {known}")
-        parts = {}
+        parts: dict[str, Any] = {}
         for name, value in d.items():
             if value is None:
                 continue
             if not isinstance(value, dict):
-                raise ValueError(f"{source}: section '{name}' must be a mapping, got {value!r}")
+                raise ValueError(f"{source}: section '{name}' must be a mapping, got {value!r}")  # noqa: TRY004
             if name == "frontend":
                 parts[name] = FrontendConfig.from_dict(value, f"{source}: frontend")
             else:

@@ -8,8 +8,19 @@ import os
 from dataclasses import dataclass
 
 from previo import ImuParams
-from previo.datasets import Calibration, Dataset, load_euroc, load_rosbag, load_track_file
-from previo.datasets.calibration import read_camchain_yaml, read_camera_yaml, read_imu_yaml, read_yaml
+from previo.datasets import (
+    Calibration,
+    Dataset,
+    load_euroc,
+    load_rosbag,
+    load_track_file,
+)
+from previo.datasets.calibration import (
+    read_camchain_yaml,
+    read_camera_yaml,
+    read_imu_yaml,
+    read_yaml,
+)
 from previo.datasets.errors import DatasetError
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.sources import image_source, track_source
@@ -83,7 +94,7 @@ def frame_source(run: RunInput, config: PipelineConfig, bias_gyro):
         if not has_images:
             raise ValueError(f"dataset {ds.name}: input.source is 'images' but it has no camera images")
         return "images", image_source(ds.frames, ds.calibration, ds.imu, config.frontend, bias_gyro, inp.start_s,
-                                      inp.end_s)
+                                      inp.end_s, inp.prefetch)
     if ds.tracks is None:
         raise ValueError(f"dataset {ds.name}: no camera images and no feature tracks to run on")
     return "tracks", track_source(ds.tracks, inp.keyframe_every, inp.start_s, inp.end_s)

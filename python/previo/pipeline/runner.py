@@ -19,7 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from previo.backend import FixedLagOptions, FixedLagSmoother, ImuStream, KeyframeState, vision_options
+from previo.backend import (
+    FixedLagOptions,
+    FixedLagSmoother,
+    ImuStream,
+    KeyframeState,
+    vision_options,
+)
 from previo.backend.standstill import detect_standstill, standstill_init
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
@@ -142,7 +148,7 @@ class Pipeline:
 
         cv2.setRNGSeed(0)  # RANSAC in the front-end: deterministic runs
         self._reset_state()
-        counts = dict(processed=0, posed=0, uninitialized=0, lost=0, no_imu=0, skipped=0)
+        counts = {"processed": 0, "posed": 0, "uninitialized": 0, "lost": 0, "no_imu": 0, "skipped": 0}
         timing = []
         stopped = None
         self.t_first = None

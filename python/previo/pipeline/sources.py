@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,22 +44,36 @@ def track_source(tracks, keyframe_every: int, start_s: float = 0.0, end_s: float
 
 
 def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.ndarray], start_s: float = 0.0,
-                 end_s: float = 0.0) -> Iterator[FrameInput]:
+                 end_s: float = 0.0, prefetch: bool = True) -> Iterator[FrameInput]:
     """Frames of a previo.datasets.Frames with images through previo.frontend.Frontend, with the gyro
     rotation since the previous frame as the rotation hint (bias_gyro(): the current estimate)."""
     fe = Frontend(calibration, config)
     R_BC = np.asarray(calibration.T_BC, float)[:3, :3]
     prev = None
-    for i in frame_range(frames.t_ns, start_s, end_s):
-        t = int(frames.t_ns[i])
-        start = time.perf_counter()
-        image = frames.image(int(i))
-        loaded = time.perf_counter()
-        hint = None
-        if prev is not None and imu.t_ns[0] <= prev and imu.t_ns[-1] >= t:
-            hint = camera_rotation(R_BC, body_rotation(imu.t_ns, imu.gyro, prev, t, bias_gyro()))
-        out = fe.process(t, image, hint)
-        done = time.perf_counter()
-        prev = t
-        yield FrameInput(t, out.ids, out.normalized, out.is_keyframe, (done - loaded) * 1e3, (loaded - start) * 1e3,
-                         tuple(out.stats.flags))
+    idx = [int(i) for i in frame_range(frames.t_ns, start_s, end_s)]
+    # With prefetch, the next image is decoded in a worker thread (OpenCV releases the GIL) while this
+    # one is tracked; load_ms is then the time spent waiting for it.
+    pool = ThreadPoolExecutor(max_workers=1) if prefetch else None
+    pending = pool.submit(frames.image, idx[0]) if pool is not None and idx else None
+    try:
+        for k, i in enumerate(idx):
+            t = int(frames.t_ns[i])
+            start = time.perf_counter()
+            if pool is not None:
+                image = pending.result()
+                if k + 1 < len(idx):
+                    pending = pool.submit(frames.image, idx[k + 1])
+            else:
+                image = frames.image(i)
+            loaded = time.perf_counter()
+            hint = None
+            if prev is not None and imu.t_ns[0] <= prev and imu.t_ns[-1] >= t:
+                hint = camera_rotation(R_BC, body_rotation(imu.t_ns, imu.gyro, prev, t, bias_gyro()))
+            out = fe.process(t, image, hint)
+            done = time.perf_counter()
+            prev = t
+            yield FrameInput(t, out.ids, out.normalized, out.is_keyframe, (done - loaded) * 1e3, (loaded - start) * 1e3,
+                             tuple(out.stats.flags))
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
