@@ -137,7 +137,7 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
   return ldlt_->info() == Eigen::Success && (ldlt_->vectorD().array() > 0.0).all();
 }
 
-Eigen::VectorXd BlockSystem::solveFactored(const Eigen::VectorXd& rhs) const {
+Eigen::MatrixXd BlockSystem::solveFactored(const Eigen::MatrixXd& rhs) const {
   if (dim() <= dense_max_dim_) return llt_->solve(rhs);
   return ldlt_->solve(rhs);
 }

@@ -260,11 +260,21 @@ class Linearizer {
       l->status = LandmarkStatus::kTooFewViews;
       return false;
     }
-    for (const Observation& o : l->obs)
+    poses_.clear();
+    uv_.clear();
+    for (const Observation& o : l->obs) {
       if (!(pointInCamera(p_.state(o.keyframe).nav, vo.camera, l->point).z() > vo.triangulation.min_depth)) {
         l->status = LandmarkStatus::kBehindCamera;
         return false;
       }
+      poses_.push_back(&p_.state(o.keyframe).nav);
+      uv_.push_back(o.uv);
+    }
+    // The same activity rule as for structureless landmarks, so both models minimize the same cost.
+    if (!hasParallax(poses_, uv_, vo.camera, vo.triangulation.min_parallax_deg)) {
+      l->status = LandmarkStatus::kDegenerate;
+      return false;
+    }
     l->status = LandmarkStatus::kActive;
     return true;
   }
@@ -301,6 +311,8 @@ class Linearizer {
   std::vector<LmLin> lm_;
   std::vector<Mat63> Hkl_;
   std::vector<int> pair_idx_;
+  std::vector<const NavState*> poses_;
+  std::vector<Vec2> uv_;
   int active_ = 0;
 };
 

@@ -21,22 +21,16 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
                                 const Vec3* warm_start) {
   const std::size_t n = poses.size();
   if (n < 2) return TriangulationStatus::kTooFewViews;
-  // Parallax: largest angle between world bearing rays.
-  std::vector<Vec3> rays(n), centers(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const Mat3 R_WC = poses[k]->R * cam.R_BC;
-    rays[k] = (R_WC * Vec3(uv[k].x(), uv[k].y(), 1.0)).normalized();
-    centers[k] = poses[k]->p + poses[k]->R * cam.t_BC;
-  }
-  double min_cos = 1.0;
-  for (std::size_t a = 0; a < n; ++a)
-    for (std::size_t b = a + 1; b < n; ++b) min_cos = std::min(min_cos, rays[a].dot(rays[b]));
-  if (min_cos > std::cos(opt.min_parallax_deg * M_PI / 180.0)) return TriangulationStatus::kDegenerate;
-
+  if (!hasParallax(poses, uv, cam, opt.min_parallax_deg)) return TriangulationStatus::kDegenerate;
   Vec3 p;
   if (warm_start) {
     p = *warm_start;
   } else {
+    std::vector<Vec3> rays(n), centers(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      rays[k] = (poses[k]->R * cam.R_BC * Vec3(uv[k].x(), uv[k].y(), 1.0)).normalized();
+      centers[k] = poses[k]->p + poses[k]->R * cam.t_BC;
+    }
     // Midpoint least squares: sum_k (I - r_k r_k^T)(p - c_k) = 0.
     Mat3 A = Mat3::Zero();
     Vec3 b = Vec3::Zero();
@@ -51,6 +45,18 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
     return TriangulationStatus::kBehindCamera;
   *p_W = p;
   return TriangulationStatus::kOk;
+}
+
+bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv, const CameraExtrinsics& cam,
+                 double min_parallax_deg) {
+  const std::size_t n = poses.size();
+  std::vector<Vec3> rays(n);
+  for (std::size_t k = 0; k < n; ++k) rays[k] = (poses[k]->R * cam.R_BC * Vec3(uv[k].x(), uv[k].y(), 1.0)).normalized();
+  const double cos_max = std::cos(min_parallax_deg * M_PI / 180.0);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b)
+      if (rays[a].dot(rays[b]) <= cos_max) return true;
+  return false;
 }
 
 bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,

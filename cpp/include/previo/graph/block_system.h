@@ -42,7 +42,7 @@ class BlockSystem {
 
  private:
   bool factorize(const Eigen::VectorXd& damping);
-  Eigen::VectorXd solveFactored(const Eigen::VectorXd& rhs) const;
+  Eigen::MatrixXd solveFactored(const Eigen::MatrixXd& rhs) const;
 
   int n_;
   int dense_max_dim_;

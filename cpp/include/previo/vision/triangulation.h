@@ -25,6 +25,10 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
                                 const CameraExtrinsics& cam, const TriangulationOptions& opt, Vec3* p_W,
                                 const Vec3* warm_start = nullptr);
 
+// True if the largest angle between the world bearing rays of the views reaches min_parallax_deg.
+bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv, const CameraExtrinsics& cam,
+                 double min_parallax_deg);
+
 // Gauss-Newton on the reprojection error from *p_W with fixed poses, without the parallax test (the
 // re-triangulation of a structureless landmark after a pose update). False if a view ends up behind
 // the camera or the normal equations are singular; *p_W is then unspecified.

@@ -1,0 +1,297 @@
+// Levenberg-Marquardt, block system, covariances and the fixed-lag smoother on small simulated
+// problems (zero-order-hold IMU, so the preintegrated factors are exact at the truth).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "previo/graph/block_system.h"
+#include "previo/graph/fixed_lag_smoother.h"
+#include "previo/graph/prior_factor.h"
+
+namespace previo {
+namespace {
+
+struct Sim {
+  ImuParams params{1.7e-4, 2.0e-3, 1.9e-5, 3.0e-3};
+  std::vector<KeyframeState> truth;
+  std::vector<PreintegratedImu> pims;     // pims[k]: keyframe k -> k + 1, at zero bias
+  std::vector<Vec3> points;
+  std::vector<std::vector<std::pair<int, Vec2>>> obs;  // per keyframe
+};
+
+// Hovering, slowly moving body (camera = body, looking along body z = world z up) under a ceiling of
+// landmarks; noise-free unless pixel_noise > 0.
+Sim simulate(int K, int L, double pixel_noise, unsigned seed = 3) {
+  Sim s;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  KeyframeState x;
+  x.nav.v = Vec3(0.3, 0.1, 0.0);
+  s.truth.push_back(x);
+  for (int k = 0; k + 1 < K; ++k) {
+    PreintegratedImu pim(s.params);
+    const Vec3 w(0.2 * n(rng), 0.2 * n(rng), 0.3 * n(rng));
+    const Vec3 a_W(0.5 * n(rng), 0.5 * n(rng), 0.2 * n(rng));
+    NavState cur = s.truth.back().nav;
+    for (int j = 0; j < 20; ++j) {
+      const Vec3 acc = cur.R.transpose() * (a_W - s.params.gravityVector());
+      pim.integrate(acc, w, 0.005);
+      PreintegratedImu one(s.params);
+      one.integrate(acc, w, 0.005);
+      cur = one.predict(cur, Vec3::Zero(), Vec3::Zero());
+    }
+    s.pims.push_back(pim);
+    s.truth.emplace_back(pim.predict(s.truth.back().nav, Vec3::Zero(), Vec3::Zero()), Vec3::Zero(), Vec3::Zero());
+  }
+  std::uniform_real_distribution<double> u(-4.0, 4.0);
+  for (int l = 0; l < L; ++l) s.points.emplace_back(u(rng), u(rng), 5.0 + 0.5 * u(rng));
+  s.obs.resize(K);
+  for (int k = 0; k < K; ++k)
+    for (int l = 0; l < L; ++l) {
+      const Vec3 pc = pointInCamera(s.truth[k].nav, CameraExtrinsics(), s.points[l]);
+      const Vec2 uv(pc.x() / pc.z(), pc.y() / pc.z());
+      if (pc.z() > 0.5 && uv.cwiseAbs().maxCoeff() < 1.0)
+        s.obs[k].emplace_back(l, uv + Vec2(n(rng), n(rng)) * pixel_noise / 460.0);
+    }
+  return s;
+}
+
+Mat15 priorCov() {
+  Vec15 d;
+  d << Vec3::Constant(1e-6), Vec3::Constant(1e-6), Vec3::Constant(1e-4), Vec3::Constant(1e-4), Vec3::Constant(1e-6);
+  return d.asDiagonal();
+}
+
+Problem buildProblem(const Sim& s, VisionModel model, double perturb, unsigned seed = 5, bool vision = true) {
+  VisionOptions vo;
+  vo.model = model;
+  vo.loss.kind = LossKind::kNone;
+  Problem p(vo);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, perturb);
+  for (std::size_t k = 0; k < s.truth.size(); ++k) {
+    Vec15 d;
+    for (int i = 0; i < 15; ++i) d[i] = k == 0 ? 0.0 : n(rng) * (i >= 9 ? 0.01 : 1.0);
+    p.addKeyframe(s.truth[k].retract(d));
+  }
+  p.addFactor(std::make_shared<PriorFactor>(PriorFactor::fromCovariance(0, s.truth[0], priorCov())));
+  for (std::size_t k = 0; k < s.pims.size(); ++k) {
+    p.addFactor(std::make_shared<ImuFactor>(k, k + 1, s.pims[k]));
+    p.addFactor(std::make_shared<BiasRandomWalkFactor>(k, k + 1, s.pims[k].deltaT(), s.params));
+  }
+  if (vision)
+    for (std::size_t k = 0; k < s.obs.size(); ++k)
+      for (const auto& o : s.obs[k]) p.addObservation(o.first, k, o.second);
+  return p;
+}
+
+double maxPositionError(const Problem& p, const Sim& s) {
+  double e = 0.0;
+  for (int k = 0; k < p.numKeyframes(); ++k) e = std::max(e, (p.state(k).nav.p - s.truth[k].nav.p).norm());
+  return e;
+}
+
+TEST(Solver, RecoversTruthFromPerturbedStartWithExactMeasurements) {
+  const Sim s = simulate(15, 60, 0.0);
+  for (VisionModel m : {VisionModel::kLandmark, VisionModel::kStructureless}) {
+    Problem p = buildProblem(s, m, 0.05);
+    const SolveReport r = solve(p);
+    EXPECT_EQ(r.status, SolveStatus::kConverged) << r.message;
+    EXPECT_LT(r.final_cost, 1e-8 * r.initial_cost);
+    EXPECT_LT(maxPositionError(p, s), 1e-5);
+  }
+}
+
+TEST(Solver, LandmarkAndStructurelessGiveTheSameMap) {
+  // Eliminating the landmark exactly (Schur) or by the null-space projection after re-triangulation
+  // reaches the same minimum of the same cost.
+  const Sim s = simulate(12, 50, 1.0);
+  Problem a = buildProblem(s, VisionModel::kLandmark, 0.02);
+  Problem b = buildProblem(s, VisionModel::kStructureless, 0.02);
+  SolverOptions o;
+  o.relative_cost_tol = 1e-12;
+  const SolveReport ra = solve(a, o), rb = solve(b, o);
+  EXPECT_NE(ra.status, SolveStatus::kFailed);
+  EXPECT_NE(rb.status, SolveStatus::kFailed);
+  std::printf("landmark: %s %d its, cost %.9g; structureless: %s %d its, cost %.9g\n", toString(ra.status), ra.iterations,
+              ra.final_cost, toString(rb.status), rb.iterations, rb.final_cost);
+  for (int k = 0; k < a.numKeyframes(); ++k) {
+    EXPECT_LT(a.state(k).local(b.state(k)).norm(), 1e-6) << k;
+  }
+  EXPECT_NEAR(a.cost(), b.cost(), 1e-6 * a.cost());
+}
+
+TEST(Solver, ImuOnlyChainAndKeyframesWithoutFeatures) {
+  const Sim s = simulate(30, 0, 0.0);
+  Problem p = buildProblem(s, VisionModel::kStructureless, 0.01, 5, false);
+  const SolveReport r = solve(p);
+  EXPECT_NE(r.status, SolveStatus::kFailed) << r.message;
+  EXPECT_LT(maxPositionError(p, s), 1e-6);
+  // Vision on half of the keyframes only.
+  Sim s2 = simulate(20, 40, 0.5);
+  for (std::size_t k = 5; k < 15; ++k) s2.obs[k].clear();
+  Problem q = buildProblem(s2, VisionModel::kStructureless, 0.01);
+  EXPECT_NE(solve(q).status, SolveStatus::kFailed);
+  EXPECT_LT(maxPositionError(q, s2), 0.01);
+}
+
+TEST(Solver, DegenerateAndBehindCameraLandmarksAreReportedNotUsed) {
+  const Sim s = simulate(10, 30, 0.5);
+  Problem p = buildProblem(s, VisionModel::kStructureless, 0.0);
+  // At infinity: the same bearing in every keyframe (rotation-free rays of a point at infinity).
+  for (int k = 0; k < p.numKeyframes(); ++k) {
+    const Vec3 ray = s.truth[k].nav.R.transpose() * Vec3(0.1, 0.2, 1.0);
+    p.addObservation(1000, k, Vec2(ray.x() / ray.z(), ray.y() / ray.z()));
+  }
+  // Behind the camera: consistent only with a point at negative depth.
+  for (int k = 0; k < p.numKeyframes(); ++k) {
+    const Vec3 pc = pointInCamera(s.truth[k].nav, CameraExtrinsics(), Vec3(0.5, 0.5, -5.0));
+    p.addObservation(1001, k, Vec2(pc.x() / pc.z(), pc.y() / pc.z()));
+  }
+  p.addObservation(1002, 0, Vec2(0.1, 0.1));  // a single view
+  const SolveReport r = solve(p);
+  EXPECT_NE(r.status, SolveStatus::kFailed);
+  EXPECT_EQ(p.landmarks().at(1000).status, LandmarkStatus::kDegenerate);
+  EXPECT_EQ(p.landmarks().at(1001).status, LandmarkStatus::kBehindCamera);
+  EXPECT_EQ(p.landmarks().at(1002).status, LandmarkStatus::kTooFewViews);
+  EXPECT_GE(r.inactive_landmarks, 3);
+  EXPECT_LT(maxPositionError(p, s), 0.01);
+}
+
+TEST(Solver, CauchyLossRejectsOutlierTracks) {
+  const Sim s = simulate(12, 60, 1.0);
+  Problem clean = buildProblem(s, VisionModel::kStructureless, 0.0);
+  solve(clean);
+  Problem dirty = buildProblem(s, VisionModel::kStructureless, 0.0);
+  dirty.mutableVision().loss = RobustLoss{LossKind::kCauchy, 3.0};
+  // Five tracks whose observations jump by 30 px in half of the keyframes.
+  for (int l = 0; l < 5; ++l)
+    for (int k = 0; k < dirty.numKeyframes(); ++k) {
+      const Vec3 pc = pointInCamera(s.truth[k].nav, CameraExtrinsics(), s.points[l] + Vec3(0.3, 0, 0));
+      dirty.addObservation(2000 + l, k, Vec2(pc.x() / pc.z(), pc.y() / pc.z()) + Vec2(k % 2 ? 30.0 / 460 : 0.0, 0));
+    }
+  Problem plain = dirty;
+  plain.mutableVision().loss = RobustLoss{LossKind::kNone, 3.0};
+  solve(dirty);
+  solve(plain);
+  double e = 0.0, e_plain = 0.0;
+  for (int k = 0; k < clean.numKeyframes(); ++k) {
+    e = std::max(e, (clean.state(k).nav.p - dirty.state(k).nav.p).norm());
+    e_plain = std::max(e_plain, (clean.state(k).nav.p - plain.state(k).nav.p).norm());
+  }
+  std::printf("max position change from outliers: Cauchy %.2e m, no loss %.2e m\n", e, e_plain);
+  EXPECT_LT(e, 0.25 * e_plain);
+}
+
+TEST(BlockSystem, SparseAndDenseSolvesAgree) {
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int K = 40;
+  std::vector<std::pair<int, int>> pairs;
+  for (int k = 0; k + 1 < K; ++k) pairs.emplace_back(k, k + 1);
+  pairs.emplace_back(3, 30);
+  BlockSystem dense(K, pairs, 100000), sparse(K, pairs, 0);
+  for (auto* sys : {&dense, &sparse}) {
+    std::mt19937 r2(2);
+    std::normal_distribution<double> m(0.0, 1.0);
+    for (const auto& ij : pairs) {
+      Eigen::Matrix<double, 15, 30> A;
+      for (int i = 0; i < A.size(); ++i) A.data()[i] = m(r2);
+      const Eigen::Matrix<double, 30, 30> G = A.transpose() * A;
+      sys->add(ij.first, ij.first, G.topLeftCorner<15, 15>());
+      sys->add(ij.first, ij.second, G.topRightCorner<15, 15>());
+      sys->add(ij.second, ij.second, G.bottomRightCorner<15, 15>());
+    }
+  }
+  Eigen::VectorXd rhs(15 * K), damp = Eigen::VectorXd::Constant(15 * K, 1e-3), xd, xs;
+  for (int i = 0; i < rhs.size(); ++i) rhs[i] = n(rng);
+  ASSERT_TRUE(dense.solve(damp, rhs, &xd));
+  ASSERT_TRUE(sparse.solve(damp, rhs, &xs));
+  EXPECT_LT((xd - xs).norm(), 1e-8 * xd.norm());
+  Eigen::MatrixXd H = dense.dense();
+  H.diagonal() += damp;
+  EXPECT_LT((H * xs - rhs).norm(), 1e-8 * rhs.norm());
+}
+
+TEST(Covariance, MarginalCovarianceIsTheInverseOfTheReducedInformation) {
+  const Sim s = simulate(10, 40, 1.0);
+  Problem p = buildProblem(s, VisionModel::kLandmark, 0.0);
+  solve(p);
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  linearizeDense(p, &H, &g);
+  const Eigen::MatrixXd C = marginalCovariance(p, {3, 9});
+  const Eigen::MatrixXd Hinv = H.inverse();
+  const Mat15 C33 = Hinv.block(45, 45, 15, 15), C39 = Hinv.block(45, 135, 15, 15);
+  EXPECT_LT((C.topLeftCorner(15, 15) - C33).norm(), 1e-6 * C33.norm());
+  EXPECT_LT((C.topRightCorner(15, 15) - C39).norm(), 1e-6 * C39.norm());
+}
+
+TEST(FixedLag, EqualsBatchWhenTheWindowHoldsEverything) {
+  const Sim s = simulate(12, 50, 1.0);
+  VisionOptions vo;
+  vo.loss.kind = LossKind::kNone;
+  FixedLagOptions fo;
+  fo.window = 20;
+  fo.solver.max_iterations = 50;
+  fo.solver.relative_cost_tol = 1e-12;
+  FixedLagSmoother f(vo, fo);
+  f.initialize(0.0, s.truth[0], priorCov());
+  for (std::size_t k = 1; k < s.truth.size(); ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
+  // The first keyframe's observations were given to the batch too: add them through the problem.
+  Problem p = buildProblem(s, VisionModel::kStructureless, 0.0);
+  VisionOptions& v = p.mutableVision();
+  v.loss.kind = LossKind::kNone;
+  Problem q(v);
+  for (int k = 0; k < p.numKeyframes(); ++k) q.addKeyframe(f.window()[k].x);
+  for (const auto& fac : p.factors()) q.addFactor(fac);
+  for (std::size_t k = 1; k < s.obs.size(); ++k)
+    for (const auto& o : s.obs[k]) q.addObservation(o.first, k, o.second);
+  SolverOptions o;
+  o.relative_cost_tol = 1e-12;
+  solve(q, o);
+  const auto w = f.window();
+  for (int k = 0; k < q.numKeyframes(); ++k) EXPECT_LT(q.state(k).local(w[k].x).norm(), 1e-6) << k;
+}
+
+TEST(FixedLag, WindowStaysBoundedAndTracksTheTruth) {
+  const Sim s = simulate(60, 80, 1.0);
+  FixedLagOptions fo;
+  fo.window = 8;
+  FixedLagSmoother f(VisionOptions(), fo);
+  f.initialize(0.0, s.truth[0], priorCov());
+  for (std::size_t k = 1; k < s.truth.size(); ++k) {
+    const FixedLagUpdate u = f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
+    EXPECT_FALSE(u.reset);
+    EXPECT_LE(static_cast<int>(f.window().size()), 8);
+  }
+  const auto h = f.history();
+  ASSERT_EQ(h.size(), s.truth.size());
+  double e = 0.0;
+  for (std::size_t k = 0; k < h.size(); ++k) e = std::max(e, (h[k].x.nav.p - s.truth[k].nav.p).norm());
+  EXPECT_LT(e, 0.05);
+  const Mat15 C = f.latestCovariance();
+  EXPECT_GT(C.diagonal().minCoeff(), 0.0);
+}
+
+TEST(FixedLag, DivergenceResetsTheWindow) {
+  const Sim s = simulate(12, 40, 1.0);
+  FixedLagOptions fo;
+  fo.window = 6;
+  fo.max_speed = 5.0;
+  FixedLagSmoother f(VisionOptions(), fo);
+  f.initialize(0.0, s.truth[0], priorCov());
+  for (int k = 1; k < 6; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
+  // A corrupted IMU interval: 200 m/s^2 along x for 0.1 s drives the speed far above max_speed.
+  PreintegratedImu bad(s.params);
+  for (int j = 0; j < 20; ++j) bad.integrate(Vec3(200.0, 0.0, 9.81), Vec3::Zero(), 0.005);
+  const FixedLagUpdate u = f.addKeyframe(0.6, bad, {});
+  EXPECT_TRUE(u.reset);
+  EXPECT_EQ(f.numResets(), 1);
+  EXPECT_EQ(f.window().size(), 1u);
+  EXPECT_THROW(f.addKeyframe(0.6, s.pims[6], s.obs[7]), std::invalid_argument);  // time not increasing
+  EXPECT_NO_THROW(f.addKeyframe(0.7, s.pims[6], s.obs[7]));
+}
+
+}  // namespace
+}  // namespace previo
