@@ -1,5 +1,6 @@
 #include "previo/imu/euler_preintegration.h"
 
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -27,9 +28,12 @@ void EulerPreintegratedImu::integrate(const Vec3& acc, const Vec3& gyro, double 
   expAndRightJacobian(w * dt, &dR, &Jr);
   const Mat3 Rt_next = Rt_ * dR;
   const Vec3 A_next = rotationToEuler(Rt_next.transpose());
-  std::ostringstream what;
-  what << "EulerPreintegratedImu::integrate (sample " << n_ << ", t = " << dt_sum_ << " s after the start)";
-  const Mat3 Einv_next = eulerRateMatrixInverse(A_next, min_cos_beta_, what.str().c_str());
+  if (!(std::abs(std::cos(A_next.y())) >= min_cos_beta_)) {  // the message is built only on failure
+    std::ostringstream what;
+    what << "EulerPreintegratedImu::integrate (sample " << n_ << ", t = " << dt_sum_ << " s after the start)";
+    eulerRateMatrixInverse(A_next, min_cos_beta_, what.str().c_str());  // throws GimbalLockError
+  }
+  const Mat3 Einv_next = eulerRateMatrixInverse(A_next, min_cos_beta_, "EulerPreintegratedImu::integrate");
 
   const Vec3 Ra = Rt_ * a;
   const Mat3 alpha = -Rt_ * hat(a) * eulerRateMatrix(dA_);  // d(R a)/dA, Liu's alpha
