@@ -139,3 +139,19 @@ def test_ros_bag_input(rendered_still, tmp_path, capsys):
     info = json.loads((tmp_path / "o" / "run.json").read_text())
     assert info["kind"] == "rosbag" and info["input"] == "images" and info["frames"]["posed"] == info["frames"]["processed"]
     assert info["imu_noise"].startswith("EuRoC ADIS16448 defaults")
+
+
+def test_demo_command(tmp_path, capsys):
+    """`previo demo` end to end on a short sequence: render, run, ATE, report; a second call reuses the render."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--duration", "5", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert f"report: {out / 'run' / 'report.html'}" in printed and "ATE (se3" in printed
+    assert (out / "run" / "report.html").stat().st_size > 10_000
+    assert main(["demo", "--out", str(out), "--duration", "5", "--quiet"]) == 0
+    assert "reusing the rendered sequence" in capsys.readouterr().out
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "mine.txt").write_text("x")
+    assert main(["demo", "--out", str(other), "--quiet"]) == 1
+    assert "is not a previo demo directory" in capsys.readouterr().err

@@ -79,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="previo-demo", help="output directory (default: %(default)s)")
     p.add_argument("--scenario", default="standstill-start", help="previo.sim scenario (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (default: %(default)s)")
-    p.add_argument("--duration", type=float, default=12.0, help="sequence length [s] (default: %(default)s)")
+    p.add_argument("--duration", type=float, default=20.0, help="sequence length [s] (default: %(default)s)")
     p.add_argument("--config", help="pipeline YAML config (docs/pipeline.md)")
     p.add_argument("--quiet", action="store_true", help="no log lines and no progress bars")
     p.set_defaults(func=run)
