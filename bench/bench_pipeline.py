@@ -15,7 +15,7 @@ Targets: front-end <= 4 ms per frame, whole pipeline >= 10x real time on one cor
 
 Accuracy: ATE (SE(3) alignment, evo) of trajectory.txt against the simulator's ground truth for rendered
 sequences of several trajectories and seeds, beside the same scenario run on the simulator's own feature
-tracks (no front-end).
+tracks (no front-end, every input.keyframe_every-th frame a keyframe).
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def accuracy(args) -> None:
                 img = f"{'failed: ' + type(e).__name__:>15s}"
             ds = simulate(s)
             p = Pipeline(ds.imu, ds.calibration, ds.calibration.imu)
-            r = p.run(track_source(ds.tracks, 2))
+            r = p.run(track_source(ds.tracks, PipelineConfig().input.keyframe_every))
             est = _gt([f.t_ns for f in r.frames], smoothed_states(r, p.imu, ds.calibration.imu))
             a_tr = ate(est, ds.ground_truth)
             init = summ["segments"][0]["method"] if summ["segments"] else "none"

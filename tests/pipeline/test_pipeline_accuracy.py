@@ -24,7 +24,7 @@ TRACKS = f"{DATA}/eqvio/V1_01_easy_first30s_tracks.csv"
 GT = f"{DATA}/groundtruth/V1_01_easy.csv"
 
 
-def _sim_run(name, seed, duration, keyframe_every=2, config=None):
+def _sim_run(name, seed, duration, keyframe_every=4, config=None):
     ds = simulate(scenario(name, seed, duration))
     p = Pipeline(ds.imu, ds.calibration, ds.calibration.imu, config)
     r = p.run(track_source(ds.tracks, keyframe_every))
@@ -92,8 +92,8 @@ def test_real_v101_tracks_through_the_command_line(tmp_path, capsys):
     assert "EuRoC ADIS16448 defaults" in (out / "log.txt").read_text()
     assert main(["eval", str(out / "trajectory.txt"), GT, "--window", "5.6", "30", "--json", str(tmp_path / "e.json")]) == 0
     rmse = json.loads((tmp_path / "e.json").read_text())["ate"]["rmse"]
-    # measured 5.03 cm (OpenVINS 1.27 cm on the same window); same as previo.backend.Vio on these tracks
-    assert rmse < 0.07
+    # measured 2.84 cm with the defaults (window 15, every 4th frame a keyframe); OpenVINS 1.27 cm
+    assert rmse < 0.04
     info = json.loads((out / "run.json").read_text())
     assert info["frames"]["posed"] == 601 and info["segments"][0]["method"] == "standstill"
 

@@ -26,8 +26,9 @@ class InputConfig:
     # "auto": images through the front-end when the dataset has them, else its feature tracks;
     # "images" or "tracks" force one.
     source: str = "auto"
-    # Track files and datasets whose tracks are used directly: every k-th frame is a keyframe.
-    keyframe_every: int = 1
+    # Track files and datasets whose tracks are used directly: every k-th frame is a keyframe (0.2 s at
+    # 20 Hz; docs/pipeline.md has the sweep on V1_01 and the simulated scenarios).
+    keyframe_every: int = 4
     # Process only frames in [start_s, end_s] seconds after the first frame (end_s 0: to the end).
     start_s: float = 0.0
     end_s: float = 0.0
@@ -38,7 +39,7 @@ class InputConfig:
 @dataclass
 class BackendConfig:
     # Fixed-lag smoother (previo.backend): keyframes in the window, pixel noise, landmark model, robust loss.
-    window: int = 10
+    window: int = 15
     pixel_sigma: float = 1.0
     model: str = "structureless"
     loss: str = "cauchy"
