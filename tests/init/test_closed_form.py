@@ -143,3 +143,16 @@ def test_bad_input_names_the_failed_condition():
         closed_form(d.imu, ft, b, np.eye(3))
     with pytest.raises(ValueError, match="frame times not increasing at frame 2"):
         closed_form(d.imu, ft[[0, 1, 1, 3, 4, 5]], b)
+
+
+def test_first_order_gyro_bias_gauss_newton_in_cpp():
+    # solve_window's refinement uses the preintegration's first-order bias model, no re-preintegration:
+    # it removes most of the bias (to the first-order model error, here < 5e-4 rad/s of 0.02).
+    bg = np.array([0.01, -0.02, 0.015])
+    imu, ft, b, G, V = _rotating_imu(np.zeros(3), bg)
+    w = window_from_measurements(imu, ft, b)
+    plain = solve_window(w).solutions[0]
+    best = solve_window(w, refine_gyro_bias=True).solutions[0]
+    assert np.abs(best.bias_gyro - bg).max() < 5e-4
+    assert np.abs(best.G - G).max() < 0.1 * np.abs(plain.G - G).max()
+    assert abs(np.linalg.norm(best.G) - 9.81) < 1e-12

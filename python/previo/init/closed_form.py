@@ -23,26 +23,36 @@ def solve_window(window: InitWindow, calibration=None, gravity: float = 9.81, es
 
 
 def closed_form(imu, frame_t_ns, bearings, calibration=None, gravity: float = 9.81, estimate_acc_bias: bool = False,
-                refine_gyro_bias: bool = False, bias_acc=None, bias_gyro=None, outer_iterations: int = 4,
+                refine_gyro_bias: bool = False, bias_acc=None, bias_gyro=None,
                 null_tolerance: float = 1e-9) -> ClosedFormResult:
     """Closed form from raw measurements (see window_from_measurements for the arguments).
 
-    refine_gyro_bias: Gauss-Newton over (G on the sphere, V, b_a, depths, b_g) with the preintegration's
-    first-order gyro-bias model (in C++), then the window is preintegrated again at the refined bias and
-    the solve repeated, until the bias moves by less than 1e-7 rad/s or outer_iterations is reached; the
-    best admissible solution's bias drives the loop."""
-    bg = np.zeros(3) if bias_gyro is None else np.asarray(bias_gyro, float)
-    for _ in range(max(1, outer_iterations if refine_gyro_bias else 1)):
+    refine_gyro_bias: the gyro bias minimizing the closed form's cost, with the window preintegrated again
+    at every trial bias (exact, any window size): c(b_g) = |Xi X - S|^2 of the best admissible solution,
+    minimized by BFGS from bias_gyro (scipy; numerical gradient). The result is the closed form at that
+    bias. (solve_window(..., refine_gyro_bias=True) is the first-order alternative: Gauss-Newton in C++ with
+    the preintegration's bias Jacobians, without re-preintegration.)"""
+    bg0 = np.zeros(3) if bias_gyro is None else np.asarray(bias_gyro, float)
+
+    def solve(bg):
         w = window_from_measurements(imu, frame_t_ns, bearings, gravity, bias_acc, bg)
-        res = solve_window(w, calibration, gravity, estimate_acc_bias, refine_gyro_bias, null_tolerance=null_tolerance)
-        if not refine_gyro_bias or not res.solutions:
-            return res
-        new_bg = np.asarray(res.solutions[0].bias_gyro)
-        moved = np.linalg.norm(new_bg - bg)
-        bg = new_bg
-        if moved < 1e-7:
-            break
-    return res
+        return solve_window(w, calibration, gravity, estimate_acc_bias, False, null_tolerance=null_tolerance)
+
+    res = solve(bg0)
+    if not refine_gyro_bias or not res.solutions:
+        return res
+    from scipy.optimize import minimize
+
+    def cost(bg):
+        try:
+            sols = solve(bg).solutions
+        except ValueError:
+            return np.inf
+        return min(s.cost for s in sols) if sols else np.inf
+
+    scale = max(cost(bg0), 1e-300)
+    opt = minimize(lambda b: cost(b) / scale, bg0, method="BFGS", options=dict(gtol=1e-10, eps=1e-7))
+    return solve(opt.x) if np.isfinite(opt.fun) and opt.fun <= 1.0 else res
 
 
 def resolvability(window: InitWindow, calibration=None, acc_bias: bool = False, rel_tol: float = 1e-9):
