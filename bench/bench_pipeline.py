@@ -8,8 +8,8 @@ V1_01 tracks (../shared/data/eqvio, back-end only) run through previo.pipeline.r
 cv2.setNumThreads(1): the images once on one thread (input.prefetch off) and once with the image decoding
 prefetched in a second thread (the default); each run is repeated `passes` times and per frame the least time of the
 passes counts (the machines here are shared; runs are deterministic, so the frames and keyframes are the
-same in every pass). The table gives medians over frames, the real-time factor 50 ms / median whole-frame
-time at 20 Hz, and the whole-run factors from wall and CPU time (sensor seconds / process seconds).
+same in every pass). The table gives medians over frames, the mean whole-frame time, and the real-time factors of
+the whole run from wall and CPU time (sensor seconds / process seconds).
 Targets: front-end <= 4 ms per frame, whole pipeline >= 10x real time on one core; OpenVINS documents
 12.8 ms per frame for its monocular pipeline (about 4x real time at 20 Hz).
 
@@ -80,15 +80,15 @@ def speed(args) -> None:
         for name, path, cfg in sets:
             t, kf, cpu, wall, data_s = timed_passes(path, args.passes, os.path.join(tmp, "out"), cfg)
             rows.append((name, len(t), int(kf.sum()), med(t[:, 1]), med(t[:, 2]), med(t[kf, 3]), med(t[:, 3]),
-                         med(t[:, 4]), data_s / wall, data_s / cpu))
+                         med(t[:, 4]), float(np.mean(t[:, 4])), data_s / wall, data_s / cpu))
     print(f"{'sequence':38s} {'frames':>6s} {'kf':>4s} {'load':>6s} {'front':>6s} {'back/kf':>7s} {'back/fr':>7s} "
-          f"{'whole':>6s} {'RTF med':>7s} {'RTF run':>7s} {'RTF cpu':>7s}")
-    for name, n, nk, load, fe, bk, bf, whole, wall_rtf, cpu_rtf in rows:
+          f"{'whole':>6s} {'mean':>6s} {'RTF run':>7s} {'RTF cpu':>7s}")
+    for name, n, nk, load, fe, bk, bf, whole, mean, wall_rtf, cpu_rtf in rows:
         f = lambda v: "     -" if not np.isfinite(v) else f"{v:6.2f}"
-        print(f"{name:38s} {n:6d} {nk:4d} {f(load)} {f(fe)} {f(bk):>7s} {f(bf):>7s} {f(whole)} {50.0 / whole:6.1f}x "
+        print(f"{name:38s} {n:6d} {nk:4d} {f(load)} {f(fe)} {f(bk):>7s} {f(bf):>7s} {f(whole)} {f(mean)} "
               f"{wall_rtf:6.1f}x {cpu_rtf:6.1f}x")
     print("ms: medians over frames of the per-frame least of the passes (load: PNG decoding, or waiting for the "
-          "prefetched image; back/kf per keyframe). RTF med = 50 ms / median whole-frame time; RTF run = sensor s / "
+          "prefetched image; back/kf per keyframe; mean: whole ms per frame, mean). RTF run = sensor s / "
           "wall s of the best whole run; RTF cpu = sensor s / process CPU s. Targets: front <= 4 ms, RTF >= 10x "
           "on one core; OpenVINS ~4x.")
 

@@ -11,7 +11,7 @@ def test_defaults_match_the_documented_table():
     c = PipelineConfig()
     assert (c.backend.window, c.backend.pixel_sigma, c.backend.model, c.backend.loss) == (15, 1.0, "structureless", "cauchy")
     assert (c.tracking.min_features, c.tracking.max_imu_only_s, c.tracking.max_imu_gap_s) == (8, 1.0, 0.05)
-    assert (c.init.standstill_acc_std, c.init.standstill_gyro_std, c.init.in_motion_min_frames) == (0.4, 0.05, 10)
+    assert (c.init.standstill_acc_dev, c.init.standstill_gyro_dev, c.init.in_motion_min_frames) == (0.15, 0.01, 10)
     assert (c.input.source, c.input.keyframe_every) == ("auto", 4)
     assert c.frontend.max_features == 150
     assert load_config(None) == c

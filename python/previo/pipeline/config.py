@@ -2,8 +2,8 @@
 docs/pipeline.md. A YAML config has one optional section per part:
 
     frontend: {max_features: 150, ...}   # previo.frontend.FrontendConfig
-    backend:  {window: 10, ...}          # BackendConfig
-    init:     {standstill_acc_std: 0.4, ...}   # InitConfig
+    backend:  {window: 15, ...}          # BackendConfig
+    init:     {standstill_acc_dev: 0.15, ...}  # InitConfig
     tracking: {min_features: 8, ...}     # TrackingConfig
     input:    {source: auto, ...}        # InputConfig
 
@@ -51,12 +51,13 @@ class BackendConfig:
 
 @dataclass
 class InitConfig:
-    # Standstill test on the IMU at the start (previo.backend.detect_standstill): windows of `standstill_window_s`
-    # whose |acc| and |gyro| spreads stay below these thresholds. The defaults allow the rotor vibration of
-    # the EuRoC MAV standing on the ground (|acc| std 0.12-0.34 m/s^2 in V1_01's first 3.5 s).
+    # Standstill test on the IMU (previo.backend.detect_standstill): consecutive windows of
+    # `standstill_window_s` whose mean accelerometer and gyro stay within these deviations of the first
+    # window's means (window means, because a standing MAV's rotors vibrate: |acc| std 0.12-0.34 m/s^2 in
+    # V1_01's first 3.5 s).
     standstill_window_s: float = 0.5
-    standstill_acc_std: float = 0.4
-    standstill_gyro_std: float = 0.05
+    standstill_acc_dev: float = 0.15
+    standstill_gyro_dev: float = 0.01
     # Closed-form in-motion initializer (previo.init.initialize_in_motion) when the start is not still.
     in_motion: bool = True
     # With 1 px noise the closed form over 4 frames (0.15 s) gets the velocity wrong by ~0.7 m/s on the

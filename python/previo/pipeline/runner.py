@@ -290,8 +290,9 @@ class Pipeline:
         re = "re-" if self.reference is not None else ""
         sel = self.imu.t >= fr.t_ns
         try:
-            t_end = detect_standstill(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel], ini.standstill_window_s,
-                                      ini.standstill_gyro_std, ini.standstill_acc_std)
+            t_end = detect_standstill(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel],
+                                      window_s=ini.standstill_window_s, gyro_dev_max=ini.standstill_gyro_dev,
+                                      acc_dev_max=ini.standstill_acc_dev)
         except ValueError:
             t_end = None
         if t_end is not None and (t_end - fr.t_ns) * 1e-9 >= ini.standstill_window_s:

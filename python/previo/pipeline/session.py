@@ -18,9 +18,13 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     run = dataset if isinstance(dataset, RunInput) else open_dataset(dataset, imu_yaml, calib, groundtruth)
     lines: list[str] = []
 
+    bar = None
+
     def log(msg: str) -> None:
         lines.append(msg)
-        if echo is not None:
+        if bar is not None:
+            bar.write(msg)  # above the progress bar
+        elif echo is not None:
             echo(msg)
 
     ds = run.dataset
@@ -31,8 +35,7 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     pipe = Pipeline(ds.imu, ds.calibration, run.imu_params, cfg, log)
     source_name, source = frame_source(run, cfg, pipe.bias_gyro)
     log(f"input: {source_name}" + (" through the front-end" if source_name == "images" else
-                                   f" (every {cfg.input.keyframe_every}. frame a keyframe)"))
-    bar = None
+                                   f" (keyframe every {cfg.input.keyframe_every} frame(s))"))
     if progress:
         from tqdm import tqdm
 
@@ -47,6 +50,7 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     finally:
         if bar is not None:
             bar.close()
+            bar = None
     smoothed = smoothed_states(result, pipe.imu, run.imu_params)
     if result.stopped:
         log(f"stopped: {result.stopped}; the estimates so far are written")
