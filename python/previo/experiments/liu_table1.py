@@ -20,6 +20,7 @@ import pathlib
 import numpy as np
 
 from previo.liu import METHODS, make_sequence, solve_one_off
+from previo.liu.estimators import solver_options
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -28,12 +29,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=5, help="timing repeats for sequences up to 20 frames (default: %(default)s)")
     p.add_argument("--init-biases", choices=("truth", "zero"), default="truth",
                    help="biases of the dead-reckoning initialization (default: %(default)s)")
+    p.add_argument("--dense", action="store_true",
+                   help="factor the reduced system densely for every method (the paper's cost model; naive needs "
+                        "(15 K N)^2 doubles)")
     p.add_argument("--no-naive-above", type=int, default=None,
                    help="skip the naive VIN for more frames than this (default: always run it)")
 
 
 def run_table(frames: list[int], K: int, seed: int, repeats: int, init_biases: str, naive_max: int | None,
-              log=print) -> list[dict]:
+              log=print, dense: bool = False) -> list[dict]:
     rows = []
     for n in frames:
         seq = make_sequence(n, K, seed=seed)
@@ -42,7 +46,7 @@ def run_table(frames: list[int], K: int, seed: int, repeats: int, init_biases: s
             if method == "naive" and naive_max is not None and n > naive_max:
                 rows.append(dict(frames=n, method=method, skipped=True))
                 continue
-            runs = [solve_one_off(seq, method, init_biases=init_biases) for _ in range(reps)]
+            runs = [solve_one_off(seq, method, solver_options(dense), init_biases=init_biases) for _ in range(reps)]
             e = runs[0]
             rows.append(dict(frames=n, method=method, skipped=False, time=float(np.median([r.total_time_s for r in runs])),
                              solve=float(np.median([r.solve_time_s for r in runs])), iterations=e.reports[0].iterations,
@@ -78,8 +82,10 @@ def run(args: argparse.Namespace) -> int:
     frames = [int(x) for x in args.frames.split(",")]
     if any(n < 2 for n in frames):
         raise SystemExit("--frames: every number of frames must be >= 2")
-    print(f"Liu Table 1: seed {args.seed}, K = {args.samples_per_frame}, init biases = {args.init_biases}")
-    rows = run_table(frames, args.samples_per_frame, args.seed, args.repeats, args.init_biases, args.no_naive_above)
+    print(f"Liu Table 1: seed {args.seed}, K = {args.samples_per_frame}, init biases = {args.init_biases}, "
+          f"{'dense' if args.dense else 'sparse'} reduced system")
+    rows = run_table(frames, args.samples_per_frame, args.seed, args.repeats, args.init_biases, args.no_naive_above,
+                     dense=args.dense)
     text = format_table(rows, args.samples_per_frame)
     print(text)
     (out / "liu_table1.txt").write_text(text + "\n")

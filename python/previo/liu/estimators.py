@@ -50,9 +50,13 @@ class Estimate:
     errors: dict = field(default_factory=dict)
 
 
-def solver_options() -> SolverOptions:
+def solver_options(dense: bool = False) -> SolverOptions:
+    """Levenberg-Marquardt, up to 100 iterations; dense=True factors the reduced system densely at any
+    size (as a dense solver would: the cost model behind the paper's naive timing)."""
     o = SolverOptions()
     o.max_iterations = 100
+    if dense:
+        o.dense_max_dim = 1 << 30
     return o
 
 
