@@ -6,7 +6,7 @@ import pytest
 
 import previo
 from previo.geometry import so3_exp
-from previo._core import KeyframeState, Problem
+from previo._core import KeyframeState, PriorFactor, Problem, solve
 from previo.liu import (EulerImuFactor, EulerPreintegratedImu, GimbalLockError, NaiveImuFactor, add_naive_imu_chain,
                         euler_rate_matrix, euler_rate_matrix_inverse, euler_to_rotation, rotation_to_euler)
 
@@ -80,3 +80,20 @@ def test_bad_input():
     dt[1] = np.nan
     with pytest.raises(ValueError, match="sample 1"):
         add_naive_imu_chain(p, 0, acc[:2], gyro[:2], dt[:2], PARAMS)
+
+
+def test_solver_raises_gimbal_lock_instead_of_an_estimate():
+    n = 100  # 45 deg pitch measured; states 90 deg apart: the factor cannot be evaluated there
+    e = EulerPreintegratedImu(PARAMS)
+    e.integrate_batch(np.tile([0, 0, 9.81], (n, 1)).astype(float), np.tile([0, np.pi / 4, 0], (n, 1)).astype(float),
+                      np.full(n, 0.005))
+    z = np.zeros(3)
+    x0 = KeyframeState(np.eye(3), z, z, z, z)
+    x1 = KeyframeState(so3_exp(np.array([0, np.pi / 2, 0])), z, z, z, z)
+    p = Problem()
+    p.add_keyframe(x0)
+    p.add_keyframe(x1)
+    p.add_factor(EulerImuFactor(0, 1, e))
+    p.add_factor(PriorFactor.pose(0, x0, 1e-3, 1e-3))
+    with pytest.raises(GimbalLockError, match="EulerImuFactor"):
+        solve(p)
