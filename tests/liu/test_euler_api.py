@@ -97,3 +97,36 @@ def test_solver_raises_gimbal_lock_instead_of_an_estimate():
     p.add_factor(PriorFactor.pose(0, x0, 1e-3, 1e-3))
     with pytest.raises(GimbalLockError, match="EulerImuFactor"):
         solve(p)
+
+
+def test_euler_deltas_and_covariance_against_gtsam():
+    """gtsam has no Euler preintegration; its manifold one has the same deltas, and its covariance mapped
+    to Euler coordinates (Sigma_E = T C T^T, T: [dphi, dp, dv] -> [dp, dv, E^-1 dphi]) must equal ours.
+    gtsam's manifold covariance is in NavState-local coordinates (DESIGN.md): C = D C_g D^T with
+    D = diag(I, dR, dR) gives Forster's frame-i errors."""
+    gtsam = pytest.importorskip("gtsam")
+    acc, gyro, dt = samples(200, seed=4)
+    ba, bg = np.array([0.05, -0.02, 0.03]), np.array([0.01, 0.0, -0.02])
+    gp = gtsam.PreintegrationParams.MakeSharedU(PARAMS.gravity)
+    gp.setGyroscopeCovariance(PARAMS.gyro_noise_density**2 * np.eye(3))
+    gp.setAccelerometerCovariance(PARAMS.accel_noise_density**2 * np.eye(3))
+    gp.setIntegrationCovariance(np.zeros((3, 3)))
+    ref = gtsam.PreintegratedImuMeasurementsManifold(gp, gtsam.imuBias.ConstantBias(ba, bg))
+    for k in range(len(dt)):
+        ref.integrateMeasurement(acc[k], gyro[k], dt[k])
+    e = EulerPreintegratedImu(PARAMS, bias_acc=ba, bias_gyro=bg)
+    e.integrate_batch(acc, gyro, dt)
+    dR = ref.deltaRij().matrix()
+    np.testing.assert_allclose(euler_to_rotation(e.delta_A).T, dR, atol=1e-9)
+    np.testing.assert_allclose(e.delta_v, ref.deltaVij(), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(e.delta_p, ref.deltaPij(), rtol=1e-9, atol=1e-12)
+    D = np.eye(9)
+    D[3:6, 3:6] = dR
+    D[6:9, 6:9] = dR
+    C = D @ ref.preintMeasCov() @ D.T
+    T = np.zeros((9, 9))
+    T[0:3, 3:6] = np.eye(3)
+    T[3:6, 6:9] = np.eye(3)
+    T[6:9, 0:3] = euler_rate_matrix_inverse(e.delta_A)
+    Ce = T @ C @ T.T
+    assert np.linalg.norm(e.covariance - Ce) / np.linalg.norm(Ce) < 1e-8
