@@ -2,11 +2,16 @@
 noise-free data, NIS consistency on the section VI noise, and the global frame of the closed-form start."""
 
 import numpy as np
-import pytest
-
 import previo
+import pytest
 from previo.datasets.rotations import so3_exp, so3_log
-from previo.filter import EkfState, MartinelliEkf, attitude_error_deg, global_frame_state, run_ekf
+from previo.filter import (
+    EkfState,
+    MartinelliEkf,
+    attitude_error_deg,
+    global_frame_state,
+    run_ekf,
+)
 from previo.sim.martinelli_vi import martinelli_vi_run
 
 
@@ -58,7 +63,7 @@ def test_measurement_jacobian_matches_central_differences():
     ekf = MartinelliEkf(x, np.eye(x.dim), PARAMS, 0.01, T_BC)
     pC = ((x.landmarks() - x.r) @ x.R - T_BC[:3, 3]) @ T_BC[:3, :3]
     z = pC / np.linalg.norm(pC, axis=1, keepdims=True) + 0.01 * np.array([[1, -1, 0.5], [0, 1, 1], [-1, 0, 1]])
-    y0, H = ekf.measurement(z)
+    _y0, H = ekf.measurement(z)
     # y(x [+] d) = B^T z with B at h(x [+] d); to first order only h moves: y(d) - y(0) = -H d, where the
     # numerical side holds B fixed at the nominal prediction
     from previo.filter.martinelli_ekf import _tangent_basis

@@ -5,13 +5,16 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-import previo
 from previo.datasets.imu import ImuData
 from previo.datasets.rotations import quat_to_rot
-from previo.init import closed_form, solve_window, window_from_measurements, window_from_trajectory
+from previo.init import (
+    closed_form,
+    solve_window,
+    window_from_measurements,
+    window_from_trajectory,
+)
 from previo.init.table1 import LANDMARKS, frame_times, motion
-from previo.sim import scenario, simulate, synthesize_imu, discretize
+from previo.sim import discretize, scenario, simulate, synthesize_imu
 
 
 def _truth(traj, t, landmarks):
@@ -35,7 +38,7 @@ def _window_inputs(d, n):
 
 
 def test_noise_free_simulated_imu_gives_the_truth_to_1e9():
-    s, d = _sim()
+    _s, d = _sim()
     ft, b, world = _window_inputs(d, 6)
     res = closed_form(d.imu, ft, b, d.calibration)  # the true T_BC of the scenario (not the identity)
     assert res.resolvability.count == "unique"
@@ -61,7 +64,7 @@ def test_identity_calibration_on_the_miscalibrated_camera_is_biased_but_close():
 def test_three_frames_two_features_return_both_exact_solutions():
     traj = motion("varying")
     t = frame_times(3)
-    G, V, F = _truth(traj, t, LANDMARKS[:2])
+    G, V, _F = _truth(traj, t, LANDMARKS[:2])
     res = solve_window(window_from_trajectory(traj, t, LANDMARKS[:2]))
     assert res.resolvability.count == "two"
     exact = [s for s in res.solutions if s.cost < 1e-18]
@@ -74,7 +77,7 @@ def test_constant_acceleration_second_solution_is_the_scaled_scene():
     # The second solution of the constant-acceleration case: X(s) = s X with G(s) = G + (s - 1) A.
     traj = motion("constant-acceleration")
     t = frame_times(5)
-    G, V, F = _truth(traj, t, LANDMARKS[:2])
+    G, V, _F = _truth(traj, t, LANDMARKS[:2])
     A = traj.evaluate(t[:1]).R[0].T @ traj.evaluate(t[:1]).a[0]
     res = solve_window(window_from_trajectory(traj, t, LANDMARKS[:2]))
     exact = [s for s in res.solutions if s.cost < 1e-18]
@@ -149,7 +152,7 @@ def test_first_order_gyro_bias_gauss_newton_in_cpp():
     # solve_window's refinement uses the preintegration's first-order bias model, no re-preintegration:
     # it removes most of the bias (to the first-order model error, here < 5e-4 rad/s of 0.02).
     bg = np.array([0.01, -0.02, 0.015])
-    imu, ft, b, G, V = _rotating_imu(np.zeros(3), bg)
+    imu, ft, b, G, _V = _rotating_imu(np.zeros(3), bg)
     w = window_from_measurements(imu, ft, b)
     plain = solve_window(w).solutions[0]
     best = solve_window(w, refine_gyro_bias=True).solutions[0]

@@ -3,7 +3,6 @@
 import dataclasses
 
 import numpy as np
-
 from previo.datasets.imu import ImuData
 from previo.datasets.rotations import quat_to_rot
 from previo.datasets.tracks import Tracks

@@ -4,7 +4,6 @@ camera-IMU transform are observable."""
 
 import numpy as np
 import pytest
-
 from previo.init.observability import observability
 from previo.sim.martinelli_vi import martinelli_vi_run
 

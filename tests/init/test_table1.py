@@ -4,10 +4,17 @@ smallest nonzero singular value in these cases is >= 2e-4, the null ones <= 1e-1
 
 import numpy as np
 import pytest
-
 from previo.init import resolvability, window_from_trajectory
-from previo.init.table1 import (LANDMARKS, MOTIONS, TABLE1, case, frame_times, motion, property2_layout,
-                                property4_layout)
+from previo.init.table1 import (
+    LANDMARKS,
+    MOTIONS,
+    TABLE1,
+    case,
+    frame_times,
+    motion,
+    property2_layout,
+    property4_layout,
+)
 
 
 @pytest.mark.parametrize("row", TABLE1, ids=lambda r: r.label)

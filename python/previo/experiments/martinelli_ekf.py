@@ -61,7 +61,7 @@ def run(args) -> int:
     keep = None
     for tr in range(args.trials):
         run_ = martinelli_vi_run(args.seed * 1000 + tr, args.duration)
-        kw = dict(params=run_.params, bearing_sigma=run_.bearing_sigma)
+        kw = {"params": run_.params, "bearing_sigma": run_.bearing_sigma}
         for a, s in enumerate(SCALES):
             for b, e in enumerate(ATTITUDES):
                 est = run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, perturbed_start(run_, s, e), P0, **kw)

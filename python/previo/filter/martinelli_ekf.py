@@ -48,7 +48,7 @@ class EkfState:
     bias_gyro: np.ndarray
     features: np.ndarray
 
-    def copy(self) -> "EkfState":
+    def copy(self) -> EkfState:
         return EkfState(self.r.copy(), self.v.copy(), self.R.copy(), float(self.px), float(self.pz),
                         self.bias_acc.copy(), self.bias_gyro.copy(), self.features.copy())
 

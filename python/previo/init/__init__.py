@@ -5,10 +5,25 @@ null space of Xi and the case of Theorem 3; initialize_in_motion: the pipeline's
 motion; observability: numerical rank of the batch information matrix (Theorems 1-2).
 """
 
-from previo._core import ClosedFormResult, ClosedFormSolution, InitWindow, Resolvability, init_build_xi
+from previo._core import (
+    ClosedFormResult,
+    ClosedFormSolution,
+    InitWindow,
+    Resolvability,
+    init_build_xi,
+)
 from previo.init.closed_form import closed_form, resolvability, solve_window
-from previo.init.in_motion import InMotionInit, gravity_aligned_rotation, initialize_in_motion, is_standstill
-from previo.init.window import camera_transform, window_from_measurements, window_from_trajectory
+from previo.init.in_motion import (
+    InMotionInit,
+    gravity_aligned_rotation,
+    initialize_in_motion,
+    is_standstill,
+)
+from previo.init.window import (
+    camera_transform,
+    window_from_measurements,
+    window_from_trajectory,
+)
 
 build_xi = init_build_xi
 

@@ -8,7 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from previo._core import ClosedFormResult, InitWindow, init_resolvability, init_solve_closed_form
+from previo._core import (
+    ClosedFormResult,
+    InitWindow,
+    init_resolvability,
+    init_solve_closed_form,
+)
 from previo.init.window import camera_transform, window_from_measurements
 
 
@@ -51,7 +56,7 @@ def closed_form(imu, frame_t_ns, bearings, calibration=None, gravity: float = 9.
         return min(s.cost for s in sols) if sols else np.inf
 
     scale = max(cost(bg0), 1e-300)
-    opt = minimize(lambda b: cost(b) / scale, bg0, method="BFGS", options=dict(gtol=1e-10, eps=1e-7))
+    opt = minimize(lambda b: cost(b) / scale, bg0, method="BFGS", options={"gtol": 1e-10, "eps": 1e-7})
     return solve(opt.x) if np.isfinite(opt.fun) and opt.fun <= 1.0 else res
 
 

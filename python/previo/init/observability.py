@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.rotations import hat, so3_exp
+from previo.datasets.rotations import so3_exp
 
 
 @dataclass
@@ -87,8 +87,8 @@ def observability(run, duration: float = 2.0, calibration: bool = False, h: floa
     acc, gyro = run.imu.acc[:n_steps], run.imu.gyro[:n_steps]
     frame_steps = [int(np.searchsorted(run.imu.t_ns, ft)) for ft in run.frame_t_ns if ft - run.imu.t_ns[0] <= duration * 1e9 + 1]
     nf = run.features.shape[0]
-    base = dict(r=run.p[0], v=run.v[0], R=run.R[0], ba=run.bias_acc[0], bg=run.bias_gyro[0], g=run.params.gravity,
-                f=run.features, t_BC=run.T_BC[:3, 3], R_BC=run.T_BC[:3, :3])
+    base = {"r": run.p[0], "v": run.v[0], "R": run.R[0], "ba": run.bias_acc[0], "bg": run.bias_gyro[0], "g": run.params.gravity,
+                "f": run.features, "t_BC": run.T_BC[:3, 3], "R_BC": run.T_BC[:3, :3]}
     names = _names(nf, calibration)
     n = len(names)
     z0 = _predict(np.zeros((1, n)), base, acc, gyro, dt, frame_steps, nf, calibration)[0]

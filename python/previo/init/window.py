@@ -12,7 +12,7 @@ from previo._core import InitWindow
 from previo.datasets.imu import ImuData
 
 # Preintegration noise densities do not enter the closed form; only gravity does.
-_NOISE_FREE = dict(gyro_noise_density=0.0, accel_noise_density=0.0, gyro_random_walk=0.0, accel_random_walk=0.0)
+_NOISE_FREE = {"gyro_noise_density": 0.0, "accel_noise_density": 0.0, "gyro_random_walk": 0.0, "accel_random_walk": 0.0}
 
 
 def camera_transform(calibration=None) -> tuple[np.ndarray, np.ndarray]:
