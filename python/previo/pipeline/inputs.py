@@ -102,4 +102,6 @@ def frame_source(run: RunInput, config: PipelineConfig, bias_gyro):
 
 def num_frames(run: RunInput, source: str) -> int:
     ds = run.dataset
-    return len(ds.frames) if source == "images" else ds.tracks.num_frames
+    if source == "images":
+        return len(ds.frames) if ds.frames is not None else 0
+    return ds.tracks.num_frames if ds.tracks is not None else 0

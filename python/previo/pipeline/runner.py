@@ -139,7 +139,7 @@ class Pipeline:
 
     def event(self, t_ns: int, kind: str, message: str) -> None:
         self.events.append({"t_ns": int(t_ns), "kind": kind, "message": message})
-        self.log(f"t = {(t_ns - self.t_first) * 1e-9:8.3f} s: {kind}: {message}")
+        self.log(f"t = {(t_ns - (self.t_first or t_ns)) * 1e-9:8.3f} s: {kind}: {message}")
 
     # ----------------------------------------------------------------------------------------------
     def run(self, source, progress: Callable[[FrameInput, float], None] | None = None) -> RunResult:
@@ -209,7 +209,8 @@ class Pipeline:
             return "no_imu"
         if self.smoother is None:
             return self._initialize(fr)
-        gap = next(((a, b) for a, b in self._gaps if self.last_kf_t <= a < t), None)
+        _, seg, t_kf = self._live()
+        gap = next(((a, b) for a, b in self._gaps if t_kf <= a < t), None)
         if gap is not None:
             self.event(t, "imu_gap", f"IMU gap of {(gap[1] - gap[0]) * 1e-9:.3f} s since the last keyframe: "
                        "re-initializing")
@@ -226,44 +227,52 @@ class Pipeline:
             self.lost_since = t
             why = ", ".join(fl for fl in fr.flags if fl in ("black", "frozen")) or f"{len(fr.ids)} features"
             self.event(t, "tracking_lost", f"{why} (< {self.cfg.tracking.min_features}): IMU-only propagation")
-        if self.lost_since is not None and (t - self.last_kf_t) * 1e-9 > self.cfg.tracking.max_imu_only_s:
-            self.event(t, "reinit_needed", f"no vision for {(t - self.last_kf_t) * 1e-9:.3f} s "
+        if self.lost_since is not None and (t - t_kf) * 1e-9 > self.cfg.tracking.max_imu_only_s:
+            self.event(t, "reinit_needed", f"no vision for {(t - t_kf) * 1e-9:.3f} s "
                        f"(> max_imu_only_s = {self.cfg.tracking.max_imu_only_s} s): re-initializing")
             self._lose(t, propagate=True)
             return self._initialize(fr) if usable else "lost"
         x = self._propagate(t)
         self.frames.append(FrameEstimate(t, "imu_only" if self.lost_since is not None else "tracking", False,
-                                         len(self.segments), len(self.segment.causal) - 1, x))
+                                         len(self.segments), len(seg.causal) - 1, x))
         return "posed"
 
+    def _live(self) -> tuple[FixedLagSmoother, Segment, int]:
+        """The running smoother, its segment and the last keyframe stamp (after an initialization)."""
+        if self.smoother is None or self.segment is None or self.last_kf_t is None:
+            raise PipelineStop("internal: no initialized segment")
+        return self.smoother, self.segment, self.last_kf_t
+
     def _propagate(self, t: int) -> KeyframeState:
-        x = _copy(self.smoother.latest.x)
-        if t == self.last_kf_t:
+        sm, _, t_kf = self._live()
+        x = _copy(sm.latest.x)
+        if t == t_kf:
             return x
-        pim = self.imu.preintegrate(self.params, self.last_kf_t, t, x.bias_acc, x.bias_gyro)
+        pim = self.imu.preintegrate(self.params, t_kf, t, x.bias_acc, x.bias_gyro)
         R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
         return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)
 
     def _add_keyframe(self, fr: FrameInput) -> None:
-        x = self.smoother.latest.x
-        pim = self.imu.preintegrate(self.params, self.last_kf_t, fr.t_ns, x.bias_acc, x.bias_gyro)
+        sm, seg, t_kf = self._live()
+        x = sm.latest.x
+        pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
         try:
-            up = self.smoother.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn)
+            up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn)
         except (ValueError, RuntimeError) as e:
             raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
         if up.reset:
-            self.segment.resets += 1
+            seg.resets += 1
             self.event(fr.t_ns, "smoother_reset", f"divergence reset of the window ({up.report.message or up.report.status})")
         self.last_kf_t = fr.t_ns
-        xn = _copy(self.smoother.latest.x)
-        self.segment.keyframe_t_ns.append(fr.t_ns)
-        self.segment.causal.append(xn)
-        self.frames.append(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), len(self.segment.causal) - 1, xn))
+        xn = _copy(sm.latest.x)
+        seg.keyframe_t_ns.append(fr.t_ns)
+        seg.causal.append(xn)
+        self.frames.append(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), len(seg.causal) - 1, xn))
 
     # ----------------------------------------------------------------------------------------------
     def _lose(self, t: int, propagate: bool) -> None:
         """Closes the segment; the last estimate (propagated to t when possible) becomes the gauge reference."""
-        ref = _copy(self.smoother.latest.x)
+        ref = _copy(self._live()[0].latest.x)
         if propagate:
             ref = self._propagate(t)
         self._close_segment()
@@ -273,12 +282,13 @@ class Pipeline:
     def _close_segment(self) -> None:
         if self.smoother is None:
             return
-        hist = self.smoother.history()
-        self.segment.smoothed = [_copy(h.x) for h in hist]
-        self.segment.resets = max(self.segment.resets, self.smoother.num_resets)
-        if len(hist) != len(self.segment.causal):
-            raise PipelineStop(f"internal: smoother history has {len(hist)} keyframes, expected {len(self.segment.causal)}")
-        self.segments.append(self.segment)
+        sm, seg, _ = self._live()
+        hist = sm.history()
+        seg.smoothed = [_copy(h.x) for h in hist]
+        seg.resets = max(seg.resets, sm.num_resets)
+        if len(hist) != len(seg.causal):
+            raise PipelineStop(f"internal: smoother history has {len(hist)} keyframes, expected {len(seg.causal)}")
+        self.segments.append(seg)
         self.smoother, self.segment, self.buffer = None, None, []
 
     def _initialize(self, fr: FrameInput) -> str:
@@ -319,7 +329,7 @@ class Pipeline:
         res = initialize_in_motion(self.imu_data, _tracks_of(self.buffer), self.calibration,
                                    min_frames=ini.in_motion_min_frames, max_frames=ini.in_motion_max_frames,
                                    imu_params=self.params)
-        if res.status != "unique":
+        if res.status != "unique" or res.state is None or res.bias_acc is None or res.bias_gyro is None:
             if len(self.buffer) >= ini.in_motion_max_frames:
                 self.buffer.pop(0)
             return "uninitialized"

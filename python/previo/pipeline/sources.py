@@ -59,7 +59,7 @@ def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.nd
         for k, i in enumerate(idx):
             t = int(frames.t_ns[i])
             start = time.perf_counter()
-            if pool is not None:
+            if pool is not None and pending is not None:
                 image = pending.result()
                 if k + 1 < len(idx):
                     pending = pool.submit(frames.image, idx[k + 1])
