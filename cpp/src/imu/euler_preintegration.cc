@@ -37,21 +37,38 @@ void EulerPreintegratedImu::integrate(const Vec3& acc, const Vec3& gyro, double 
 
   const Vec3 Ra = Rt_ * a;
   const Mat3 alpha = -Rt_ * hat(a) * eulerRateMatrix(dA_);  // d(R a)/dA, Liu's alpha
-  Mat9 F = Mat9::Identity();
-  F.block<3, 3>(0, 3) = Mat3::Identity() * dt;
-  F.block<3, 3>(0, 6) = 0.5 * alpha * dt * dt;
-  F.block<3, 3>(3, 6) = alpha * dt;
-  F.block<3, 3>(6, 6) = Einv_next * dR.transpose() * eulerRateMatrix(dA_);  // I + beta dt to first order
-  Mat96 G = Mat96::Zero();  // d step / d [a, w]
-  G.block<3, 3>(0, 0) = 0.5 * Rt_ * dt * dt;
-  G.block<3, 3>(3, 0) = Rt_ * dt;
-  G.block<3, 3>(6, 3) = Einv_next * Jr * dt;  // E^{-1} dt to first order
-
+  // F = [[I, I dt, h alpha], [0, I, alpha dt], [0, 0, M]], h = dt^2 / 2; products written by blocks.
+  const double h = 0.5 * dt * dt;
+  const Mat3 M = Einv_next * dR.transpose() * eulerRateMatrix(dA_);  // I + beta dt to first order
+  const Mat3 Ga = Rt_ * dt;                                          // d Delta v / d a; d Delta p / d a = Ga dt / 2
+  const Mat3 Gw = Einv_next * Jr * dt;                               // E^{-1} dt to first order
+  // X = F Sigma, then Sigma' = X F^T.
+  Mat9 X;
+  const Eigen::Matrix<double, 3, 9> aCA = alpha * cov_.middleRows<3>(6);
+  X.middleRows<3>(0) = cov_.middleRows<3>(0) + dt * cov_.middleRows<3>(3) + h * aCA;
+  X.middleRows<3>(3) = cov_.middleRows<3>(3) + dt * aCA;
+  X.middleRows<3>(6) = M * cov_.middleRows<3>(6);
+  const Eigen::Matrix<double, 9, 3> XAaT = X.middleCols<3>(6) * alpha.transpose();
+  cov_.middleCols<3>(0) = X.middleCols<3>(0) + dt * X.middleCols<3>(3) + h * XAaT;
+  cov_.middleCols<3>(3) = X.middleCols<3>(3) + dt * XAaT;
+  cov_.middleCols<3>(6) = X.middleCols<3>(6) * M.transpose();
+  // + G_a q_a G_a^T + G_w q_g G_w^T, G_a = [Ga dt / 2; Ga; 0], G_w = [0; 0; Gw].
   const double qa = params_.accel_noise_density * params_.accel_noise_density / dt;
   const double qg = params_.gyro_noise_density * params_.gyro_noise_density / dt;
-  cov_ = F * cov_ * F.transpose() + qa * G.leftCols<3>() * G.leftCols<3>().transpose() +
-         qg * G.rightCols<3>() * G.rightCols<3>().transpose();
-  Jb_ = F * Jb_ - G;  // a = acc - b_a, w = gyro - b_g
+  const Mat3 GaGa = qa * Ga * Ga.transpose();
+  cov_.block<3, 3>(0, 0) += 0.25 * dt * dt * GaGa;
+  cov_.block<3, 3>(0, 3) += 0.5 * dt * GaGa;
+  cov_.block<3, 3>(3, 0) += 0.5 * dt * GaGa;
+  cov_.block<3, 3>(3, 3) += GaGa;
+  cov_.block<3, 3>(6, 6) += qg * Gw * Gw.transpose();
+  // J_b <- F J_b - [G_a, G_w] (a = acc - b_a, w = gyro - b_g).
+  const Eigen::Matrix<double, 3, 6> aJA = alpha * Jb_.middleRows<3>(6);
+  Jb_.middleRows<3>(0) += dt * Jb_.middleRows<3>(3) + h * aJA;
+  Jb_.middleRows<3>(3) += dt * aJA;
+  Jb_.middleRows<3>(6) = M * Jb_.middleRows<3>(6);
+  Jb_.block<3, 3>(0, 0) -= 0.5 * dt * Ga;
+  Jb_.block<3, 3>(3, 0) -= Ga;
+  Jb_.block<3, 3>(6, 3) -= Gw;
 
   dp_ += dv_ * dt + 0.5 * Ra * dt * dt;
   dv_ += Ra * dt;

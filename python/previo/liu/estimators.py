@@ -51,10 +51,15 @@ class Estimate:
 
 
 def solver_options(dense: bool = False) -> SolverOptions:
-    """Levenberg-Marquardt, up to 100 iterations; dense=True factors the reduced system densely at any
-    size (as a dense solver would: the cost model behind the paper's naive timing)."""
+    """Levenberg-Marquardt to a tight minimum (relative cost decrease 1e-12, step 1e-10, up to 200
+    iterations): over short sequences the cost has flat valleys (velocity, scale, biases) where the default
+    tolerance stops early at different points for different problems, and the comparison is between the
+    MAP estimates. dense=True factors the reduced system densely at any size (as a dense solver would:
+    the cost model behind the paper's naive timing)."""
     o = SolverOptions()
-    o.max_iterations = 100
+    o.max_iterations = 200
+    o.relative_cost_tol = 1e-12
+    o.step_tol = 1e-10
     if dense:
         o.dense_max_dim = 1 << 30
     return o
