@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <tuple>
 #include <stdexcept>
 
 namespace previo {
@@ -10,52 +11,59 @@ namespace {
 long long keyOf(int i, int j) { return (static_cast<long long>(i) << 32) | static_cast<unsigned>(j); }
 }  // namespace
 
-BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim)
+BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim,
+                         const std::vector<std::pair<int, int>>& pose_pairs)
     : n_(n), dense_max_dim_(dense_max_dim) {
   if (n <= 0) throw std::invalid_argument("BlockSystem: no keyframes");
-  std::vector<std::pair<int, int>> ij;  // stored as (j, i) to sort by block column
-  ij.reserve(pairs.size() + n);
-  for (int k = 0; k < n; ++k) ij.emplace_back(k, k);
-  for (const auto& p : pairs) {
-    const int i = std::min(p.first, p.second), j = std::max(p.first, p.second);
-    if (i < 0 || j >= n) throw std::invalid_argument("BlockSystem: block index out of range");
-    ij.emplace_back(j, i);
-  }
+  // (j, i, pose_only), sorted by block column then row; a full entry sorts before a pose-only one.
+  std::vector<std::tuple<int, int, int>> ij;
+  ij.reserve(pairs.size() + pose_pairs.size() + n);
+  for (int k = 0; k < n; ++k) ij.emplace_back(k, k, 0);
+  for (int pose = 0; pose < 2; ++pose)
+    for (const auto& p : pose ? pose_pairs : pairs) {
+      const int i = std::min(p.first, p.second), j = std::max(p.first, p.second);
+      if (i < 0 || j >= n) throw std::invalid_argument("BlockSystem: block index out of range");
+      ij.emplace_back(j, i, i == j ? 0 : pose);
+    }
   std::sort(ij.begin(), ij.end());
-  ij.erase(std::unique(ij.begin(), ij.end()), ij.end());
-  blocks_.assign(ij.size(), Mat15::Zero());
-  block_ij_.resize(ij.size());
-  block_rank_.resize(ij.size());
-  lookup_.reserve(2 * ij.size());
-  std::vector<int> col_count(n, 0);
-  for (std::size_t b = 0; b < ij.size(); ++b) {
-    const int j = ij[b].first, i = ij[b].second;
-    block_ij_[b] = {i, j};
-    block_rank_[b] = col_count[j]++;
-    lookup_.emplace(keyOf(i, j), static_cast<int>(b));
+  std::vector<std::tuple<int, int, int>> uniq;
+  for (const auto& e : ij)
+    if (uniq.empty() || std::get<0>(uniq.back()) != std::get<0>(e) || std::get<1>(uniq.back()) != std::get<1>(e))
+      uniq.push_back(e);
+  blocks_.assign(uniq.size(), Mat15::Zero());
+  block_ij_.resize(uniq.size());
+  pose_only_.resize(uniq.size());
+  lookup_.reserve(2 * uniq.size());
+  for (std::size_t b = 0; b < uniq.size(); ++b) {
+    block_ij_[b] = {std::get<1>(uniq[b]), std::get<0>(uniq[b])};
+    pose_only_[b] = static_cast<char>(std::get<2>(uniq[b]));
+    lookup_.emplace(keyOf(block_ij_[b].first, block_ij_[b].second), static_cast<int>(b));
   }
   if (dim() > dense_max_dim_) {
-    // CSC pattern of the upper block triangle: each scalar column of block column j holds the 15 rows
-    // of every block (i, j), in order of i.
-    long long nnz = 0;
-    for (int j = 0; j < n; ++j) nnz += 15LL * 15 * col_count[j];
-    sparse_.resize(dim(), dim());
-    sparse_.resizeNonZeros(nnz);
-    int* outer = sparse_.outerIndexPtr();
-    int* inner = sparse_.innerIndexPtr();
-    outer[0] = 0;
+    // CSC pattern of the upper block triangle: scalar column q of block column j holds, for every block
+    // (i, j) in order of i, its 15 rows, or its 6 pose rows for q < 6 and nothing for q >= 6 if the
+    // block is pose-only.
+    offset_.assign(15 * uniq.size(), -1);
+    std::vector<int> outer(dim() + 1, 0), inner;
     std::size_t b = 0;
     for (int j = 0; j < n; ++j) {
       const std::size_t b0 = b;
       while (b < block_ij_.size() && block_ij_[b].second == j) ++b;
       for (int q = 0; q < 15; ++q) {
-        int pos = outer[15 * j + q];
-        for (std::size_t bb = b0; bb < b; ++bb)
-          for (int r = 0; r < 15; ++r) inner[pos++] = 15 * block_ij_[bb].first + r;
-        outer[15 * j + q + 1] = pos;
+        for (std::size_t bb = b0; bb < b; ++bb) {
+          const int rows = pose_only_[bb] ? (q < 6 ? 6 : 0) : 15;
+          if (rows == 0) continue;
+          offset_[15 * bb + q] = static_cast<int>(inner.size());
+          for (int r = 0; r < rows; ++r) inner.push_back(15 * block_ij_[bb].first + r);
+        }
+        outer[15 * j + q + 1] = static_cast<int>(inner.size());
       }
     }
-    std::fill(sparse_.valuePtr(), sparse_.valuePtr() + nnz, 0.0);
+    sparse_.resize(dim(), dim());
+    sparse_.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+    std::copy(outer.begin(), outer.end(), sparse_.outerIndexPtr());
+    std::copy(inner.begin(), inner.end(), sparse_.innerIndexPtr());
+    std::fill(sparse_.valuePtr(), sparse_.valuePtr() + inner.size(), 0.0);
   }
 }
 
@@ -115,18 +123,17 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
     return llt_->info() == Eigen::Success;
   }
   double* val = sparse_.valuePtr();
-  const int* outer = sparse_.outerIndexPtr();
   for (std::size_t b = 0; b < blocks_.size(); ++b) {
-    const int j = block_ij_[b].second;
     const Mat15& B = blocks_[b];
-    for (int q = 0; q < 15; ++q) {
-      double* dst = val + outer[15 * j + q] + 15 * block_rank_[b];
-      for (int r = 0; r < 15; ++r) dst[r] = B(r, q);
+    const int rows = pose_only_[b] ? 6 : 15;
+    for (int q = 0; q < rows; ++q) {
+      double* dst = val + offset_[15 * b + q];
+      for (int r = 0; r < rows; ++r) dst[r] = B(r, q);
     }
   }
   for (int k = 0; k < n_; ++k) {
     const int b = index(k, k);
-    for (int q = 0; q < 15; ++q) val[outer[15 * k + q] + 15 * block_rank_[b] + q] += damping[15 * k + q];
+    for (int q = 0; q < 15; ++q) val[offset_[15 * b + q] + q] += damping[15 * k + q];
   }
   if (!ldlt_) ldlt_ = std::make_unique<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper>>();
   if (!analyzed_) {

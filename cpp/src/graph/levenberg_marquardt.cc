@@ -25,7 +25,9 @@ namespace {
 using Mat63 = Eigen::Matrix<double, 6, 3>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Landmark*>* lms) {
+// Blocks of the keyframe factors and the prior (full), and of the landmarks (pose-only).
+std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Landmark*>* lms,
+                                              std::vector<std::pair<int, int>>* pose_pairs) {
   std::vector<std::pair<int, int>> pairs;
   for (const auto& f : p.factors())
     for (int a : f->keys())
@@ -37,16 +39,22 @@ std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Land
     lms->push_back(&kv.second);
     const auto& obs = kv.second.obs;
     for (std::size_t a = 0; a < obs.size(); ++a)
-      for (std::size_t b = a + 1; b < obs.size(); ++b) pairs.emplace_back(obs[a].keyframe, obs[b].keyframe);
+      for (std::size_t b = a + 1; b < obs.size(); ++b) pose_pairs->emplace_back(obs[a].keyframe, obs[b].keyframe);
   }
   return pairs;
+}
+
+BlockSystem makeSystem(const Problem& p, const SolverOptions& o, std::vector<Landmark*>* lms) {
+  std::vector<std::pair<int, int>> pose_pairs;
+  const std::vector<std::pair<int, int>> pairs = patternPairs(p, lms, &pose_pairs);
+  return BlockSystem(p.numKeyframes(), pairs, o.dense_max_dim, pose_pairs);
 }
 
 // Linearization of a problem and the damped reduced keyframe systems built from it.
 class Linearizer {
  public:
   Linearizer(Problem& p, const SolverOptions& o)
-      : p_(p), o_(o), sys_(p.numKeyframes(), patternPairs(p, &lms_), o.dense_max_dim) {
+      : p_(p), o_(o), sys_(makeSystem(p, o, &lms_)) {
     const int n = p.numKeyframes();
     g_.resize(15 * n);
     lm_.resize(lms_.size());
@@ -135,12 +143,9 @@ class Linearizer {
         d.gl.noalias() += Jl.transpose() * rr;
       }
     }
-    base_ = sys_.blocks();
+    if (p_.vision().model != VisionModel::kStructureless) base_ = sys_.blocks();
     D_ = sys_.diagonal().cwiseMax(o_.min_diagonal);
-    if (p_.vision().model == VisionModel::kStructureless) {
-      schur(0.0, &g_reduced_);
-      reduced_ = sys_.blocks();
-    }
+    if (p_.vision().model == VisionModel::kStructureless) schur(0.0, &g_reduced_);
     return cost;
   }
 
@@ -148,9 +153,9 @@ class Linearizer {
   // the decrease predicted by the quadratic model. False if the system is not positive definite.
   bool step(double lambda, Eigen::VectorXd* dx, std::vector<Vec3>* dl, double* predicted) {
     const bool structureless = p_.vision().model == VisionModel::kStructureless;
-    if (structureless) {
-      sys_.blocks() = reduced_;
-    } else {
+    // Structureless: the blocks already hold the (lambda-free) reduced system; damping is added in the
+    // factorization, so they are reused as they are.
+    if (!structureless) {
       sys_.blocks() = base_;
       schur(lambda, &g_reduced_);
     }
@@ -219,9 +224,7 @@ class Linearizer {
 
   // Reduced system without damping (for marginalization and covariances).
   BlockSystem& reduced(Eigen::VectorXd* g) {
-    if (p_.vision().model == VisionModel::kStructureless) {
-      sys_.blocks() = reduced_;
-    } else {
+    if (p_.vision().model != VisionModel::kStructureless) {
       sys_.blocks() = base_;
       schur(0.0, &g_reduced_);
     }
@@ -306,7 +309,7 @@ class Linearizer {
   const SolverOptions& o_;
   std::vector<Landmark*> lms_;
   BlockSystem sys_;
-  std::vector<Mat15> base_, reduced_;
+  std::vector<Mat15> base_;  // pre-Schur blocks (landmark model: the Schur complement depends on lambda)
   Eigen::VectorXd g_, g_reduced_, D_;
   std::vector<LmLin> lm_;
   std::vector<Mat63> Hkl_;

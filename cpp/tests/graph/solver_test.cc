@@ -121,6 +121,21 @@ TEST(Solver, LandmarkAndStructurelessGiveTheSameMap) {
   EXPECT_NEAR(a.cost(), b.cost(), 1e-6 * a.cost());
 }
 
+TEST(Solver, SparsePosePatternMatchesDenseSolve) {
+  // The sparse path stores vision co-visibility blocks as 6x6 pose parts only; it must reach the same
+  // solution as the dense path.
+  const Sim s = simulate(20, 50, 1.0);
+  Problem a = buildProblem(s, VisionModel::kLandmark, 0.02);
+  Problem b = a;
+  SolverOptions dense, sparse;
+  dense.relative_cost_tol = sparse.relative_cost_tol = 1e-12;
+  sparse.dense_max_dim = 0;
+  const SolveReport ra = solve(a, dense), rb = solve(b, sparse);
+  EXPECT_EQ(ra.iterations, rb.iterations);
+  EXPECT_NEAR(ra.final_cost, rb.final_cost, 1e-9 * ra.final_cost);
+  for (int k = 0; k < a.numKeyframes(); ++k) EXPECT_LT(a.state(k).local(b.state(k)).norm(), 1e-8) << k;
+}
+
 TEST(Solver, ImuOnlyChainAndKeyframesWithoutFeatures) {
   const Sim s = simulate(30, 0, 0.0);
   Problem p = buildProblem(s, VisionModel::kStructureless, 0.01, 5, false);
@@ -159,25 +174,30 @@ TEST(Solver, DegenerateAndBehindCameraLandmarksAreReportedNotUsed) {
 }
 
 TEST(Solver, CauchyLossRejectsOutlierTracks) {
+  // Five extra tracks whose observations jump by 30 px in every other keyframe. Reference: the same
+  // tracks without the jumps. The Cauchy loss must stay much closer to it than plain least squares.
   const Sim s = simulate(12, 60, 1.0);
-  Problem clean = buildProblem(s, VisionModel::kStructureless, 0.0);
-  solve(clean);
-  Problem dirty = buildProblem(s, VisionModel::kStructureless, 0.0);
-  dirty.mutableVision().loss = RobustLoss{LossKind::kCauchy, 3.0};
-  // Five tracks whose observations jump by 30 px in half of the keyframes.
-  for (int l = 0; l < 5; ++l)
-    for (int k = 0; k < dirty.numKeyframes(); ++k) {
-      const Vec3 pc = pointInCamera(s.truth[k].nav, CameraExtrinsics(), s.points[l] + Vec3(0.3, 0, 0));
-      dirty.addObservation(2000 + l, k, Vec2(pc.x() / pc.z(), pc.y() / pc.z()) + Vec2(k % 2 ? 30.0 / 460 : 0.0, 0));
-    }
-  Problem plain = dirty;
-  plain.mutableVision().loss = RobustLoss{LossKind::kNone, 3.0};
-  solve(dirty);
-  solve(plain);
+  auto withTracks = [&](bool jumps, LossKind loss) {
+    Problem p = buildProblem(s, VisionModel::kStructureless, 0.0);
+    p.mutableVision().loss = RobustLoss{loss, 3.0};
+    for (int l = 0; l < 5; ++l)
+      for (int k = 0; k < p.numKeyframes(); ++k) {
+        const Vec3 pc = pointInCamera(s.truth[k].nav, CameraExtrinsics(), s.points[l] + Vec3(0.3, 0, 0));
+        const double jump = jumps && k % 2 ? 30.0 / 460 : 0.0;
+        p.addObservation(2000 + l, k, Vec2(pc.x() / pc.z() + jump, pc.y() / pc.z()));
+      }
+    SolverOptions o;
+    o.relative_cost_tol = 1e-12;
+    solve(p, o);
+    return p;
+  };
+  const Problem ref = withTracks(false, LossKind::kCauchy);
+  const Problem robust = withTracks(true, LossKind::kCauchy);
+  const Problem plain = withTracks(true, LossKind::kNone);
   double e = 0.0, e_plain = 0.0;
-  for (int k = 0; k < clean.numKeyframes(); ++k) {
-    e = std::max(e, (clean.state(k).nav.p - dirty.state(k).nav.p).norm());
-    e_plain = std::max(e_plain, (clean.state(k).nav.p - plain.state(k).nav.p).norm());
+  for (int k = 0; k < ref.numKeyframes(); ++k) {
+    e = std::max(e, (ref.state(k).nav.p - robust.state(k).nav.p).norm());
+    e_plain = std::max(e_plain, (ref.state(k).nav.p - plain.state(k).nav.p).norm());
   }
   std::printf("max position change from outliers: Cauchy %.2e m, no loss %.2e m\n", e, e_plain);
   EXPECT_LT(e, 0.25 * e_plain);

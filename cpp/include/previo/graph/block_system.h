@@ -16,8 +16,11 @@ namespace previo {
 class BlockSystem {
  public:
   // n keyframes; pairs (i, j) of blocks that may be non-zero (any order, duplicates allowed; the
-  // diagonal is always included). dense_max_dim: largest 15 n solved densely.
-  BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim = 450);
+  // diagonal is always included); pose_pairs: blocks that are non-zero only in their top-left 6x6 pose
+  // part (vision co-visibility), which the sparse factorization then stores and fills in alone.
+  // dense_max_dim: largest 15 n solved densely.
+  BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim = 450,
+              const std::vector<std::pair<int, int>>& pose_pairs = {});
 
   int numKeyframes() const { return n_; }
   int dim() const { return 15 * n_; }
@@ -50,7 +53,8 @@ class BlockSystem {
   std::vector<std::pair<int, int>> block_ij_;
   std::unordered_map<long long, int> lookup_;
   // Sparse path.
-  std::vector<int> block_rank_;  // rank of block (i, j) among the rows of block column j
+  std::vector<char> pose_only_;  // block stored as its 6x6 pose part in the sparse matrix
+  std::vector<int> offset_;      // per block and column q: index of its first value in the CSC arrays
   Eigen::SparseMatrix<double> sparse_;
   std::unique_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper>> ldlt_;
   bool analyzed_ = false;
