@@ -37,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # e.g. `previo eval ... | head`
+        sys.stderr.close()
+        return 0
     except (ValueError, FileNotFoundError, RuntimeError) as e:  # user-facing errors: one clear line
         print(f"previo {args.command}: error: {e}", file=sys.stderr)
         return 1

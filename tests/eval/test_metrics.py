@@ -92,3 +92,11 @@ def test_tum_round_trip_through_eval(tmp_path):
     write_tum(tmp_path / "ref.txt", ref)
     back = load_trajectory(tmp_path / "ref.txt")
     assert ate(back, ref, "none").rmse < 1e-12
+
+
+def test_a_trajectory_that_never_moves_gives_a_clear_error():
+    n = 50
+    still = GroundTruth(np.arange(n) * 50_000_000, np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1)))
+    with pytest.raises(ValueError, match="cannot se3-align"):
+        ate(still, still, "se3")
+    assert ate(still, still, "none").rmse == 0.0

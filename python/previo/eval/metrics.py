@@ -105,7 +105,10 @@ def _fit(src: np.ndarray, dst: np.ndarray, align: str):
     if align in ("se3", "sim3"):
         from evo.core import geometry
 
-        return geometry.umeyama_alignment(src.T, dst.T, with_scale=(align == "sim3"))
+        try:
+            return geometry.umeyama_alignment(src.T, dst.T, with_scale=(align == "sim3"))
+        except geometry.GeometryException as e:  # e.g. a trajectory that never moves
+            raise ValueError(f"cannot {align}-align the trajectories ({e}); use --align none or posyaw") from e
     if align == "posyaw":
         return (*_posyaw_align(src, dst), 1.0)
     return np.eye(3), np.zeros(3), 1.0
