@@ -23,6 +23,7 @@ class VioResult:
     update_time_s: np.ndarray             # wall time of each add_keyframe (solve + marginalization)
     reports: list = field(default_factory=list)
     resets: int = 0
+    latest_covariance: np.ndarray | None = None  # 15x15 marginal covariance of the last keyframe
 
     def trajectory(self, causal: bool = False) -> GroundTruth:
         xs = self.causal_states if causal else self.states
@@ -81,7 +82,7 @@ class Vio:
             prev_t = t
         hist, causal = s.history(), s.causal_history()
         return VioResult(np.array([f[0] for f in frames], dtype=np.int64), [h.x for h in hist], [h.x for h in causal],
-                         np.array(times), reports, s.num_resets)
+                         np.array(times), reports, s.num_resets, s.latest_covariance())
 
 
 def batch_problem(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial: list, P0: np.ndarray,

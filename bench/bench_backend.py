@@ -1,0 +1,95 @@
+"""Back-end benchmark: batch solve time, previo vs gtsam 4.3.0 LevenbergMarquardtOptimizer on the same
+graph (same measurements, same initial values), with landmark variables (projection factors) and with
+structureless / smart factors; fixed-lag update time per keyframe. Simulated figure-eight
+(previo.sim "figure-eight"), 60 s, 200 Hz IMU, 10 Hz keyframes (601), ~40 features per keyframe, 1 px.
+
+Run: python bench/bench_backend.py [--duration S] [--repeats N]   (or `previo bench backend`)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+
+import numpy as np
+
+import previo.sim as sim
+from previo.backend import KeyframeState, Vio, batch_problem, solve
+from previo.backend import gtsam_reference as ref
+from previo.datasets import GroundTruth
+from previo.datasets.rotations import quat_to_rot, rot_to_quat
+from previo.eval.metrics import ate
+
+P0 = np.diag([1e-6] * 6 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)
+
+
+def _traj(xs, t):
+    return GroundTruth(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--scenario", default="figure-eight")
+    ap.add_argument("--no-smart", action="store_true", help="skip gtsam smart factors (~10 s per solve)")
+    args = ap.parse_args(argv)
+    import gtsam
+
+    sc = sim.scenario(args.scenario, seed=0, duration=args.duration)
+    sc = dataclasses.replace(sc, vision=dataclasses.replace(sc.vision, max_features=40, outlier_fraction=0.0))
+    d = sim.simulate(sc)
+    gt, imu = d.ground_truth, d.imu
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = d.calibration.R_BC, d.calibration.t_BC
+    x0 = KeyframeState(quat_to_rot(gt.q[0]), gt.p[0], gt.v[0], gt.b_a[0], gt.b_g[0])
+    params = d.calibration.imu
+
+    print(f"{args.scenario}, {args.duration:.0f} s, keyframes at 10 Hz, {d.tracks.num_observations} observations")
+    rows = []
+    fl = []
+    for _ in range(args.repeats):
+        res = Vio(params, T, loss="none", keyframe_every=2).run(imu.t_ns, imu.acc, imu.gyro, d.tracks, x0, P0)
+        fl.append(res)
+    ut = np.concatenate([r.update_time_s[1:] for r in fl])
+    fl_ate = ate(fl[0].trajectory(), gt).rmse
+    init = fl[0].causal_states
+    print(f"\nfixed-lag (window 10, structureless): {len(init)} keyframes, update median {np.median(ut) * 1e3:.2f} ms, "
+          f"p95 {np.percentile(ut, 95) * 1e3:.2f} ms, ATE {fl_ate * 100:.2f} cm (causal {ate(fl[0].trajectory(True), gt).rmse * 100:.2f} cm)")
+
+    for model, vision in (("landmark", "projection"), ("structureless", "smart")):
+        if vision == "smart" and args.no_smart:
+            continue
+        ours_t, ours_ate = [], None
+        for _ in range(args.repeats):
+            p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model=model,
+                                    loss="none", keyframe_every=2)
+            lms = p.triangulate_landmarks() if vision == "projection" else None
+            t0 = time.perf_counter()
+            rep = solve(p)
+            ours_t.append(time.perf_counter() - t0)
+            ours_ate = ate(_traj(p.states, t_kf), gt).rmse
+        graph, values = ref.build_graph(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, 1 / 458.0,
+                                        vision=vision, landmarks=lms, keyframe_every=2)
+        g_t = []
+        for _ in range(args.repeats if vision == "projection" else 1):
+            t0 = time.perf_counter()
+            opt = gtsam.LevenbergMarquardtOptimizer(graph, values, gtsam.LevenbergMarquardtParams())
+            out = opt.optimize()
+            g_t.append(time.perf_counter() - t0)
+        g_ate = ate(_traj(ref.states_from_values(out, len(init)), t_kf), gt).rmse
+        rows.append((model, vision, statistics.median(ours_t), rep.iterations, ours_ate, statistics.median(g_t),
+                     opt.iterations(), g_ate))
+
+    print("\nbatch solve (median of repeats; same graph, same initial values)")
+    print(f"{'previo model':<14} {'gtsam factors':<13} {'previo s':>9} {'its':>4} {'ATE cm':>7} {'gtsam s':>8} {'its':>4} "
+          f"{'ATE cm':>7} {'speed-up':>8}")
+    for m, v, t, it, a, gt_, git, ga in rows:
+        print(f"{m:<14} {v:<13} {t:9.3f} {it:4d} {a * 100:7.3f} {gt_:8.3f} {git:4d} {ga * 100:7.3f} {gt_ / t:7.1f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
