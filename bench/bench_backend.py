@@ -29,6 +29,66 @@ def _traj(xs, t):
     return GroundTruth(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
+def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
+    """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the same keyframe stream with projection
+    factors: a landmark enters (with its point from `landmarks` and its earlier observations) at its
+    third observation. Returns the update times [s] and the final estimates."""
+    import gtsam
+
+    from previo.backend.keyframes import ImuStream, frames_of
+
+    X, V, B, L = gtsam.symbol_shorthand.X, gtsam.symbol_shorthand.V, gtsam.symbol_shorthand.B, gtsam.symbol_shorthand.L
+    stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
+    frames = [f for f in frames_of(tracks)[::keyframe_every] if stream.t[0] <= f[0] <= stream.t[-1]]
+    ip = gtsam.ISAM2Params()
+    ip.setRelinearizeThreshold(0.1)
+    ip.relinearizeSkip = 1
+    isam = gtsam.ISAM2(ip)
+    K = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)
+    bps = gtsam.Pose3(gtsam.Rot3(T[:3, :3]), T[:3, 3])
+    noise = gtsam.noiseModel.Isotropic.Sigma(2, 1 / 458.0)
+    pp = ref.pim_params(params)
+    seen, added, times = {}, set(), []
+    for k, (t, ids, uv) in enumerate(frames):
+        graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        x = init[k]
+        values.insert(X(k), gtsam.Pose3(gtsam.Rot3(x.R), x.p))
+        values.insert(V(k), np.asarray(x.v))
+        values.insert(B(k), gtsam.imuBias.ConstantBias(x.bias_acc, x.bias_gyro))
+        if k == 0:
+            graph.add(gtsam.PriorFactorPose3(X(0), gtsam.Pose3(gtsam.Rot3(x.R), x.p), gtsam.noiseModel.Gaussian.Covariance(P0[:6, :6])))
+            graph.add(gtsam.PriorFactorVector(V(0), np.asarray(x.v), gtsam.noiseModel.Gaussian.Covariance(P0[6:9, 6:9])))
+            graph.add(gtsam.PriorFactorConstantBias(B(0), gtsam.imuBias.ConstantBias(x.bias_acc, x.bias_gyro),
+                                                    gtsam.noiseModel.Gaussian.Covariance(P0[9:, 9:])))
+        else:
+            xi = init[k - 1]
+            acc, gyro, dt = stream.samples(frames[k - 1][0], t)
+            pim = gtsam.PreintegratedImuMeasurements(pp, gtsam.imuBias.ConstantBias(xi.bias_acc, xi.bias_gyro))
+            for a, w, h in zip(acc, gyro, dt):
+                pim.integrateMeasurement(a, w, h)
+            graph.add(gtsam.ImuFactor(X(k - 1), V(k - 1), X(k), V(k), B(k - 1), pim))
+            sg = np.r_[[params.accel_random_walk * np.sqrt(dt.sum())] * 3, [params.gyro_random_walk * np.sqrt(dt.sum())] * 3]
+            graph.add(gtsam.BetweenFactorConstantBias(B(k - 1), B(k), gtsam.imuBias.ConstantBias(),
+                                                      gtsam.noiseModel.Diagonal.Sigmas(sg)))
+        for lid, z in zip(ids, uv):
+            lid = int(lid)
+            if lid not in landmarks:
+                continue
+            seen.setdefault(lid, []).append((k, z))
+            if lid in added:
+                graph.add(gtsam.GenericProjectionFactorCal3_S2(z, noise, X(k), L(lid), K, bps))
+            elif len(seen[lid]) >= 3:
+                added.add(lid)
+                values.insert(L(lid), np.asarray(landmarks[lid]))
+                for kk, zz in seen[lid]:
+                    graph.add(gtsam.GenericProjectionFactorCal3_S2(zz, noise, X(kk), L(lid), K, bps))
+        t0 = time.perf_counter()
+        isam.update(graph, values)
+        times.append(time.perf_counter() - t0)
+    est = isam.calculateEstimate()
+    return np.array(times), ref.states_from_values(est, len(frames))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)
@@ -58,6 +118,16 @@ def main(argv=None) -> int:
     init = fl[0].causal_states
     print(f"\nfixed-lag (window 10, structureless): {len(init)} keyframes, update median {np.median(ut) * 1e3:.2f} ms, "
           f"p95 {np.percentile(ut, 95) * 1e3:.2f} ms, ATE {fl_ate * 100:.2f} cm (causal {ate(fl[0].trajectory(True), gt).rmse * 100:.2f} cm)")
+
+    p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark",
+                            loss="none", keyframe_every=2)
+    try:
+        it, est = isam2_stream(params, T, imu, d.tracks, init, p.triangulate_landmarks())
+        print(f"gtsam ISAM2 (projection factors): update median {np.median(it) * 1e3:.2f} ms, mean "
+              f"{it.mean() * 1e3:.2f} ms, p95 {np.percentile(it, 95) * 1e3:.2f} ms, ATE {ate(_traj(est, t_kf), gt).rmse * 100:.2f} cm"
+              f" -> previo median {np.median(it) / np.median(ut):.1f}x faster")
+    except RuntimeError as e:  # gtsam's "indeterminant linear system"
+        print(f"gtsam ISAM2 failed: {e}")
 
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
         if vision == "smart" and args.no_smart:
