@@ -14,6 +14,8 @@ import numpy as np
 from previo import NavState
 from previo.datasets.imu import ImuData
 from previo.init.closed_form import closed_form
+from previo.init.robust import robust_solution
+from previo.init.window import camera_transform, window_from_measurements
 
 STATUSES = ("unique", "ambiguous", "insufficient", "standstill")
 
@@ -75,12 +77,23 @@ def is_standstill(imu: ImuData, t0_ns: int, t1_ns: int, imu_params=None, gyro_to
 def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int | None = None, min_frames: int = 4,
                          max_frames: int = 15, gravity: float | None = None, imu_params=None,
                          estimate_acc_bias: bool = False, refine_gyro_bias: bool = False,
-                         ambiguity_ratio: float = 4.0) -> InMotionInit:
+                         ambiguity_ratio: float = 4.0, bearing_sigma: float | None = None,
+                         pixel_sigma: float = 1.0, max_speed: float = 5.0, max_gyro_bias: float = 0.1) -> InMotionInit:
     """imu: ImuData; frames: previo.datasets.Tracks (bearings per frame with track ids); calibration:
     Calibration, 4x4 T_BC or None (identity); t_start_ns: first frame at or after it (default: the first).
     Tries windows of min_frames .. max_frames frames; the features are the tracks seen in every frame of
     the window. 'ambiguous' when a second admissible solution with positive depths has a cost within
-    ambiguity_ratio of the best."""
+    ambiguity_ratio of the best.
+
+    Robust check (docs/martinelli.md section 8): with bearing_sigma [rad] (default pixel_sigma / f_x when
+    the calibration has a camera; none for a bare T_BC), a unique solution is refined on the bearing
+    angles with outlier rejection (previo.init.robust.robust_solution) and accepted only if it passes the
+    sanity check (inliers, depths, bearing RMS, |V| <= max_speed, |b_g| <= max_gyro_bias); otherwise the
+    window grows and the last failure is reported as 'insufficient'. The returned state, gravity,
+    velocity, gyro bias and features are then the refined ones (inliers only)."""
+    if bearing_sigma is None and getattr(calibration, "camera", None) is not None:
+        bearing_sigma = pixel_sigma / calibration.camera.intrinsics[0]
+    R_BC, t_BC = camera_transform(calibration)
     g = gravity if gravity is not None else (imu_params.gravity if imu_params is not None else 9.81)
     ft = np.asarray(frames.frame_t_ns, dtype=np.int64)
     start = 0 if t_start_ns is None else int(np.searchsorted(ft, t_start_ns))
@@ -112,14 +125,29 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
             continue
         best = good[0]
         ambiguous = len(good) > 1 and good[1].cost <= ambiguity_ratio * best.cost + 1e-12
-        R = gravity_aligned_rotation(best.G)
+        G, V, bg, F, ids_used = best.G, best.V, best.bias_gyro, best.features, ids
+        how = f"unique admissible solution, cost {best.cost:.3g} m^2"
+        if bearing_sigma is not None and not ambiguous:
+            def make_window(b, n=n, bearings=bearings):
+                return window_from_measurements(imu, ft[start:start + n], bearings, g, None, b)
+
+            fit, why = robust_solution(make_window, bearings, [(s.G, s.V) for s in good], R_BC, t_BC, bearing_sigma,
+                                       g, best.bias_gyro if refine_gyro_bias else None, max_speed, max_gyro_bias)
+            if fit is None:
+                out = InMotionInit("insufficient", f"{why} over {n} frames, {ids.size} features", t_ns=int(ft[start]),
+                                   frames_used=n, solutions=good, resolvability=res.resolvability)
+                continue
+            G, V, bg, F, ids_used = fit.G, fit.V, fit.bias_gyro, fit.features[fit.inliers], ids[fit.inliers]
+            how = (f"unique after the bearing check: {ids_used.size} inliers, bearing RMS "
+                   f"{fit.rms_inliers / bearing_sigma:.2f} sigma")
+        R = gravity_aligned_rotation(G)
         out = InMotionInit(
             "ambiguous" if ambiguous else "unique",
-            (f"two admissible solutions with costs {best.cost:.3g} and {good[1].cost:.3g} m^2" if ambiguous else
-             f"unique admissible solution, cost {best.cost:.3g} m^2") + f" over {n} frames, {ids.size} features",
-            t_ns=int(ft[start]), gravity=np.asarray(best.G), velocity=np.asarray(best.V),
-            state=NavState(R, np.zeros(3), R @ np.asarray(best.V)), bias_acc=np.asarray(best.bias_acc),
-            bias_gyro=np.asarray(best.bias_gyro), feature_ids=ids, features=np.asarray(best.features),
+            (f"two admissible solutions with costs {best.cost:.3g} and {good[1].cost:.3g} m^2" if ambiguous else how)
+            + f" over {n} frames, {ids.size} features",
+            t_ns=int(ft[start]), gravity=np.asarray(G), velocity=np.asarray(V),
+            state=NavState(R, np.zeros(3), R @ np.asarray(V)), bias_acc=np.asarray(best.bias_acc),
+            bias_gyro=np.asarray(bg), feature_ids=ids_used, features=np.asarray(F),
             frames_used=n, solutions=good, resolvability=res.resolvability)
         if not ambiguous:
             return out
