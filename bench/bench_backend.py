@@ -23,6 +23,7 @@ from previo.datasets.rotations import quat_to_rot, rot_to_quat
 from previo.eval.metrics import ate
 
 P0 = np.diag([1e-6] * 6 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)
+MIN_OBS_ISAM2 = 5  # a landmark enters ISAM2 at this many observations (fewer: indeterminant systems)
 
 
 def _traj(xs, t):
@@ -32,7 +33,7 @@ def _traj(xs, t):
 def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
     """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the same keyframe stream with projection
     factors: a landmark enters (with its point from `landmarks` and its earlier observations) at its
-    third observation. Returns the update times [s] and the final estimates."""
+    MIN_OBS_ISAM2-th observation. Returns the update times [s] and the final estimates."""
     import gtsam
 
     from previo.backend.keyframes import ImuStream, frames_of
@@ -77,7 +78,7 @@ def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
             seen.setdefault(lid, []).append((k, z))
             if lid in added:
                 graph.add(gtsam.GenericProjectionFactorCal3_S2(z, noise, X(k), L(lid), K, bps))
-            elif len(seen[lid]) >= 3:
+            elif len(seen[lid]) >= MIN_OBS_ISAM2:
                 added.add(lid)
                 values.insert(L(lid), np.asarray(landmarks[lid]))
                 for kk, zz in seen[lid]:
