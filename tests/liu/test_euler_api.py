@@ -2,13 +2,21 @@
 manifold preintegration, gimbal-lock errors, bad input."""
 
 import numpy as np
-import pytest
-
 import previo
-from previo.geometry import so3_exp
+import pytest
 from previo._core import KeyframeState, PriorFactor, Problem, solve
-from previo.liu import (EulerImuFactor, EulerPreintegratedImu, GimbalLockError, NaiveImuFactor, add_naive_imu_chain,
-                        euler_rate_matrix, euler_rate_matrix_inverse, euler_to_rotation, rotation_to_euler)
+from previo.geometry import so3_exp
+from previo.liu import (
+    EulerImuFactor,
+    EulerPreintegratedImu,
+    GimbalLockError,
+    NaiveImuFactor,
+    add_naive_imu_chain,
+    euler_rate_matrix,
+    euler_rate_matrix_inverse,
+    euler_to_rotation,
+    rotation_to_euler,
+)
 
 PARAMS = previo.ImuParams(1.7e-4, 2.0e-3, 1.9e-5, 3.0e-3)
 

@@ -3,9 +3,14 @@ preintegrated MAP estimates with the naive full-rate MAP under noise, incrementa
 
 import numpy as np
 import pytest
-
 from previo.experiments import liu_fig5, liu_table1
-from previo.liu import METHODS, dead_reckoning, make_sequence, solve_incremental, solve_one_off
+from previo.liu import (
+    METHODS,
+    dead_reckoning,
+    make_sequence,
+    solve_incremental,
+    solve_one_off,
+)
 from previo.liu.estimators import BIAS_PRIOR
 
 

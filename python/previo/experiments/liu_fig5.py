@@ -40,8 +40,8 @@ def run_fig5(lengths: list[int], K: int, seed: int, method: str, log=print) -> l
     for n in lengths:
         e = solve_one_off(seq.head(n), method, bias_prior=BIAS_PRIOR)
         log(f"  one-off, {n} frames: position RMSE {e.errors['position']:.4g} m ({e.reports[0].status})", flush=True)
-        rows.append(dict(frames=n, one_off=e.errors, one_off_status=str(e.reports[0].status).split(".")[-1],
-                         incremental=incremental[n]))
+        rows.append({"frames": n, "one_off": e.errors, "one_off_status": str(e.reports[0].status).split(".")[-1],
+                         "incremental": incremental[n]})
     return rows
 
 

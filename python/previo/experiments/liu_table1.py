@@ -44,7 +44,7 @@ def run_table(frames: list[int], K: int, seed: int, repeats: int, init_biases: s
         reps = repeats if n <= 20 else 1
         for method in METHODS:
             if method == "naive" and naive_max is not None and n > naive_max:
-                rows.append(dict(frames=n, method=method, skipped=True))
+                rows.append({"frames": n, "method": method, "skipped": True})
                 continue
             runs = [solve_one_off(seq, method, solver_options(dense), init_biases=init_biases) for _ in range(reps)]
             e = runs[0]
@@ -57,8 +57,8 @@ def run_table(frames: list[int], K: int, seed: int, repeats: int, init_biases: s
 
 
 def format_table(rows: list[dict], K: int) -> str:
-    lines = [f"{'frames':>6} {'method':>9} {'total [s]':>10} {'solve [s]':>10} {'iters':>5} {'status':>15} "
-             f"{'states':>6} {'dX':>9} {'pos [m]':>9} {'rot [deg]':>9} {'vel [m/s]':>9} {'peak RSS [MB]':>13}"]
+    lines = [(f"{'frames':>6} {'method':>9} {'total [s]':>10} {'solve [s]':>10} {'iters':>5} {'status':>15} "
+             f"{'states':>6} {'dX':>9} {'pos [m]':>9} {'rot [deg]':>9} {'vel [m/s]':>9} {'peak RSS [MB]':>13}")]
     for r in rows:
         if r["skipped"]:
             lines.append(f"{r['frames']:>6} {r['method']:>9} {'skipped':>10}")

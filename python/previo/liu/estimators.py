@@ -19,9 +19,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from previo._core import (BiasRandomWalkFactor, EulerImuFactor, EulerPreintegratedImu, ImuFactor, KeyframeState,
-                          PreintegratedImu, PriorFactor, Problem, SolverOptions, add_naive_imu_chain, so3_exp, so3_log,
-                          solve)
+from previo._core import (
+    BiasRandomWalkFactor,
+    EulerImuFactor,
+    EulerPreintegratedImu,
+    ImuFactor,
+    KeyframeState,
+    PreintegratedImu,
+    PriorFactor,
+    Problem,
+    SolverOptions,
+    add_naive_imu_chain,
+    so3_exp,
+    so3_log,
+    solve,
+)
 from previo.liu.sequence import LiuSequence
 
 METHODS = ("naive", "euler", "manifold")
@@ -200,6 +212,6 @@ def frame_errors(seq: LiuSequence, states: list) -> dict:
     dp = np.array([states[j].p - seq.p[seq.frames[j]] for j in range(n)])
     dv = np.array([states[j].v - seq.v[seq.frames[j]] for j in range(n)])
     dr = np.array([so3_log(seq.R[seq.frames[j]].T @ states[j].R) for j in range(n)])
-    sq = lambda e: float(np.sqrt(np.mean(np.sum(e * e, axis=1))))  # noqa: E731
-    return dict(position=sq(dp), rotation=sq(dr), velocity=sq(dv), max_position=float(np.max(np.linalg.norm(dp, axis=1))),
-                dX=float(np.sqrt(np.mean(np.sum(np.hstack([dr, dp, dv]) ** 2, axis=1)))))
+    sq = lambda e: float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+    return {"position": sq(dp), "rotation": sq(dr), "velocity": sq(dv), "max_position": float(np.max(np.linalg.norm(dp, axis=1))),
+                "dX": float(np.sqrt(np.mean(np.sum(np.hstack([dr, dp, dv]) ** 2, axis=1))))}

@@ -10,7 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo import ImuParams
-from previo._core import CameraExtrinsics, KeyframeState, LossKind, VisionModel, VisionOptions
+from previo._core import (
+    CameraExtrinsics,
+    KeyframeState,
+    LossKind,
+    VisionModel,
+    VisionOptions,
+)
 from previo.datasets.rotations import quat_to_rot
 from previo.sim import scenario, simulate
 
@@ -43,7 +49,7 @@ class LiuSequence:
         return KeyframeState(self.R[k], self.p[k], self.v[k], self.bias_acc[k] if with_bias else z,
                              self.bias_gyro[k] if with_bias else z)
 
-    def head(self, num_frames: int) -> "LiuSequence":
+    def head(self, num_frames: int) -> LiuSequence:
         """The first num_frames frames (>= 2) and the samples between them: the same data, shorter."""
         if not 2 <= num_frames <= self.num_frames:
             raise ValueError(f"head: num_frames must be in [2, {self.num_frames}], not {num_frames}")
