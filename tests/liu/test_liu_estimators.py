@@ -96,10 +96,12 @@ def test_table1_and_fig5_runners():
     assert "naive / manifold time" in text and "dX manifold / naive" in text
     rows = liu_table1.run_table([4], 5, seed=0, repeats=1, init_biases="truth", naive_max=3, log=lambda *a, **k: None)
     assert rows[0]["skipped"] and not rows[1]["skipped"]
-    dense = liu_table1.run_table([3], 3, seed=0, repeats=1, init_biases="truth", naive_max=None, log=lambda *a, **k: None,
-                                 dense=True)
-    sparse = liu_table1.run_table([3], 3, seed=0, repeats=1, init_biases="truth", naive_max=None, log=lambda *a, **k: None)
+    dense = liu_table1.run_table([10], 5, seed=1, repeats=1, init_biases="truth", naive_max=None,
+                                 log=lambda *a, **k: None, dense=True)
+    sparse = liu_table1.run_table([10], 5, seed=1, repeats=1, init_biases="truth", naive_max=None,
+                                  log=lambda *a, **k: None)
     for d, s in zip(dense, sparse):  # the factorization changes the cost, not the estimate
+        assert d["status"] == "CONVERGED" and s["status"] == "CONVERGED"
         assert abs(d["dX"] - s["dX"]) < 1e-6 * s["dX"]
     fig = liu_fig5.run_fig5([3, 5], 5, seed=0, method="manifold", log=lambda *a, **k: None)
     assert [r["frames"] for r in fig] == [3, 5]
