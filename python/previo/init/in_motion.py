@@ -78,7 +78,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
                          max_frames: int = 15, gravity: float | None = None, imu_params=None,
                          estimate_acc_bias: bool = False, refine_gyro_bias: bool = False,
                          ambiguity_ratio: float = 4.0, bearing_sigma: float | None = None,
-                         pixel_sigma: float = 1.0, max_speed: float = 5.0, max_gyro_bias: float = 0.1) -> InMotionInit:
+                         pixel_sigma: float = 1.0, bearing_check: bool = True, max_speed: float = 5.0, max_gyro_bias: float = 0.1) -> InMotionInit:
     """imu: ImuData; frames: previo.datasets.Tracks (bearings per frame with track ids); calibration:
     Calibration, 4x4 T_BC or None (identity); t_start_ns: first frame at or after it (default: the first).
     Tries windows of min_frames .. max_frames frames; the features are the tracks seen in every frame of
@@ -86,12 +86,14 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
     ambiguity_ratio of the best.
 
     Robust check (docs/martinelli.md section 8): with bearing_sigma [rad] (default pixel_sigma / f_x when
-    the calibration has a camera; none for a bare T_BC), a unique solution is refined on the bearing
+    the calibration has a camera; no check for a bare T_BC or bearing_check=False), a unique solution is refined on the bearing
     angles with outlier rejection (previo.init.robust.robust_solution) and accepted only if it passes the
     sanity check (inliers, depths, bearing RMS, |V| <= max_speed, |b_g| <= max_gyro_bias); otherwise the
     window grows and the last failure is reported as 'insufficient'. The returned state, gravity,
     velocity, gyro bias and features are then the refined ones (inliers only)."""
-    if bearing_sigma is None and getattr(calibration, "camera", None) is not None:
+    if not bearing_check:
+        bearing_sigma = None
+    elif bearing_sigma is None and getattr(calibration, "camera", None) is not None:
         bearing_sigma = pixel_sigma / calibration.camera.intrinsics[0]
     R_BC, t_BC = camera_transform(calibration)
     g = gravity if gravity is not None else (imu_params.gravity if imu_params is not None else 9.81)

@@ -23,8 +23,8 @@ from previo._core import InitWindow
 @dataclass
 class BearingFit:
     """G, V in the body frame at t_1; bias_gyro; features (N_f, 3) in that frame (triangulated); inliers (N_f,) bool;
-    errors (n_i, N_f) bearing angle errors [rad]; rms_inliers [rad]; depths (n_i, N_f) along the camera axis
-    of frame j; success of the optimizer."""
+    errors (n_i, N_f) bearing angle errors [rad]; rms_inliers [rad]; depths (n_i, N_f) along the observed
+    bearing in frame j; success of the optimizer."""
 
     G: np.ndarray
     V: np.ndarray
@@ -158,8 +158,8 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     """Robust bearing-angle refinement of (G, V, b_g) from (G0, V0, bias_gyro0) with chi-square outlier
     rejection; make_window(b_g) -> InitWindow preintegrated at the gyro bias b_g.
 
-    Each round: Cauchy-robust least squares (scale 2 sigma) over (G on |G| = g, V, b_g) with the features
-    triangulated inside (variable projection), then the features whose sum of squared angle errors over
+    Each round: least squares over (G on |G| = g, V, b_g) with the features triangulated inside (variable
+    projection; Cauchy loss at 2 sigma in the first round, plain least squares on the inliers after), then the features whose sum of squared angle errors over
     the n_i frames exceeds the chi^2(2 n_i) quantile gate_probability (in units of bearing_sigma^2) are
     dropped; stops when the inlier set no longer changes."""
     b = np.asarray(bearings, float)
@@ -168,7 +168,7 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     G, V, bg = (np.asarray(x, float) for x in (G0, V0, bias_gyro0))
     gate = chi2.ppf(gate_probability, 2 * n)
     ok = False
-    for _ in range(rounds):
+    for it in range(rounds):
         to_G = _on_sphere(G, gravity)
 
         def residuals(x, to_G=to_G, keep=inl):
@@ -176,8 +176,8 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
             _, p_C = sub.structure(to_G(x[:2]), x[2:5])
             return sub.angle_residuals(p_C).ravel() / bearing_sigma
 
-        sol = least_squares(residuals, np.r_[0.0, 0.0, V, bg], loss="cauchy", f_scale=2.0, x_scale="jac",
-                            max_nfev=100)
+        sol = least_squares(residuals, np.r_[0.0, 0.0, V, bg], loss="cauchy" if it == 0 else "linear", f_scale=2.0,
+                            max_nfev=100, ftol=1e-12, xtol=1e-12, gtol=1e-12)
         ok = bool(sol.success)
         G, V, bg = to_G(sol.x[:2]), sol.x[2:5], sol.x[5:]
         geo = _Geometry(make_window(bg), b, R_BC, t_BC)
@@ -190,7 +190,7 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     F, p_C = geo.structure(G, V)
     err = np.linalg.norm(geo.angle_residuals(p_C), axis=-1)
     rms = float(np.sqrt(np.mean(err[:, inl] ** 2)))
-    return BearingFit(G, V, bg, F, inl, err, rms, p_C[..., 2], ok)
+    return BearingFit(G, V, bg, F, inl, err, rms, np.einsum("jfa,jfa->jf", p_C, geo.b), ok)
 
 
 def robust_solution(make_window, bearings, starts, R_BC, t_BC, bearing_sigma: float, gravity: float = 9.81,
@@ -199,7 +199,7 @@ def robust_solution(make_window, bearings, starts, R_BC, t_BC, bearing_sigma: fl
     """refine_bearings from the alignment start (align_structure) and from every (G, V) in `starts` (the
     closed-form solutions); the fit that passes the sanity check with the most inliers, then the smallest
     inlier RMS. Sanity check of a fit: at least min_inlier_fraction of the features (and 5) inside the gate,
-    every inlier in front of every camera, inlier RMS bearing error <= max_rms_sigmas bearing_sigma,
+    every inlier at a positive depth along each of its bearings, inlier RMS bearing error <= max_rms_sigmas bearing_sigma,
     |V| <= max_speed [m/s], |b_g| <= max_gyro_bias [rad/s]. Returns (fit, '') or (None, why the best
     candidate failed)."""
     bg0 = np.zeros(3) if bias_gyro0 is None else np.asarray(bias_gyro0, float)
@@ -213,8 +213,8 @@ def robust_solution(make_window, bearings, starts, R_BC, t_BC, bearing_sigma: fl
         fit = refine_bearings(make_window, bearings, G0, V0, bg0, R_BC, t_BC, bearing_sigma, gravity)
         k = int(fit.inliers.sum())
         fails = [m for bad, m in (
-            (k < max(5, min_inlier_fraction * N), f"{k} of {N} features inside the gate"),
-            (k and fit.depths[:, fit.inliers].min() <= 0, "an inlier behind a camera"),
+            (k < max(min(5, N), min_inlier_fraction * N), f"{k} of {N} features inside the gate"),
+            (k and fit.depths[:, fit.inliers].min() <= 0, "an inlier behind a camera (negative depth along its bearing)"),
             (fit.rms_inliers > max_rms_sigmas * bearing_sigma,
              f"inlier bearing RMS {fit.rms_inliers / bearing_sigma:.2g} sigma > {max_rms_sigmas:g}"),
             (np.linalg.norm(fit.V) > max_speed, f"|V| = {np.linalg.norm(fit.V):.3g} m/s > {max_speed:g}"),
