@@ -6,6 +6,7 @@ initialization (Martinelli), simulation, dataset readers and evaluation. Convent
 
 from previo._core import NavState
 from previo.imu import ImuParams, PreintegratedImu
+from previo.backend import Vio  # noqa: E402 (after ImuParams: the back-end imports previo.datasets)
 
-__all__ = ["ImuParams", "NavState", "PreintegratedImu"]
+__all__ = ["ImuParams", "NavState", "PreintegratedImu", "Vio"]
 __version__ = "0.1.0"
