@@ -5,7 +5,8 @@ under pixel noise it can prefer a collapsed scene (depths -> 0, the vehicle's ac
 tilted G). Here the closed-form (G, V) is refined on the quantity the camera measures, the bearing angle:
 for fixed (G, V) the camera centres c_j = P_j + R_1j t_BC with P_j = V t_j + G t_j^2/2 + S_j (eq. 12) are
 known, every feature is triangulated linearly, and (G on the sphere |G| = g, V) minimize the robust (Cauchy)
-sum of squared angle errors in units of the bearing noise (variable projection over 5 unknowns). Features
+sum of squared angle errors in units of the bearing noise (variable projection over 5 unknowns, then 8
+with the gyro bias). Features
 whose angle errors exceed a chi-square gate are dropped and the refinement repeated on the inliers.
 """
 
@@ -154,12 +155,15 @@ def _on_sphere(G0: np.ndarray, g: float):
 
 
 def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, bearing_sigma: float,
-                    gravity: float = 9.81, gate_probability: float = 0.999, rounds: int = 3) -> BearingFit:
+                    gravity: float = 9.81, gate_probability: float = 0.999, rounds: int = 3,
+                    gyro_bias_sigma: float = 0.05) -> BearingFit:
     """Robust bearing-angle refinement of (G, V, b_g) from (G0, V0, bias_gyro0) with chi-square outlier
     rejection; make_window(b_g) -> InitWindow preintegrated at the gyro bias b_g.
 
-    Each round: least squares over (G on |G| = g, V, b_g) with the features triangulated inside (variable
-    projection; Cauchy loss at 2 sigma in the first round, plain least squares on the inliers after), then the features whose sum of squared angle errors over
+    Round 1: Cauchy-robust (scale 2 sigma) least squares over (G on |G| = g, V) at b_g = bias_gyro0 with
+    the features triangulated inside (variable projection); later rounds: plain least squares on the
+    inliers over (G, V, b_g) with a Gaussian prior of gyro_bias_sigma [rad/s] on b_g (the angles alone
+    separate tilt, V and b_g weakly over a short window). After each round the features whose sum of squared angle errors over
     the n_i frames exceeds the chi^2(2 n_i) quantile gate_probability (in units of bearing_sigma^2) are
     dropped; stops when the inlier set no longer changes."""
     b = np.asarray(bearings, float)
@@ -168,22 +172,27 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     G, V, bg = (np.asarray(x, float) for x in (G0, V0, bias_gyro0))
     gate = chi2.ppf(gate_probability, 2 * n)
     ok = False
+    bg0 = bg.copy()
     for it in range(rounds):
         to_G = _on_sphere(G, gravity)
+        free_bias = it > 0  # the first round, with the outliers still in, keeps b_g at its prior mean
 
-        def residuals(x, to_G=to_G, keep=inl):
-            sub = _Geometry(make_window(x[5:]), b[:, keep], R_BC, t_BC)
+        def residuals(x, to_G=to_G, keep=inl, free_bias=free_bias):
+            sub = _Geometry(make_window(x[5:] if free_bias else bg0), b[:, keep], R_BC, t_BC)
             _, p_C = sub.structure(to_G(x[:2]), x[2:5])
-            return sub.angle_residuals(p_C).ravel() / bearing_sigma
+            r = sub.angle_residuals(p_C).ravel() / bearing_sigma
+            return np.r_[r, (x[5:] - bg0) / gyro_bias_sigma] if free_bias else r
 
-        sol = least_squares(residuals, np.r_[0.0, 0.0, V, bg], loss="cauchy" if it == 0 else "linear", f_scale=2.0,
-                            max_nfev=100, ftol=1e-12, xtol=1e-12, gtol=1e-12)
+        x0 = np.r_[0.0, 0.0, V, bg] if free_bias else np.r_[0.0, 0.0, V]
+        sol = least_squares(residuals, x0, loss="linear" if free_bias else "cauchy", f_scale=2.0, x_scale="jac",
+                            max_nfev=100)
         ok = bool(sol.success)
-        G, V, bg = to_G(sol.x[:2]), sol.x[2:5], sol.x[5:]
+        G, V = to_G(sol.x[:2]), sol.x[2:5]
+        bg = sol.x[5:] if free_bias else bg0
         geo = _Geometry(make_window(bg), b, R_BC, t_BC)
         _, p_C = geo.structure(G, V)
         new = (np.linalg.norm(geo.angle_residuals(p_C), axis=-1) ** 2).sum(0) / bearing_sigma**2 <= gate
-        if new.sum() < 3 or np.array_equal(new, inl):
+        if new.sum() < 3 or (free_bias and np.array_equal(new, inl)):
             break
         inl = new
     geo = _Geometry(make_window(bg), b, R_BC, t_BC)
