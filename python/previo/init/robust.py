@@ -163,8 +163,8 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     Round 1: Cauchy-robust (scale 2 sigma) least squares over (G on |G| = g, V) at b_g = bias_gyro0 with
     the features triangulated inside (variable projection); later rounds: plain least squares on the
     inliers over (G, V, b_g) with a Gaussian prior of gyro_bias_sigma [rad/s] on b_g (the angles alone
-    separate tilt, V and b_g weakly over a short window). After each round the features whose sum of squared angle errors over
-    the n_i frames exceeds the chi^2(2 n_i) quantile gate_probability (in units of bearing_sigma^2) are
+    separate tilt, V and b_g weakly over a short window). After each round the features whose sum of
+    squared angle errors over the n_i frames exceeds the chi^2(2 n_i) quantile gate_probability (in units of bearing_sigma^2) are
     dropped; stops when the inlier set no longer changes."""
     b = np.asarray(bearings, float)
     n, N = b.shape[:2]
