@@ -16,13 +16,17 @@ import time
 import numpy as np
 
 import previo.sim as sim
-from previo.backend import KeyframeState, Vio, batch_problem, solve
+from previo.backend import KeyframeState, SolverOptions, Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
 from previo.datasets import GroundTruth
 from previo.datasets.rotations import quat_to_rot, rot_to_quat
 from previo.eval.metrics import ate
 
 P0 = np.diag([1e-6] * 6 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)
+# The batch starts from the fixed-lag estimates, near the minimum: little initial damping (the default
+# 1e-4 suits poor starting points, e.g. the pipeline's in-motion initialization, and takes ~3x more steps).
+BATCH = SolverOptions()
+BATCH.initial_lambda = 1e-8
 MIN_OBS_ISAM2 = 5  # a landmark enters ISAM2 at this many observations (fewer: indeterminant systems)
 
 
@@ -139,7 +143,7 @@ def main(argv=None) -> int:
                                     loss="none", keyframe_every=2)
             lms = p.triangulate_landmarks() if vision == "projection" else None
             t0 = time.perf_counter()
-            rep = solve(p)
+            rep = solve(p, BATCH)
             ours_t.append(time.perf_counter() - t0)
             ours_ate = ate(_traj(p.states, t_kf), gt).rmse
         graph, values = ref.build_graph(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, 1 / 458.0,

@@ -14,7 +14,7 @@ namespace previo {
 struct SolverOptions {
   int max_iterations = 50;
   bool gauss_newton = false;        // undamped steps, always accepted
-  double initial_lambda = 1e-8;     // relative to diag(H) (Marquardt scaling); measured: fewest steps here
+  double initial_lambda = 1e-4;     // relative to diag(H) (Marquardt scaling)
   double max_lambda = 1e12;         // no acceptable step below this: stop (kNoDecrease)
   double relative_cost_tol = 1e-5;  // stop when (F - F_new) < tol * F on an accepted step (gtsam LM default)
   double step_tol = 1e-9;           // stop when max |delta| < tol
