@@ -226,7 +226,8 @@ void bindGraph(nb::module_& m) {
             return s.addKeyframe(t, pim, observationList(ids, uv));
           },
           "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a)
-      .def_prop_ro("latest", &FixedLagSmoother::latest)
+      // A copy: a reference into the window would change under the caller at the next keyframe.
+      .def_prop_ro("latest", [](const FixedLagSmoother& s) { return s.latest(); })
       .def("window", &FixedLagSmoother::window)
       .def("history", &FixedLagSmoother::history)
       .def("causal_history", &FixedLagSmoother::causalHistory)

@@ -15,7 +15,7 @@ import numpy.typing as npt
 from previo import _core
 from previo._core import ImuParams
 
-__all__ = ["ImuParams", "PreintegratedImu", "preintegrate_interval"]
+__all__ = ["ImuParams", "PreintegratedImu", "held_samples", "preintegrate_interval"]
 
 
 def _vec3(x: Any, name: str) -> npt.NDArray[np.float64]:
@@ -81,20 +81,28 @@ class PreintegratedImu(_core.PreintegratedImu):
                                _vec3(bias_gyro, "bias_gyro"))
 
 
-def preintegrate_interval(params: ImuParams, t_ns: Any, acc: Any, gyro: Any, t0_ns: int, t1_ns: int,
-                          bias_acc: Any = None, bias_gyro: Any = None) -> PreintegratedImu:
-    """Preintegrates the IMU stream over [t0_ns, t1_ns] with the zero-order hold of docs/conventions.md:
-    sample k (at t_ns[k]) holds over [t_ns[k], t_ns[k+1]); the partial first and last intervals are
-    clipped to the window. t_ns must be strictly increasing and must cover [t0_ns, t1_ns]."""
+def held_samples(t_ns: Any, acc: Any, gyro: Any, t0_ns: int, t1_ns: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(acc, gyro, dt) of the samples covering [t0_ns, t1_ns] under the zero-order hold of
+    docs/conventions.md: sample k (at t_ns[k]) holds over [t_ns[k], t_ns[k+1]); the partial first and
+    last intervals are clipped to the window. t_ns must be strictly increasing and cover the window."""
     t = np.asarray(t_ns, dtype=np.int64)
     if not t1_ns > t0_ns:
         raise ValueError(f"empty interval: t1_ns={t1_ns} <= t0_ns={t0_ns}")
     if t.size == 0 or t0_ns < t[0] or t1_ns > t[-1]:
-        raise ValueError(f"IMU stream does not cover [{t0_ns}, {t1_ns}] ns")
+        raise ValueError(f"IMU stream does not cover [{t0_ns}, {t1_ns}] ns"
+                         + (f" (it spans [{t[0]}, {t[-1]}] ns)" if t.size else ""))
     first = int(np.searchsorted(t, t0_ns, side="right")) - 1  # sample holding at t0
     last = int(np.searchsorted(t, t1_ns, side="left"))        # first sample at or after t1
     edges = t[first:last + 1].copy()
     edges[0], edges[-1] = t0_ns, t1_ns
+    return np.asarray(acc)[first:last], np.asarray(gyro)[first:last], np.diff(edges) * 1e-9
+
+
+def preintegrate_interval(params: ImuParams, t_ns: Any, acc: Any, gyro: Any, t0_ns: int, t1_ns: int,
+                          bias_acc: Any = None, bias_gyro: Any = None) -> PreintegratedImu:
+    """Preintegrates the IMU stream over [t0_ns, t1_ns] (samples as in `held_samples`)."""
+    a, g, dt = held_samples(t_ns, acc, gyro, t0_ns, t1_ns)
     pim = PreintegratedImu(params, bias_acc, bias_gyro)
-    pim.integrate_batch(np.asarray(acc)[first:last], np.asarray(gyro)[first:last], np.diff(edges) * 1e-9)
+    pim.integrate_batch(a, g, dt)
     return pim

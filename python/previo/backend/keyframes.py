@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from previo._core import (CameraExtrinsics, LossKind, PreintegratedImu, VisionModel, VisionOptions)
+from previo._core import CameraExtrinsics, LossKind, VisionModel, VisionOptions
+from previo.imu import PreintegratedImu, held_samples, preintegrate_interval
 
 _LOSSES = {"none": LossKind.NONE, "huber": LossKind.HUBER, "cauchy": LossKind.CAUCHY}
 _MODELS = {"structureless": VisionModel.STRUCTURELESS, "landmark": VisionModel.LANDMARK}
@@ -55,19 +56,9 @@ class ImuStream:
             raise ValueError(f"ImuStream: IMU stamps not strictly increasing at sample {k + 1}")
 
     def samples(self, t_a: int, t_b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(acc, gyro, dt) of the held samples covering [t_a, t_b) ns, the first and last cut to it."""
-        if not self.t[0] <= t_a < t_b:
-            raise ValueError(f"ImuStream: no IMU over [{t_a}, {t_b}) ns (IMU starts at {self.t[0]})")
-        if t_b > self.t[-1]:
-            raise ValueError(f"ImuStream: interval ends at {t_b} ns, after the last IMU sample {self.t[-1]}")
-        k0 = int(np.searchsorted(self.t, t_a, side="right")) - 1
-        k1 = int(np.searchsorted(self.t, t_b, side="left"))
-        dt = (np.minimum(self.t[k0 + 1:k1 + 1], t_b) - np.maximum(self.t[k0:k1], t_a)) * 1e-9
-        keep = dt > 0
-        return self.acc[k0:k1][keep], self.gyro[k0:k1][keep], np.ascontiguousarray(dt[keep])
+        """(acc, gyro, dt) of the held samples covering [t_a, t_b] ns (previo.imu.held_samples)."""
+        return held_samples(self.t, self.acc, self.gyro, t_a, t_b)
 
     def preintegrate(self, params, t_a: int, t_b: int, bias_acc, bias_gyro) -> PreintegratedImu:
-        acc, gyro, dt = self.samples(t_a, t_b)
-        pim = PreintegratedImu(params, np.asarray(bias_acc, float), np.asarray(bias_gyro, float))
-        pim.integrate_batch(acc, gyro, dt)
-        return pim
+        """The samples over [t_a, t_b] (previo.imu.preintegrate_interval) at the given bias."""
+        return preintegrate_interval(params, self.t, self.acc, self.gyro, t_a, t_b, bias_acc, bias_gyro)
