@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "../testing/keyframe_factors.h"
 #include "previo/graph/prior_factor.h"
 #include "previo/imu/bias_factor.h"
 #include "previo/imu/imu_factor.h"
@@ -13,41 +14,9 @@ namespace previo {
 namespace {
 
 std::mt19937 rng(7);
-Vec3 randn3(double s) {
-  std::normal_distribution<double> n(0.0, s);
-  return Vec3(n(rng), n(rng), n(rng));
-}
-KeyframeState randomState() {
-  return KeyframeState(NavState(expSO3(randn3(1.0)), randn3(2.0), randn3(1.0)), randn3(0.1), randn3(0.02));
-}
-
-// Central differences of the whitened residual over each key's 15 tangent directions.
-void checkFactor(const KeyframeFactor& f, std::vector<KeyframeState> xs, double tol) {
-  std::vector<const KeyframeState*> ptr;
-  for (auto& x : xs) ptr.push_back(&x);
-  FactorResidual r;
-  FactorJacobian J[2];
-  f.linearize(ptr.data(), &r, J);
-  ASSERT_LT((r - f.residual(ptr.data())).norm(), 1e-12);
-  const double h = 1e-6;
-  for (std::size_t k = 0; k < xs.size(); ++k) {
-    Eigen::MatrixXd Jn(f.dim(), 15);
-    const KeyframeState x0 = xs[k];
-    for (int c = 0; c < 15; ++c) {
-      Vec15 d = Vec15::Zero();
-      d[c] = h;
-      xs[k] = x0.retract(d);
-      const FactorResidual rp = f.residual(ptr.data());
-      xs[k] = x0.retract(-d);
-      const FactorResidual rm = f.residual(ptr.data());
-      Jn.col(c) = (rp - rm) / (2 * h);
-    }
-    xs[k] = x0;
-    const double scale = std::max(1.0, Jn.cwiseAbs().maxCoeff());
-    EXPECT_LT((Jn - Eigen::MatrixXd(J[k])).cwiseAbs().maxCoeff() / scale, tol) << "key " << k << "\n"
-                                                                                 << Jn << "\n\n" << J[k];
-  }
-}
+Vec3 randn3(double s) { return testing::randn3(rng, s); }
+KeyframeState randomState() { return testing::randomKeyframeState(rng); }
+using testing::expectFactorJacobians;
 
 PreintegratedImu randomPim() {
   ImuParams params(1.7e-4, 2.0e-3, 1.9e-5, 3.0e-3);
@@ -64,8 +33,8 @@ TEST(ImuFactor, JacobiansMatchCentralDifferences) {
     KeyframeState xi = randomState();
     KeyframeState xj(pim.predict(xi.nav, xi.ba, xi.bg), xi.ba, xi.bg);
     xj = xj.retract((Vec15() << randn3(0.05), randn3(0.1), randn3(0.1), randn3(0.01), randn3(0.001)).finished());
-    checkFactor(f, {xi, xj}, 1e-5);
-    checkFactor(f, {randomState(), randomState()}, 1e-5);
+    expectFactorJacobians(f, {xi, xj}, 1e-5);
+    expectFactorJacobians(f, {randomState(), randomState()}, 1e-5);
   }
 }
 
@@ -86,7 +55,7 @@ TEST(ImuFactor, RejectsEmptyPreintegration) {
 
 TEST(BiasRandomWalkFactor, JacobiansAndWhitening) {
   BiasRandomWalkFactor f(0, 1, 0.1, 3e-3, 2e-5);
-  checkFactor(f, {randomState(), randomState()}, 1e-7);
+  expectFactorJacobians(f, {randomState(), randomState()}, 1e-7);
   KeyframeState a, b;
   b.ba = Vec3(3e-3 * std::sqrt(0.1), 0, 0);  // one sigma (eq. 40: Sigma = sigma^2 dt)
   const KeyframeState* xs[2] = {&a, &b};
@@ -97,8 +66,8 @@ TEST(BiasRandomWalkFactor, JacobiansAndWhitening) {
 TEST(PriorFactor, Jacobians) {
   Mat15 C = Mat15::Random();
   C = C * C.transpose() + Mat15::Identity();
-  checkFactor(PriorFactor::fromCovariance(0, randomState(), C), {randomState()}, 1e-6);
-  checkFactor(PriorFactor::pose(0, randomState(), 0.1, 0.2), {randomState()}, 1e-6);
+  expectFactorJacobians(PriorFactor::fromCovariance(0, randomState(), C), {randomState()}, 1e-6);
+  expectFactorJacobians(PriorFactor::pose(0, randomState(), 0.1, 0.2), {randomState()}, 1e-6);
 }
 
 TEST(Projection, JacobiansMatchCentralDifferences) {

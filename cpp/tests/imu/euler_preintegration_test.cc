@@ -5,6 +5,7 @@
 
 #include <random>
 
+#include "../testing/keyframe_factors.h"
 #include "../testing/numerical.h"
 #include "previo/geometry/so3.h"
 #include "previo/imu/euler_imu_factor.h"
@@ -14,10 +15,7 @@ namespace previo {
 namespace {
 
 std::mt19937 rng(11);
-Vec3 randn3(double s) {
-  std::normal_distribution<double> n(0.0, s);
-  return Vec3(n(rng), n(rng), n(rng));
-}
+Vec3 randn3(double s) { return testing::randn3(rng, s); }
 Vec3 randomAngles(double max_beta) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   return Vec3(M_PI * u(rng), max_beta * u(rng), M_PI * u(rng));
@@ -168,30 +166,7 @@ TEST(EulerPreintegration, ReportsGimbalLock) {
   EXPECT_THROW(EulerPreintegratedImu(kParams).integrate(Vec3(NAN, 0, 0), Vec3::Zero(), 0.01), std::invalid_argument);
 }
 
-KeyframeState randomState() {
-  return KeyframeState(NavState(expSO3(randn3(1.0)), randn3(2.0), randn3(1.0)), randn3(0.1), randn3(0.02));
-}
-
-void checkJacobians(const KeyframeFactor& f, std::vector<KeyframeState> xs, double tol) {
-  std::vector<const KeyframeState*> ptr;
-  for (auto& x : xs) ptr.push_back(&x);
-  FactorResidual r;
-  FactorJacobian J[2];
-  f.linearize(ptr.data(), &r, J);
-  ASSERT_LT((r - f.residual(ptr.data())).norm(), 1e-12);
-  for (std::size_t k = 0; k < xs.size(); ++k) {
-    const KeyframeState x0 = xs[k];
-    const Eigen::Matrix<double, 9, 15> Jn = testing::numericalJacobian<9, 15>([&](const Vec15& d) -> Vec9 {
-      xs[k] = x0.retract(d);
-      const Vec9 out = f.residual(ptr.data());
-      xs[k] = x0;
-      return out;
-    });
-    const double scale = std::max(1.0, Jn.cwiseAbs().maxCoeff());
-    EXPECT_LT((Jn - Eigen::MatrixXd(J[k])).cwiseAbs().maxCoeff() / scale, tol) << "key " << k << "\n"
-                                                                                << Jn << "\n\n" << J[k];
-  }
-}
+KeyframeState randomState() { return testing::randomKeyframeState(rng); }
 
 TEST(EulerImuFactor, JacobiansMatchCentralDifferences) {
   for (int trial = 0; trial < 10; ++trial) {
@@ -201,7 +176,7 @@ TEST(EulerImuFactor, JacobiansMatchCentralDifferences) {
     const KeyframeState xi = randomState();
     KeyframeState xj = randomState();
     xj.nav.R = xi.nav.R * expSO3(randn3(0.5));  // relative rotation away from gimbal lock
-    checkJacobians(f, {xi, xj}, 1e-6);
+    testing::expectFactorJacobians(f, {xi, xj}, 1e-6);
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "../testing/keyframe_factors.h"
 #include "../testing/numerical.h"
 #include "previo/geometry/so3.h"
 #include "previo/naive/naive_imu_factor.h"
@@ -12,15 +13,10 @@ namespace previo {
 namespace {
 
 std::mt19937 rng(5);
-Vec3 randn3(double s) {
-  std::normal_distribution<double> n(0.0, s);
-  return Vec3(n(rng), n(rng), n(rng));
-}
+Vec3 randn3(double s) { return testing::randn3(rng, s); }
 const ImuParams kParams(1.7e-4, 2.0e-3, 1.9e-5, 3.0e-3);
 
-KeyframeState randomState() {
-  return KeyframeState(NavState(expSO3(randn3(1.0)), randn3(2.0), randn3(1.0)), randn3(0.1), randn3(0.02));
-}
+KeyframeState randomState() { return testing::randomKeyframeState(rng); }
 
 TEST(NaiveImuFactor, JacobiansMatchCentralDifferences) {
   const double dt = 0.005;
