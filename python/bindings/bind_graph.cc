@@ -25,6 +25,7 @@ namespace previo::py {
 namespace {
 using IntArray = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using UvArray = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using DepthArray = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 std::vector<std::pair<int, Vec2>> observationList(const IntArray& ids, const UvArray& uv) {
   if (uv.shape(1) != 2) throw nb::value_error("uv must have shape (N, 2)");
@@ -115,6 +116,7 @@ void bindGraph(nb::module_& m) {
       .def(nb::init<>())
       .def_rw("camera", &VisionOptions::camera)
       .def_rw("sigma", &VisionOptions::sigma, "std of a normalized image coordinate")
+      .def_rw("depth_sigma", &VisionOptions::depth_sigma, "std of a measured depth [m] (RGB-D observations)")
       .def_prop_rw("loss", [](const VisionOptions& o) { return o.loss.kind; }, [](VisionOptions& o, LossKind k) { o.loss.kind = k; })
       .def_prop_rw("loss_threshold", [](const VisionOptions& o) { return o.loss.c; }, [](VisionOptions& o, double c) { o.loss.c = c; },
                    "robust loss threshold in sigmas")
@@ -158,13 +160,27 @@ void bindGraph(nb::module_& m) {
       .def(nb::init<const VisionOptions&>(), "vision"_a = VisionOptions())
       .def("add_keyframe", &Problem::addKeyframe, "initial"_a, "Adds a keyframe variable; returns its index.")
       .def("add_factor", &Problem::addFactor, "factor"_a)
-      .def("add_observation", &Problem::addObservation, "landmark_id"_a, "keyframe"_a, "uv"_a)
+      .def("add_observation", nb::overload_cast<int, int, const Vec2&>(&Problem::addObservation), "landmark_id"_a,
+           "keyframe"_a, "uv"_a)
+      .def("add_observation", nb::overload_cast<int, int, const Vec2&, double>(&Problem::addObservation),
+           "landmark_id"_a, "keyframe"_a, "uv"_a, "depth"_a,
+           "RGB-D observation (u, v, d), d = depth z_C [m] > 0 (Liu eqs. 3-6); landmark model only.")
       .def(
           "add_observations",
           [](Problem& p, int keyframe, const IntArray& ids, const UvArray& uv) {
             for (const auto& o : observationList(ids, uv)) p.addObservation(o.first, keyframe, o.second);
           },
           "keyframe"_a, "landmark_ids"_a, "uv"_a, "All observations of one keyframe: ids (N,), uv (N, 2).")
+      .def(
+          "add_rgbd_observations",
+          [](Problem& p, int keyframe, const IntArray& ids, const UvArray& uv, const DepthArray& depth) {
+            const auto obs = observationList(ids, uv);
+            if (depth.shape(0) != obs.size()) throw nb::value_error("landmark_ids and depth must have the same length");
+            for (std::size_t k = 0; k < obs.size(); ++k)
+              p.addObservation(obs[k].first, keyframe, obs[k].second, depth(k));
+          },
+          "keyframe"_a, "landmark_ids"_a, "uv"_a, "depth"_a,
+          "All RGB-D observations of one keyframe: ids (N,), uv (N, 2), depth (N,) [m] (landmark model only).")
       .def("set_landmark_point", &Problem::setLandmarkPoint, "landmark_id"_a, "p_W"_a)
       .def_prop_ro("num_keyframes", &Problem::numKeyframes)
       .def("state", &Problem::state, "k"_a)

@@ -1,6 +1,7 @@
 #include "previo/graph/levenberg_marquardt.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -115,7 +116,9 @@ class Linearizer {
     }
     const VisionOptions& vo = p_.vision();
     const double w = 1.0 / vo.sigma;
+    const Vec3 wd(w, w, 1.0 / vo.depth_sigma);  // whitening of an RGB-D (u, v, d) residual
     Projection pr;
+    RgbdProjection rd;
     active_ = 0;
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       Landmark& l = *lms_[li];
@@ -127,20 +130,17 @@ class Linearizer {
       d.gl.setZero();
       for (std::size_t a = 0; a < l.obs.size(); ++a) {
         const Observation& o = l.obs[a];
-        project(states[o.keyframe].nav, vo.camera, l.point, o.uv, -kInf, &pr);
-        const Vec2 rw = w * pr.r;
-        const double s = rw.squaredNorm();
-        cost += 0.5 * vo.loss.rho(s);
-        const double sw = w * std::sqrt(vo.loss.weight(s));
-        const Mat26 Jp = sw * pr.J_pose;
-        const Mat23 Jl = sw * pr.J_point;
-        const Vec2 rr = sw * pr.r;
-        sys_.block(pair_idx_[d.pair0 + pairOffset(l.obs.size(), a, a)]).topLeftCorner<6, 6>().noalias() +=
-            Jp.transpose() * Jp;
-        g_.segment<6>(15 * o.keyframe).noalias() += Jp.transpose() * rr;
-        Hkl_[d.obs0 + a].noalias() = Jp.transpose() * Jl;
-        d.Hll.noalias() += Jl.transpose() * Jl;
-        d.gl.noalias() += Jl.transpose() * rr;
+        if (o.hasDepth()) {  // Liu eqs. (3)-(9): the depth row joins the landmark's rows, so the Schur step has it
+          projectRgbd(states[o.keyframe].nav, vo.camera, l.point, Vec3(o.uv.x(), o.uv.y(), o.depth), -kInf, &rd);
+          const Mat36 Jp = wd.asDiagonal() * rd.J_pose;
+          const Mat3 Jl = wd.asDiagonal() * rd.J_point;
+          cost += addObservationRows<3>(l, d, a, wd.cwiseProduct(rd.r), Jp, Jl);
+        } else {
+          project(states[o.keyframe].nav, vo.camera, l.point, o.uv, -kInf, &pr);
+          const Mat26 Jp = w * pr.J_pose;
+          const Mat23 Jl = w * pr.J_point;
+          cost += addObservationRows<2>(l, d, a, w * pr.r, Jp, Jl);
+        }
       }
     }
     if (p_.vision().model != VisionModel::kStructureless) base_ = sys_.blocks();
@@ -243,6 +243,26 @@ class Linearizer {
     Vec3 gl;
   };
 
+  // Adds one observation's whitened rows (r, J_pose, J_point) under the robust loss to the keyframe
+  // blocks, the landmark's blocks and the coupling Hkl; returns its cost 1/2 rho(|r|^2).
+  template <int Rows>
+  double addObservationRows(const Landmark& l, LmLin& d, std::size_t a, const Eigen::Matrix<double, Rows, 1>& r,
+                            const Eigen::Matrix<double, Rows, 6>& Jpose, const Eigen::Matrix<double, Rows, 3>& Jpoint) {
+    const RobustLoss& loss = p_.vision().loss;
+    const double s = r.squaredNorm();
+    const double sw = std::sqrt(loss.weight(s));
+    const Eigen::Matrix<double, Rows, 6> Jp = sw * Jpose;
+    const Eigen::Matrix<double, Rows, 3> Jl = sw * Jpoint;
+    const Eigen::Matrix<double, Rows, 1> rr = sw * r;
+    sys_.block(pair_idx_[d.pair0 + pairOffset(l.obs.size(), a, a)]).template topLeftCorner<6, 6>().noalias() +=
+        Jp.transpose() * Jp;
+    g_.segment<6>(15 * l.obs[a].keyframe).noalias() += Jp.transpose() * rr;
+    Hkl_[d.obs0 + a].noalias() = Jp.transpose() * Jl;
+    d.Hll.noalias() += Jl.transpose() * Jl;
+    d.gl.noalias() += Jl.transpose() * rr;
+    return 0.5 * loss.rho(s);
+  }
+
   static std::size_t pairOffset(std::size_t m, std::size_t a, std::size_t b) {
     // index of (a, b), a <= b, in the row-major upper triangle of an m x m matrix
     return a * m - a * (a - 1) / 2 + (b - a);
@@ -258,8 +278,18 @@ class Linearizer {
   // structureless or not yet initialized).
   bool activate(Landmark* l) {
     const VisionOptions& vo = p_.vision();
+    const bool depth = l->hasDepth();
+    if (depth && vo.model == VisionModel::kStructureless)
+      throw std::invalid_argument("solve: a landmark has a depth observation but the vision model is structureless");
+    if (depth && !l->has_point) {  // back-project the first RGB-D observation (Liu eq. 3 inverted)
+      const Observation& o =
+          *std::find_if(l->obs.begin(), l->obs.end(), [](const Observation& q) { return q.hasDepth(); });
+      const NavState& x = p_.state(o.keyframe).nav;
+      l->point = x.R * (vo.camera.R_BC * (o.depth * Vec3(o.uv.x(), o.uv.y(), 1.0)) + vo.camera.t_BC) + x.p;
+      l->has_point = true;
+    }
     if (vo.model == VisionModel::kStructureless || !l->has_point) return p_.triangulateLandmark(l);
-    if (l->obs.size() < 2) {
+    if (l->obs.size() < 2 && !depth) {
       l->status = LandmarkStatus::kTooFewViews;
       return false;
     }
@@ -273,8 +303,9 @@ class Linearizer {
       poses_.push_back(&p_.state(o.keyframe).nav);
       uv_.push_back(o.uv);
     }
-    // The same activity rule as for structureless landmarks, so both models minimize the same cost.
-    if (!hasParallax(poses_, uv_, vo.camera, vo.triangulation.min_parallax_deg)) {
+    // The same activity rule as for structureless landmarks, so both models minimize the same cost; a
+    // measured depth fixes the range without parallax.
+    if (!depth && !hasParallax(poses_, uv_, vo.camera, vo.triangulation.min_parallax_deg)) {
       l->status = LandmarkStatus::kDegenerate;
       return false;
     }

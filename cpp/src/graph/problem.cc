@@ -22,6 +22,7 @@ const char* toString(LandmarkStatus s) {
 
 Problem::Problem(const VisionOptions& vision) : vision_(vision) {
   if (!(vision.sigma > 0.0)) throw std::invalid_argument("VisionOptions.sigma must be > 0");
+  if (!(vision.depth_sigma > 0.0)) throw std::invalid_argument("VisionOptions.depth_sigma must be > 0");
 }
 
 int Problem::addKeyframe(const KeyframeState& x) {
@@ -51,6 +52,19 @@ void Problem::addObservation(int id, int kf, const Vec2& uv) {
     throw std::invalid_argument("Problem::addObservation: landmark " + std::to_string(id) +
                                 " observed twice in keyframe " + std::to_string(kf));
   obs.insert(it, Observation{kf, uv});
+}
+
+void Problem::addObservation(int id, int kf, const Vec2& uv, double depth) {
+  const std::string who =
+      "Problem::addObservation: landmark " + std::to_string(id) + ", keyframe " + std::to_string(kf);
+  if (!std::isfinite(depth) || !(depth > 0.0))
+    throw std::invalid_argument(who + ": depth must be finite and > 0, got " + std::to_string(depth));
+  if (vision_.model == VisionModel::kStructureless)
+    throw std::invalid_argument(who + ": depth needs VisionModel::kLandmark (structureless has no depth row)");
+  addObservation(id, kf, uv);
+  auto& obs = landmarks_[id].obs;
+  auto it = std::lower_bound(obs.begin(), obs.end(), kf, [](const Observation& o, int k) { return o.keyframe < k; });
+  it->depth = depth;
 }
 
 void Problem::setLandmarkPoint(int id, const Vec3& p) {
@@ -105,10 +119,18 @@ double Problem::keyframeFactorCost() const {
 
 double Problem::visionCost(const Landmark& l) const {
   if (l.status != LandmarkStatus::kActive) return 0.0;
-  const double w = 1.0 / vision_.sigma;
+  const double w = 1.0 / vision_.sigma, wd = 1.0 / vision_.depth_sigma;
   double c = 0.0;
   Projection pr;
+  RgbdProjection rd;
   for (const Observation& o : l.obs) {
+    if (o.hasDepth()) {  // one robust term per observation over the whitened (u, v, d) residual
+      if (!projectRgbd(states_[o.keyframe].nav, vision_.camera, l.point, Vec3(o.uv.x(), o.uv.y(), o.depth),
+                       vision_.triangulation.min_depth, &rd))
+        return std::numeric_limits<double>::infinity();
+      c += 0.5 * vision_.loss.rho((w * w) * rd.r.head<2>().squaredNorm() + (wd * wd) * rd.r.z() * rd.r.z());
+      continue;
+    }
     if (!project(states_[o.keyframe].nav, vision_.camera, l.point, o.uv, vision_.triangulation.min_depth, &pr,
                  false))
       return std::numeric_limits<double>::infinity();

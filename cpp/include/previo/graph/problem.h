@@ -10,6 +10,7 @@
 
 #include "previo/graph/factor.h"
 #include "previo/vision/projection.h"
+#include "previo/vision/rgbd_projection.h"
 #include "previo/vision/robust_loss.h"
 #include "previo/vision/triangulation.h"
 
@@ -23,11 +24,14 @@ struct VisionOptions {
   RobustLoss loss{LossKind::kCauchy, 3.0};
   VisionModel model = VisionModel::kStructureless;
   TriangulationOptions triangulation;
+  double depth_sigma = 0.01;  // std of a measured depth [m] (RGB-D observations, Liu eq. 6)
 };
 
 struct Observation {
   int keyframe;
   Vec2 uv;  // undistorted normalized image coordinates
+  double depth = 0.0;  // measured depth z_C [m] of an RGB-D observation (Liu eqs. 3-6); 0: none
+  bool hasDepth() const { return depth > 0.0; }
 };
 
 enum class LandmarkStatus { kActive, kTooFewViews, kDegenerate, kBehindCamera };
@@ -38,6 +42,11 @@ struct Landmark {
   Vec3 point = Vec3::Zero();
   bool has_point = false;
   LandmarkStatus status = LandmarkStatus::kTooFewViews;
+  bool hasDepth() const {
+    for (const Observation& o : obs)
+      if (o.hasDepth()) return true;
+    return false;
+  }
 };
 
 // Gaussian factor over several keyframes in information form, quadratic in the tangent spaces at its
@@ -61,6 +70,11 @@ class Problem {
   // Throws std::invalid_argument on an unknown keyframe, non-finite uv, or a second observation of
   // the same landmark in the same keyframe.
   void addObservation(int landmark_id, int keyframe, const Vec2& uv);
+  // RGB-D observation (u, v, d): adds the depth row r_d = (z_C - d) / depth_sigma to the landmark's
+  // residual (vision/rgbd_projection.h). A landmark with a depth is determined by one view. Throws
+  // std::invalid_argument as above, on a depth that is not finite and > 0, or with the structureless
+  // model (which eliminates the point by the null space of the (u, v) rows only).
+  void addObservation(int landmark_id, int keyframe, const Vec2& uv, double depth);
   // Initial point of a landmark (kLandmark model; otherwise a warm start for triangulation).
   void setLandmarkPoint(int landmark_id, const Vec3& p_W);
   void setLinearPrior(const LinearPrior& prior);

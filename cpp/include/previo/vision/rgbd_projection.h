@@ -3,7 +3,7 @@
 // (u, v) = (x_C / z_C, y_C / z_C), d = z_C (Liu's f, c_x0, c_y0 are removed by working in normalized
 // coordinates, as vision/projection.h). Residual r = [u(p_C) - u, v(p_C) - v, z_C - d]; Jacobians
 // (Liu eqs. 7-14 for right perturbations) wrt the keyframe pose [dphi, dp] and the landmark p_W.
-// Standalone: the back-end Problem does not carry depths yet (docs/liu.md, "RGB-D").
+// Used by the back-end Problem for observations with a depth (Problem::addObservation(..., depth)).
 #pragma once
 #include "previo/vision/projection.h"
 
