@@ -9,7 +9,8 @@ the Schur complement). Total time = preintegration + problem construction + solv
 runs; dX = RMS over the frames of the stacked [rotation rad, position m, velocity m/s] error; the ratio is
 naive / manifold time measured in the same process. The paper's numbers (MATLAB, units of dX not stated):
 1644.2 vs 17.1 (time) and 4.76 vs 17.6 (dX) at 10 frames; naive "NIL" at 150 frames, preintegration 171.4
-and 11.3.
+and 11.3. --rgbd gives every feature a measured depth (Liu's (u, v, d) model, eqs. 3-6, the report's own
+setting) with noise --depth-sigma; otherwise the features are monocular (u, v).
 """
 
 from __future__ import annotations
@@ -32,15 +33,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dense", action="store_true",
                    help="factor the reduced system densely for every method (the paper's cost model; naive needs "
                         "(15 K N)^2 doubles)")
+    p.add_argument("--rgbd", action="store_true", help="RGB-D (u, v, d) features, as Liu's setting (default: monocular)")
+    p.add_argument("--depth-sigma", type=float, default=0.01, help="depth noise std with --rgbd [m] (default: %(default)s)")
     p.add_argument("--no-naive-above", type=int, default=None,
                    help="skip the naive VIN for more frames than this (default: always run it)")
 
 
 def run_table(frames: list[int], K: int, seed: int, repeats: int, init_biases: str, naive_max: int | None,
-              log=print, dense: bool = False) -> list[dict]:
+              log=print, dense: bool = False, rgbd: bool = False, depth_sigma: float = 0.01) -> list[dict]:
     rows = []
     for n in frames:
-        seq = make_sequence(n, K, seed=seed)
+        seq = make_sequence(n, K, seed=seed, rgbd=rgbd, depth_sigma=depth_sigma)
         reps = repeats if n <= 20 else 1
         for method in METHODS:
             if method == "naive" and naive_max is not None and n > naive_max:
@@ -82,10 +85,13 @@ def run(args: argparse.Namespace) -> int:
     frames = [int(x) for x in args.frames.split(",")]
     if any(n < 2 for n in frames):
         raise SystemExit("--frames: every number of frames must be >= 2")
+    if args.rgbd and not args.depth_sigma > 0:
+        raise SystemExit("--depth-sigma must be > 0")
+    features = f"RGB-D (u, v, d) features, depth sigma {args.depth_sigma} m" if args.rgbd else "monocular (u, v) features"
     print(f"Liu Table 1: seed {args.seed}, K = {args.samples_per_frame}, init biases = {args.init_biases}, "
-          f"{'dense' if args.dense else 'sparse'} reduced system")
+          f"{'dense' if args.dense else 'sparse'} reduced system, {features}")
     rows = run_table(frames, args.samples_per_frame, args.seed, args.repeats, args.init_biases, args.no_naive_above,
-                     dense=args.dense)
+                     dense=args.dense, rgbd=args.rgbd, depth_sigma=args.depth_sigma)
     text = format_table(rows, args.samples_per_frame)
     print(text)
     (out / "liu_table1.txt").write_text(text + "\n")

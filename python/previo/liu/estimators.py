@@ -9,6 +9,8 @@
 
 Every estimator gets the same prior on the first pose (at the truth: the gauge) and the same initial values: dead reckoning of all samples from the first true pose and
 velocity with zero biases ("one-off" initialization, Liu section 4.2), or `solve_incremental`.
+On an RGB-D sequence (make_sequence(..., rgbd=True)) every estimator uses the (u, v, d) features (Liu's
+setting): the depth row is part of each landmark's rows in the back-end's Schur elimination.
 """
 
 from __future__ import annotations
@@ -112,8 +114,12 @@ def _add_priors(problem: Problem, start: KeyframeState, bias_prior) -> None:
 
 
 def _add_frame_observations(problem: Problem, seq: LiuSequence, frame: int, key: int) -> None:
+    """Frame `frame`'s features on keyframe `key`: (u, v), or (u, v, d) if the sequence is RGB-D."""
     ids, xn = seq.obs[frame]
-    problem.add_observations(key, ids, xn)
+    if seq.depth is None:
+        problem.add_observations(key, ids, xn)
+    else:
+        problem.add_rgbd_observations(key, ids, xn, seq.depth[frame])
 
 
 def _preintegrated_factor(method: str, seq: LiuSequence, j: int, bias_acc, bias_gyro):

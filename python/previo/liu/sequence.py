@@ -1,6 +1,7 @@
 """One simulated sequence for Liu's comparison: N image frames, K IMU samples per frame, the same features
 and noise for every estimator. Built from previo.sim (euroc-like room flight, EuRoC IMU noise, cam0),
-with the camera rate set to imu_rate / K so that frame j is IMU sample j K."""
+with the camera rate set to imu_rate / K so that frame j is IMU sample j K. With rgbd=True every feature
+also carries a measured depth z_C (Liu's RGB-D (u, v, d) model, eqs. 3-6)."""
 
 from __future__ import annotations
 
@@ -24,7 +25,8 @@ from previo.sim import scenario, simulate
 @dataclass
 class LiuSequence:
     """IMU samples (n, 3) held over dt (n,) from sample k to k + 1; truth (R, p, v, b_a, b_g) at every
-    sample 0..n; frames: the sample index of each image frame; obs[j] = (ids (m,), xn (m, 2)) of frame j."""
+    sample 0..n; frames: the sample index of each image frame; obs[j] = (ids (m,), xn (m, 2)) of frame j;
+    depth: None, or depth[j] (m,) the measured depths z_C [m] of obs[j] (RGB-D, noise vision.depth_sigma)."""
 
     params: ImuParams
     acc: np.ndarray
@@ -39,6 +41,7 @@ class LiuSequence:
     obs: list
     vision: VisionOptions
     samples_per_frame: int
+    depth: list | None = None
 
     @property
     def num_frames(self) -> int:
@@ -57,7 +60,8 @@ class LiuSequence:
         return dataclasses.replace(self, acc=self.acc[:n], gyro=self.gyro[:n], dt=self.dt[:n], R=self.R[:n + 1],
                                    p=self.p[:n + 1], v=self.v[:n + 1], bias_acc=self.bias_acc[:n + 1],
                                    bias_gyro=self.bias_gyro[:n + 1], frames=self.frames[:num_frames],
-                                   obs=self.obs[:num_frames])
+                                   obs=self.obs[:num_frames],
+                                   depth=None if self.depth is None else self.depth[:num_frames])
 
     def imu_between(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The samples from frame j to frame j + 1."""
@@ -66,9 +70,14 @@ class LiuSequence:
 
 
 def make_sequence(num_frames: int, samples_per_frame: int = 10, seed: int = 0, imu_noise: bool = True,
-                  camera_noise: bool = True, imu_rate_hz: float = 200.0) -> LiuSequence:
+                  camera_noise: bool = True, imu_rate_hz: float = 200.0, rgbd: bool = False,
+                  depth_sigma: float = 0.01) -> LiuSequence:
     """The euroc-like scenario of `seed` cut to num_frames frames at imu_rate_hz / samples_per_frame,
-    without gross outliers (the comparison is between Gaussian MAP estimators)."""
+    without gross outliers (the comparison is between Gaussian MAP estimators). rgbd: add the depth z_C
+    of every feature's true point at the true pose, with N(0, depth_sigma^2) noise [m] if camera_noise
+    (drawn from its own generator, so the (u, v) data are the same as without rgbd)."""
+    if rgbd and not depth_sigma > 0:
+        raise ValueError(f"make_sequence: depth_sigma must be > 0, not {depth_sigma}")
     if num_frames < 2 or samples_per_frame < 1:
         raise ValueError("make_sequence: need num_frames >= 2 and samples_per_frame >= 1")
     cam_rate = imu_rate_hz / samples_per_frame
@@ -92,13 +101,29 @@ def make_sequence(num_frames: int, samples_per_frame: int = 10, seed: int = 0, i
         ok = np.all(np.isfinite(xn), axis=1)
         obs.append((d.tracks.track_id[sel][ok].astype(np.int64), np.ascontiguousarray(xn[ok], dtype=float)))
     T_BC = s.vision.T_BC
+    depth = _depths(d, obs, frames, T_BC, depth_sigma if camera_noise else 0.0, seed) if rgbd else None
     vo = VisionOptions()
     vo.camera = CameraExtrinsics(T_BC[:3, :3], T_BC[:3, 3])
     vo.sigma = s.vision.pixel_sigma / s.vision.camera.intrinsics[0]  # 1 px in normalized coordinates
     vo.loss = LossKind.NONE
     vo.model = VisionModel.LANDMARK
+    vo.depth_sigma = depth_sigma
     return LiuSequence(params=s.imu_params, acc=np.ascontiguousarray(d.imu.acc[:n]),
                        gyro=np.ascontiguousarray(d.imu.gyro[:n]), dt=np.diff(t[:n + 1]) * 1e-9,
                        R=quat_to_rot(gt.q[:n + 1]), p=gt.p[:n + 1], v=gt.v[:n + 1], bias_acc=gt.b_a[:n + 1],
                        bias_gyro=gt.b_g[:n + 1], frames=frames, obs=obs, vision=vo,
-                       samples_per_frame=samples_per_frame)
+                       samples_per_frame=samples_per_frame, depth=depth)
+
+
+def _depths(d, obs: list, frames: np.ndarray, T_BC: np.ndarray, sigma: float, seed: int) -> list:
+    """Depth z_C = [R_BC^T (R_WB^T (p_W - p_WB) - t_BC)]_z of each observed track's true point at frame j's
+    true pose, plus N(0, sigma^2)."""
+    point_of = dict(zip(d.landmarks.track_id.tolist(), d.landmarks.p_W))
+    R_WB, p_WB = quat_to_rot(d.ground_truth.q[frames]), d.ground_truth.p[frames]
+    rng = np.random.default_rng([seed, 6])
+    out = []
+    for j, (ids, _) in enumerate(obs):
+        P_W = np.array([point_of[int(i)] for i in ids]).reshape(-1, 3)
+        P_C = ((P_W - p_WB[j]) @ R_WB[j] - T_BC[:3, 3]) @ T_BC[:3, :3]
+        out.append(np.ascontiguousarray(P_C[:, 2] + sigma * rng.standard_normal(len(ids))))
+    return out
