@@ -20,6 +20,7 @@ from previo.datasets.camera import (
     EUROC_T_BC,
     CameraModel,
 )
+from previo.datasets.csvio import read_text
 from previo.datasets.errors import DatasetError
 
 
@@ -75,11 +76,7 @@ class Calibration:
 
 def read_yaml(path) -> dict:
     """A sensor.yaml as a dict (the `%YAML:1.0` line of OpenCV/EuRoC files is dropped)."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except FileNotFoundError:
-        raise DatasetError(path, "file not found") from None
+    text = read_text(path)
     offset = 0
     if text.startswith("%YAML"):
         text = text.split("\n", 1)[1] if "\n" in text else ""

@@ -18,6 +18,15 @@ CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour
 PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stderr) while read or written
 
 
+def read_text(path) -> str:
+    """The whole file as text; DatasetError naming the file if it does not exist."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except FileNotFoundError:
+        raise DatasetError(path, "file not found") from None
+
+
 def _data_chunks(path):
     """Yields (line numbers, stripped lines, characters read) of the non-empty, non-comment lines,
     CHUNK_ROWS at a time."""

@@ -26,6 +26,7 @@ from previo.datasets.calibration import (
     write_camera_yaml,
     write_imu_yaml,
 )
+from previo.datasets.csvio import read_text
 from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError, DatasetWarning
 from previo.datasets.frames import Frames
@@ -52,11 +53,7 @@ def _mav0(path) -> str:
 
 def read_camera_list(path) -> tuple[np.ndarray, list[str], np.ndarray]:
     """cam0/data.csv `t_ns, filename` -> (t_ns, filenames, file line numbers); strictly increasing."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except FileNotFoundError:
-        raise DatasetError(path, "file not found") from None
+    text = read_text(path)
     stamps: list[int] = []
     names: list[str] = []
     lines: list[int] = []

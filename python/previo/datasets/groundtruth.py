@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.csvio import read_table, write_table
+from previo.datasets.csvio import read_table, read_text, write_table
 from previo.datasets.errors import DatasetError
 from previo.datasets.rotations import quat_to_rot, slerp
 
@@ -131,11 +131,7 @@ TUM_FIELDS = ["timestamp", "x", "y", "z", "qx", "qy", "qz", "qw"]
 
 def read_tum(path) -> GroundTruth:
     """TUM trajectory `t x y z qx qy qz qw` (space separated, '#' comments; t in seconds)."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except FileNotFoundError:
-        raise DatasetError(path, "file not found") from None
+    text = read_text(path)
     stamps: list[int] = []
     vals: list[list[float]] = []
     lines: list[int] = []
