@@ -23,7 +23,9 @@ class VioResult:
     update_time_s: np.ndarray             # wall time of each add_keyframe (solve + marginalization)
     reports: list = field(default_factory=list)
     resets: int = 0
-    latest_covariance: np.ndarray | None = None  # 15x15 marginal covariance of the last keyframe
+    # 15x15 marginal covariance of the last keyframe; None when the final window's information matrix is
+    # singular (a degenerate window: the estimates are still returned, without a covariance).
+    latest_covariance: np.ndarray | None = None
 
     def trajectory(self, causal: bool = False) -> GroundTruth:
         xs = self.causal_states if causal else self.states
@@ -81,8 +83,12 @@ class Vio:
             reports.append(up.report)
             prev_t = t
         hist, causal = s.history(), s.causal_history()
+        try:
+            cov = s.latest_covariance()
+        except RuntimeError:  # singular final window (marginalCovariance says so)
+            cov = None
         return VioResult(np.array([f[0] for f in frames], dtype=np.int64), [h.x for h in hist], [h.x for h in causal],
-                         np.array(times), reports, s.num_resets, s.latest_covariance())
+                         np.array(times), reports, s.num_resets, cov)
 
 
 def batch_problem(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial: list, P0: np.ndarray,
