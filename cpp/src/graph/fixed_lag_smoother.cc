@@ -1,6 +1,7 @@
 #include "previo/graph/fixed_lag_smoother.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <cmath>
 #include <set>
@@ -14,6 +15,22 @@ namespace previo {
 namespace {
 bool finiteState(const KeyframeState& x) {
   return x.nav.R.allFinite() && x.nav.p.allFinite() && x.nav.v.allFinite() && x.ba.allFinite() && x.bg.allFinite();
+}
+// The Schur complement of a positive semi-definite system is positive semi-definite; round-off (an
+// ill-conditioned landmark or keyframe block) can leave negative directions, along which the prior's
+// cost 1/2 d^T H d + b^T d would be unbounded below and the window would run away. A cheap LDL^T
+// test; only when it finds a clearly negative pivot are the negative eigenvalues dropped (with the
+// gradient's components along them).
+void projectPositiveSemidefinite(LinearPrior* pr) {
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(pr->H);
+  const Eigen::VectorXd D = ldlt.vectorD();
+  if (ldlt.info() == Eigen::Success && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(pr->H);
+  const Eigen::VectorXd& l = es.eigenvalues();
+  const Eigen::MatrixXd& U = es.eigenvectors();
+  const Eigen::VectorXd keep = (l.array() > 1e-12 * l.cwiseAbs().maxCoeff()).cast<double>();
+  pr->H = U * (l.cwiseProduct(keep)).asDiagonal() * U.transpose();
+  pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);
 }
 }  // namespace
 
@@ -141,6 +158,7 @@ void FixedLagSmoother::marginalizeOldest() {
   }
   np.H = 0.5 * (Hrr + Hrr.transpose());
   np.b = gr;
+  projectPositiveSemidefinite(&np);
   prior_ = np;
 
   for (auto it = tracks_.begin(); it != tracks_.end();) {

@@ -305,7 +305,8 @@ class Linearizer {
     }
     // The same activity rule as for structureless landmarks, so both models minimize the same cost; a
     // measured depth fixes the range without parallax.
-    if (!depth && !hasParallax(poses_, uv_, vo.camera, vo.triangulation.min_parallax_deg)) {
+    if (!depth && !(hasParallax(poses_, uv_, vo.camera, vo.triangulation.min_parallax_deg) &&
+                    pointHasParallax(poses_, vo.camera, l->point, vo.triangulation.min_parallax_deg))) {
       l->status = LandmarkStatus::kDegenerate;
       return false;
     }
@@ -391,6 +392,9 @@ SolveReport solve(Problem& problem, const SolverOptions& o) {
     if (o.gauss_newton) {
       if (!ok || !std::isfinite(Fn)) return finish(SolveStatus::kFailed, ok ? "non-finite cost" : "singular system");
     } else if (!ok || !std::isfinite(Fn) || Fn >= F) {
+      // At the minimum to within the tolerance the model promises no more than round-off (the
+      // re-triangulation of structureless landmarks then decides the sign of F - Fn): stop.
+      if (ok && std::isfinite(Fn) && predicted < o.relative_cost_tol * F) return finish(SolveStatus::kConverged, "converged");
       lambda = (lambda > 0.0 ? lambda : o.initial_lambda) * nu;
       nu *= 2.0;
       if (lambda > o.max_lambda) return finish(SolveStatus::kNoDecrease, "no decrease at lambda = max_lambda");

@@ -43,6 +43,8 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
   }
   if (!refinePoint(poses, uv, cam, opt.min_depth, opt.gauss_newton_iterations, &p))
     return TriangulationStatus::kBehindCamera;
+  // Rays with parallax can still meet far away (an outlier track): the point is then near infinity.
+  if (!pointHasParallax(poses, cam, p, opt.min_parallax_deg)) return TriangulationStatus::kDegenerate;
   *p_W = p;
   return TriangulationStatus::kOk;
 }
@@ -56,6 +58,18 @@ bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Ve
   for (std::size_t a = 0; a < n; ++a)
     for (std::size_t b = a + 1; b < n; ++b)
       if (rays[a].dot(rays[b]) <= cos_max) return true;
+  return false;
+}
+
+bool pointHasParallax(const std::vector<const NavState*>& poses, const CameraExtrinsics& cam, const Vec3& p_W,
+                      double min_parallax_deg) {
+  const std::size_t n = poses.size();
+  std::vector<Vec3> dirs(n);
+  for (std::size_t k = 0; k < n; ++k) dirs[k] = (poses[k]->p + poses[k]->R * cam.t_BC - p_W).normalized();
+  const double cos_max = std::cos(min_parallax_deg * M_PI / 180.0);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b)
+      if (dirs[a].dot(dirs[b]) <= cos_max) return true;
   return false;
 }
 

@@ -16,7 +16,8 @@ struct SolverOptions {
   bool gauss_newton = false;        // undamped steps, always accepted
   double initial_lambda = 1e-4;     // relative to diag(H) (Marquardt scaling)
   double max_lambda = 1e12;         // no acceptable step below this: stop (kNoDecrease)
-  double relative_cost_tol = 1e-5;  // stop when (F - F_new) < tol * F on an accepted step (gtsam LM default)
+  double relative_cost_tol = 1e-5;  // stop when (F - F_new) < tol * F on an accepted step (gtsam LM default),
+                                    // or when a rejected step's predicted decrease is below tol * F
   double step_tol = 1e-9;           // stop when max |delta| < tol
   double min_diagonal = 1e-6;       // floor of the damping diagonal
   int dense_max_dim = 450;          // reduced systems up to this size solved densely

@@ -29,6 +29,13 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
 bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv, const CameraExtrinsics& cam,
                  double min_parallax_deg);
 
+// True if the largest angle subtended at p_W by the camera centres reaches min_parallax_deg (the
+// point's own parallax: small for a point near infinity even when the rays are not parallel, e.g. the
+// rays of an outlier track). The Schur complement of such a point loses positive semi-definiteness
+// to round-off (its information is ~1/depth^2), so it is not used.
+bool pointHasParallax(const std::vector<const NavState*>& poses, const CameraExtrinsics& cam, const Vec3& p_W,
+                      double min_parallax_deg);
+
 // Gauss-Newton on the reprojection error from *p_W with fixed poses, without the parallax test (the
 // re-triangulation of a structureless landmark after a pose update). False if a view ends up behind
 // the camera or the normal equations are singular; *p_W is then unspecified.
