@@ -3,6 +3,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/map.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
@@ -10,6 +11,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 #include "bindings.h"
@@ -235,7 +237,16 @@ void bindGraph(nb::module_& m) {
       .def_ro("x", &KeyframeEstimate::x);
   nb::class_<FixedLagSmoother>(m, "FixedLagSmoother", "Sliding-window smoother with Schur-complement marginalization.")
       .def(nb::init<const VisionOptions&, const FixedLagOptions&>(), "vision"_a, "options"_a = FixedLagOptions())
-      .def("initialize", &FixedLagSmoother::initialize, "t"_a, "x0"_a, "prior_covariance"_a)
+      .def(
+          "initialize",
+          [](FixedLagSmoother& s, double t, const KeyframeState& x0, const Mat15& cov, std::optional<IntArray> ids,
+             std::optional<UvArray> uv) {
+            if (ids.has_value() != uv.has_value())
+              throw std::invalid_argument("initialize: give both landmark_ids and uv, or neither");
+            s.initialize(t, x0, cov, ids ? observationList(*ids, *uv) : std::vector<std::pair<int, Vec2>>{});
+          },
+          "t"_a, "x0"_a, "prior_covariance"_a, "landmark_ids"_a = nb::none(), "uv"_a = nb::none(),
+          "First keyframe: estimate, prior covariance (15x15) and optionally its observations.")
       .def(
           "add_keyframe",
           [](FixedLagSmoother& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv) {

@@ -75,3 +75,30 @@ def test_diverging_update_resets_the_window():
         s.add_keyframe(0.1, bad, np.zeros(0, np.int64), np.zeros((0, 2)))
     with pytest.raises(ValueError, match="landmark 3 observed twice"):
         s.add_keyframe(0.2, bad, np.array([3, 3]), np.zeros((2, 2)))
+
+
+def test_first_keyframe_observations_are_used_and_checked():
+    """The first keyframe's observations join the window: with them, the landmarks seen by keyframes 0 and 1
+    are triangulated (two views) in the first update; bad observations are rejected at initialize."""
+    d, T = simulate(seed=5, duration=1.0)
+    f0, f1 = d.tracks[0], d.tracks[2]
+    x0 = truth_state(d.ground_truth, 0)
+    pim = PreintegratedImu(d.calibration.imu)
+    i0, i1 = np.searchsorted(d.imu.t_ns, [f0.t_ns, f1.t_ns])
+    pim.integrate_batch(d.imu.acc[i0:i1], d.imu.gyro[i0:i1], np.diff(d.imu.t_ns[i0:i1 + 1]) * 1e-9)
+    active = []
+    for with_obs in (False, True):
+        s = FixedLagSmoother(vision_options(T, 1 / 458))
+        s.initialize(f0.t_ns * 1e-9, x0, P0, *((f0.ids, f0.xn) if with_obs else ()))
+        active.append(s.add_keyframe(f1.t_ns * 1e-9, pim, f1.ids, f1.xn).report.active_landmarks)
+    # Without them no landmark has two views after the first update; with them, the shared ones do.
+    shared = len(np.intersect1d(f0.ids, f1.ids))
+    print(f"active landmarks after the first update: {active}, shared: {shared}")
+    assert active[0] == 0 and 0.8 * shared <= active[1] <= shared, (active, shared)
+    s = FixedLagSmoother(vision_options(T, 1 / 458))
+    with pytest.raises(ValueError, match="landmark 7 observed twice"):
+        s.initialize(0.0, x0, P0, np.array([7, 7]), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="non-finite uv"):
+        s.initialize(0.0, x0, P0, np.array([1]), np.full((1, 2), np.nan))
+    with pytest.raises(ValueError, match="both landmark_ids and uv"):
+        s.initialize(0.0, x0, P0, np.array([1]))

@@ -45,9 +45,9 @@ def test_fixed_lag_ate_on_v101(v101, shared_data):
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = cal.R_BC, cal.t_BC
     init = standstill_init(d.imu.t_ns, d.imu.acc, d.imu.gyro)
-    # 10 Hz keyframes, window 20 (2 s), 0.5 px: measured 2.15 cm; window 10: 3.1 cm; window 30: 1.6 cm
-    # at ~37 ms per keyframe (the dense marginalization prior grows with the window).
-    vio = Vio(params, T, pixel_sigma=0.5, focal=cal.camera.intrinsics[0], window=20, keyframe_every=2)
+    # Every 6th frame a keyframe (3.3 Hz), window 20 (6 s), 0.5 px: measured 1.04 cm. The time span of the
+    # window is what matters (docs/backend.md, "Measured": every 2nd frame 2.24 cm, every 5th 1.20 cm).
+    vio = Vio(params, T, pixel_sigma=0.5, focal=cal.camera.intrinsics[0], window=20, keyframe_every=6)
     res = vio.run(d.imu.t_ns, d.imu.acc, d.imu.gyro, d.tracks, init.state, init.covariance)
     ours = ate(res.trajectory(), gt, align="se3", window=WINDOW).rmse
     ov = ate(load_trajectory(shared_data / "peers" / "openvins_V1_01_easy.txt"), gt, align="se3", window=WINDOW).rmse
@@ -55,4 +55,4 @@ def test_fixed_lag_ate_on_v101(v101, shared_data):
           f"update median {np.median(res.update_time_s) * 1e3:.1f} ms")
     assert res.resets == 0
     assert ov == pytest.approx(0.0127, abs=0.001)
-    assert ours < 0.03  # the goal (OpenVINS's 1.27 cm) is not reached at this window, see docs/backend.md
+    assert ours < ov  # the goal: at or below OpenVINS on the same window

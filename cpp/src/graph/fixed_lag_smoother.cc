@@ -32,6 +32,18 @@ void projectPositiveSemidefinite(LinearPrior* pr) {
   pr->H = U * (l.cwiseProduct(keep)).asDiagonal() * U.transpose();
   pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);
 }
+
+// Throws std::invalid_argument on a non-finite uv or a landmark observed twice.
+void checkObservations(const std::vector<std::pair<int, Vec2>>& obs) {
+  std::set<int> seen;
+  for (const auto& o : obs) {
+    if (!o.second.allFinite())
+      throw std::invalid_argument("FixedLagSmoother: landmark " + std::to_string(o.first) + ": non-finite uv");
+    if (!seen.insert(o.first).second)
+      throw std::invalid_argument("FixedLagSmoother: landmark " + std::to_string(o.first) +
+                                  " observed twice in one keyframe");
+  }
+}
 }  // namespace
 
 FixedLagSmoother::FixedLagSmoother(const VisionOptions& vision, const FixedLagOptions& options)
@@ -39,11 +51,13 @@ FixedLagSmoother::FixedLagSmoother(const VisionOptions& vision, const FixedLagOp
   if (options.window < 2) throw std::invalid_argument("FixedLagOptions.window must be >= 2");
 }
 
-void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15& cov) {
+void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15& cov,
+                                  const std::vector<std::pair<int, Vec2>>& obs) {
   Eigen::LLT<Mat15> llt(cov);
   if (llt.info() != Eigen::Success)
     throw std::invalid_argument("FixedLagSmoother::initialize: prior covariance is not positive definite");
   if (!finiteState(x0)) throw std::invalid_argument("FixedLagSmoother::initialize: non-finite state");
+  checkObservations(obs);
   window_.clear();
   edges_.clear();
   tracks_.clear();
@@ -53,6 +67,7 @@ void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15
   next_id_ = 0;
   window_.push_back({next_id_++, t, x0});
   causal_.push_back(window_.back());
+  for (const auto& o : obs) tracks_[o.first].emplace_back(window_.back().id, o.second);
   prior_ = LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)};
 }
 
@@ -86,15 +101,7 @@ FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& p
     throw std::invalid_argument("FixedLagSmoother::addKeyframe: time " + std::to_string(t) +
                                 " is not after the previous keyframe's " + std::to_string(window_.back().t));
   if (!(pim.deltaT() > 0.0)) throw std::invalid_argument("FixedLagSmoother::addKeyframe: empty preintegration");
-  std::set<int> seen;
-  for (const auto& o : obs) {
-    if (!o.second.allFinite())
-      throw std::invalid_argument("FixedLagSmoother::addKeyframe: landmark " + std::to_string(o.first) +
-                                  ": non-finite uv");
-    if (!seen.insert(o.first).second)
-      throw std::invalid_argument("FixedLagSmoother::addKeyframe: landmark " + std::to_string(o.first) +
-                                  " observed twice in one keyframe");
-  }
+  checkObservations(obs);
   FixedLagUpdate up;
   const KeyframeState& prev = window_.back().x;
   const KeyframeState predicted(pim.predict(prev.nav, prev.ba, prev.bg), prev.ba, prev.bg);

@@ -65,8 +65,8 @@ class Vio:
         if not frames:
             raise ValueError("Vio.run: no frame inside the IMU time span")
         s = FixedLagSmoother(self.vision, self.options)
-        t0 = frames[0][0]
-        s.initialize(t0 * 1e-9, x0, np.asarray(P0, float))
+        t0, ids0, uv0 = frames[0]
+        s.initialize(t0 * 1e-9, x0, np.asarray(P0, float), ids0, uv0)
         times, reports = [0.0], []
         it = frames[1:]
         if progress:

@@ -52,8 +52,10 @@ class FixedLagSmoother {
  public:
   FixedLagSmoother(const VisionOptions& vision, const FixedLagOptions& options = FixedLagOptions());
 
-  // First keyframe, its estimate and the covariance (15x15, tangent order) of the prior on it.
-  void initialize(double t, const KeyframeState& x0, const Mat15& prior_covariance);
+  // First keyframe, its estimate, the covariance (15x15, tangent order) of the prior on it and its
+  // observations (used once later keyframes see the same landmarks).
+  void initialize(double t, const KeyframeState& x0, const Mat15& prior_covariance,
+                  const std::vector<std::pair<int, Vec2>>& observations = {});
   // Next keyframe: IMU preintegrated since the previous keyframe (any bias linearization point) and its
   // observations (landmark id, undistorted normalized uv). The initial guess is the IMU prediction.
   // Throws std::logic_error before initialize() and std::invalid_argument on bad input.
