@@ -127,18 +127,24 @@ def test_missing_dataset_and_bad_kind(tmp_path, capsys):
 
 
 def test_ros_bag_input(rendered_still, tmp_path, capsys):
-    """A ROS 1 bag of the rendered still sequence: refused without --calib (bags carry none), then run."""
+    """ROS 1 and ROS 2 bags of the rendered still sequence: refused without --calib (bags carry none), then
+    run; the two containers give the same trajectory, byte for byte (deterministic runs)."""
     from previo.datasets import load_euroc, write_rosbag
 
-    bag = tmp_path / "still.bag"
-    write_rosbag(load_euroc(rendered_still), bag, ros1=True)
-    assert main(["run", str(bag), "--out", str(tmp_path / "o")]) == 1
-    assert "give --calib" in capsys.readouterr().err
     calib = os.path.join(rendered_still, "cam0", "sensor.yaml")
-    assert main(["run", str(bag), "--out", str(tmp_path / "o"), "--calib", calib, "--quiet"]) == 0
-    info = json.loads((tmp_path / "o" / "run.json").read_text())
-    assert info["kind"] == "rosbag" and info["input"] == "images" and info["frames"]["posed"] == info["frames"]["processed"]
-    assert info["imu_noise"].startswith("EuRoC ADIS16448 defaults")
+    trajectories = []
+    for ros1, name in ((True, "still.bag"), (False, "still_ros2")):
+        bag, out = tmp_path / name, tmp_path / f"o_{name}"
+        write_rosbag(load_euroc(rendered_still), bag, ros1=ros1)
+        assert main(["run", str(bag), "--out", str(out)]) == 1
+        assert "give --calib" in capsys.readouterr().err
+        assert main(["run", str(bag), "--out", str(out), "--calib", calib, "--quiet"]) == 0
+        info = json.loads((out / "run.json").read_text())
+        assert info["kind"] == "rosbag" and info["input"] == "images"
+        assert info["frames"]["posed"] == info["frames"]["processed"]
+        assert info["imu_noise"].startswith("EuRoC ADIS16448 defaults")
+        trajectories.append((out / "trajectory.txt").read_text())
+    assert len(trajectories[0].splitlines()) > 50 and trajectories[0] == trajectories[1]
 
 
 def test_demo_command(tmp_path, capsys):
