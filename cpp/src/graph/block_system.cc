@@ -40,30 +40,26 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
     lookup_.emplace(keyOf(block_ij_[b].first, block_ij_[b].second), static_cast<int>(b));
   }
   if (dim() > dense_max_dim_) {
-    // CSC pattern of the upper block triangle: scalar column q of block column j holds, for every block
-    // (i, j) in order of i, its 15 rows, or its 6 pose rows for q < 6 and nothing for q >= 6 if the
-    // block is pose-only.
-    offset_.assign(15 * uniq.size(), -1);
-    std::vector<int> outer(dim() + 1, 0), inner;
-    std::size_t b = 0;
-    for (int j = 0; j < n; ++j) {
-      const std::size_t b0 = b;
-      while (b < block_ij_.size() && block_ij_[b].second == j) ++b;
-      for (int q = 0; q < 15; ++q) {
-        for (std::size_t bb = b0; bb < b; ++bb) {
-          const int rows = pose_only_[bb] ? (q < 6 ? 6 : 0) : 15;
-          if (rows == 0) continue;
-          offset_[15 * bb + q] = static_cast<int>(inner.size());
-          for (int r = 0; r < rows; ++r) inner.push_back(15 * block_ij_[bb].first + r);
-        }
-        outer[15 * j + q + 1] = static_cast<int>(inner.size());
-      }
+    std::vector<int> sizes;
+    std::vector<std::pair<int, int>> nodes;
+    for (int k = 0; k < n; ++k) {
+      sizes.push_back(6);
+      sizes.push_back(9);
     }
-    sparse_.resize(dim(), dim());
-    sparse_.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
-    std::copy(outer.begin(), outer.end(), sparse_.outerIndexPtr());
-    std::copy(inner.begin(), inner.end(), sparse_.innerIndexPtr());
-    std::fill(sparse_.valuePtr(), sparse_.valuePtr() + inner.size(), 0.0);
+    for (std::size_t b = 0; b < block_ij_.size(); ++b) {
+      const int i = block_ij_[b].first, j = block_ij_[b].second;
+      for (int x = 0; x < 2; ++x)
+        for (int y = 0; y < 2; ++y)
+          if (!(pose_only_[b] && (x || y)) && 2 * i + x != 2 * j + y) nodes.emplace_back(2 * i + x, 2 * j + y);
+    }
+    chol_ = std::make_unique<BlockCholesky>(sizes, nodes, BlockCholesky::Ordering::kAmd);
+    slot_.assign(4 * block_ij_.size(), -1);
+    for (std::size_t b = 0; b < block_ij_.size(); ++b) {
+      const int i = block_ij_[b].first, j = block_ij_[b].second;
+      for (int x = 0; x < 2; ++x)
+        for (int y = 0; y < 2; ++y)
+          if (!(pose_only_[b] && (x || y)) && !(i == j && x > y)) slot_[4 * b + 2 * x + y] = chol_->slot(2 * i + x, 2 * j + y);
+    }
   }
 }
 
@@ -122,31 +118,25 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
     llt_->compute(dense_);
     return llt_->info() == Eigen::Success;
   }
-  double* val = sparse_.valuePtr();
+  chol_->setZero();
   for (std::size_t b = 0; b < blocks_.size(); ++b) {
     const Mat15& B = blocks_[b];
-    const int rows = pose_only_[b] ? 6 : 15;
-    for (int q = 0; q < rows; ++q) {
-      double* dst = val + offset_[15 * b + q];
-      for (int r = 0; r < rows; ++r) dst[r] = B(r, q);
-    }
+    const int* sl = &slot_[4 * b];
+    chol_->add(sl[0], B.topLeftCorner<6, 6>());
+    if (pose_only_[b]) continue;
+    chol_->add(sl[1], B.topRightCorner<6, 9>());
+    if (sl[2] >= 0) chol_->add(sl[2], B.bottomLeftCorner<9, 6>());
+    chol_->add(sl[3], B.bottomRightCorner<9, 9>());
   }
-  for (int k = 0; k < n_; ++k) {
-    const int b = index(k, k);
-    for (int q = 0; q < 15; ++q) val[offset_[15 * b + q] + q] += damping[15 * k + q];
-  }
-  if (!ldlt_) ldlt_ = std::make_unique<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper>>();
-  if (!analyzed_) {
-    ldlt_->analyzePattern(sparse_);
-    analyzed_ = true;
-  }
-  ldlt_->factorize(sparse_);
-  return ldlt_->info() == Eigen::Success && (ldlt_->vectorD().array() > 0.0).all();
+  chol_->addDiagonal(damping);
+  return chol_->factorize();
 }
 
 Eigen::MatrixXd BlockSystem::solveFactored(const Eigen::MatrixXd& rhs) const {
   if (dim() <= dense_max_dim_) return llt_->solve(rhs);
-  return ldlt_->solve(rhs);
+  Eigen::MatrixXd x = rhs;
+  chol_->solveInPlace(x);
+  return x;
 }
 
 bool BlockSystem::solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x) {

@@ -1,14 +1,16 @@
 // Symmetric block-sparse normal equations over keyframes (15x15 blocks, upper block triangle stored),
-// with a fixed pattern per solve. Solved by dense Cholesky (LLT) for small windows and by a sparse
-// LDL^T with AMD ordering (Eigen SimplicialLDLT, symbolic analysis done once per pattern) otherwise.
+// with a fixed pattern per solve. Solved by dense Cholesky (LLT) for small windows and otherwise by a
+// supernodal Cholesky over 6 (pose) and 9 (velocity, biases) dimensional nodes (BlockCholesky, AMD
+// ordering and symbolic analysis once per pattern).
 #pragma once
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/SparseCholesky>
 #include <memory>
 #include <unordered_map>
 #include <utility>
 #include <vector>
 
+#include "previo/graph/block_cholesky.h"
 #include "previo/graph/keyframe_state.h"
 
 namespace previo {
@@ -17,7 +19,7 @@ class BlockSystem {
  public:
   // n keyframes; pairs (i, j) of blocks that may be non-zero (any order, duplicates allowed; the
   // diagonal is always included); pose_pairs: blocks that are non-zero only in their top-left 6x6 pose
-  // part (vision co-visibility), which the sparse factorization then stores and fills in alone.
+  // part (vision co-visibility), which the sparse factorization then stores alone.
   // dense_max_dim: largest 15 n solved densely.
   BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim = 450,
               const std::vector<std::pair<int, int>>& pose_pairs = {});
@@ -52,12 +54,10 @@ class BlockSystem {
   std::vector<Mat15> blocks_;
   std::vector<std::pair<int, int>> block_ij_;
   std::unordered_map<long long, int> lookup_;
-  // Sparse path.
-  std::vector<char> pose_only_;  // block stored as its 6x6 pose part in the sparse matrix
-  std::vector<int> offset_;      // per block and column q: index of its first value in the CSC arrays
-  Eigen::SparseMatrix<double> sparse_;
-  std::unique_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper>> ldlt_;
-  bool analyzed_ = false;
+  // Sparse path: nodes 2k (pose, 6) and 2k + 1 (velocity and biases, 9) of keyframe k.
+  std::vector<char> pose_only_;  // block stored as its 6x6 pose part in the factorization
+  std::vector<int> slot_;        // per block: slots of its node blocks [pose-pose, pose-rest, rest-pose, rest-rest]
+  std::unique_ptr<BlockCholesky> chol_;
   // Dense path.
   Eigen::MatrixXd dense_;
   std::unique_ptr<Eigen::LLT<Eigen::MatrixXd>> llt_;
