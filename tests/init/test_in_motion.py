@@ -3,10 +3,13 @@
 import dataclasses
 
 import numpy as np
+import pytest
+from previo import NavState
 from previo.datasets.imu import ImuData
 from previo.datasets.rotations import quat_to_rot
 from previo.datasets.tracks import Tracks
-from previo.init import gravity_aligned_rotation, initialize_in_motion
+from previo.geometry import so3_exp
+from previo.init import InMotionInit, gravity_aligned_rotation, initialize_in_motion, refine_window
 from previo.sim import scenario, simulate
 
 
@@ -36,6 +39,38 @@ def test_three_frames_are_ambiguous_and_more_frames_resolve_it():
     assert len(r.solutions) >= 2
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, min_frames=3, max_frames=8)
     assert r.status == "unique" and r.frames_used == 4  # grows the window until the solution is unique
+
+
+def test_refined_window_of_exact_data_stays_at_the_truth():
+    """Noise-free IMU and bearings with zero biases (EuRoC-like flight without outliers, 10 frames from 2 s):
+    the closed form is exact (1e-12 m/s); started 1 deg, 0.1 m/s and 0.005 rad/s off it, the MAP over the
+    window (IMU-propagated states, landmark vision, gauge prior) brings every frame's tilt, body-frame
+    velocity and biases back to the truth (measured 0.014 deg, 0.0023 m/s, 6e-4 m/s^2, 1e-4 rad/s: the prior
+    is centred on the start; Levenberg-Marquardt alone stopped at 0.62 deg, 0.11 m/s)."""
+    s = scenario("euroc-like", 0, 3.0)
+    s = dataclasses.replace(s, bias_acc0=np.zeros(3), bias_gyro0=np.zeros(3),
+                            vision=dataclasses.replace(s.vision, outlier_fraction=0.0))
+    d = simulate(s, imu_noise=False, camera_noise=False)
+    r = initialize_in_motion(d.imu, d.tracks, d.calibration, t_start_ns=int(d.imu.t_ns[0] + 2e9), min_frames=10,
+                             max_frames=10, imu_params=d.calibration.imu)
+    R0 = np.asarray(r.state.R) @ so3_exp(np.array([np.radians(1.0), 0.0, 0.0]))
+    off = dataclasses.replace(r, state=NavState(R0, np.zeros(3), np.asarray(r.state.v) + 0.1),
+                              bias_gyro=np.full(3, 0.005))
+    ref = refine_window(d.imu, d.tracks, d.calibration, off, d.calibration.imu)
+    f0 = int(np.searchsorted(d.tracks.frame_t_ns, r.t_ns))
+    assert np.array_equal(ref.t_ns, d.tracks.frame_t_ns[f0:f0 + 10])
+    for t, x in zip(ref.t_ns, ref.states):
+        k = int(np.searchsorted(d.ground_truth.t_ns, t))
+        R = quat_to_rot(d.ground_truth.q[k])
+        assert np.degrees(np.arccos(min(1.0, (x.R.T @ [0, 0, 1.0]) @ (R.T @ [0, 0, 1.0])))) < 0.05
+        assert np.linalg.norm(x.R.T @ x.v - R.T @ d.ground_truth.v[k]) < 0.01
+        assert np.abs(x.bias_acc).max() < 0.005 and np.abs(x.bias_gyro).max() < 5e-4
+    assert np.all(np.linalg.eigvalsh(ref.covariance_first) > 0) and ref.covariance_last.shape == (15, 15)
+
+
+def test_refine_window_needs_a_unique_start():
+    with pytest.raises(ValueError, match="needs a unique in-motion initialization, got 'ambiguous'"):
+        refine_window(None, None, None, InMotionInit("ambiguous", "two solutions"), None)
 
 
 def test_insufficient_windows_say_why():

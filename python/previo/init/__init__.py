@@ -2,7 +2,8 @@
 
 closed_form / solve_window: every admissible solution of min |Xi X - S|^2 s.t. |G| = g; resolvability:
 null space of Xi and the case of Theorem 3; initialize_in_motion: the pipeline's entry point for a start in
-motion; observability: numerical rank of the batch information matrix (Theorems 1-2).
+motion; refine_window: the visual-inertial MAP over its window that follows it; observability: numerical
+rank of the batch information matrix (Theorems 1-2).
 """
 
 from previo._core import (
@@ -19,6 +20,7 @@ from previo.init.in_motion import (
     initialize_in_motion,
     is_standstill,
 )
+from previo.init.refine import WindowRefinement, gauge_prior, refine_window
 from previo.init.window import (
     camera_transform,
     window_from_measurements,
@@ -29,6 +31,7 @@ build_xi = init_build_xi
 
 __all__ = [
     "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "build_xi",
-    "camera_transform", "closed_form", "gravity_aligned_rotation", "initialize_in_motion", "is_standstill",
-    "resolvability", "solve_window", "window_from_measurements", "window_from_trajectory",
+    "camera_transform", "closed_form", "gauge_prior", "gravity_aligned_rotation", "initialize_in_motion",
+    "is_standstill", "refine_window", "resolvability", "solve_window", "WindowRefinement", "window_from_measurements",
+    "window_from_trajectory",
 ]
