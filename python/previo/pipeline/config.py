@@ -68,10 +68,10 @@ class InitConfig:
     sigma_yaw: float = 1e-3
     sigma_pos: float = 1e-3
     sigma_vel: float = 0.01
-    # In-motion start. The closed form errs by ~4 deg in tilt and ~0.2 m/s over 10 frames, but a tilt prior
-    # that admits it lets the early window diverge (euroc-like seed 0: 180 m instead of 3.5 cm ATE), so the
-    # tilt is held tight and the velocity loose (docs/pipeline.md, measured).
-    sigma_tilt_in_motion: float = 0.001
+    # In-motion start: the prior of the visual-inertial MAP over the closed form's window
+    # (previo.init.refine_window), loose in tilt and velocity; the smoother then starts with that MAP's
+    # marginal covariance (docs/martinelli.md section 9).
+    sigma_tilt_in_motion: float = 0.1
     sigma_vel_in_motion: float = 1.0
     sigma_acc_bias: float = 0.1
     sigma_gyro_bias: float = 0.01

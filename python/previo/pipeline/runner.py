@@ -29,7 +29,7 @@ from previo.backend import (
 from previo.backend.standstill import detect_standstill, standstill_init
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
-from previo.init import initialize_in_motion
+from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.sources import FrameInput
 
@@ -78,13 +78,6 @@ class RunResult:
 def _copy(x) -> KeyframeState:
     """A KeyframeState detached from the smoother (`latest` is a view into its window, which changes)."""
     return KeyframeState(np.array(x.R), np.array(x.p), np.array(x.v), np.array(x.bias_acc), np.array(x.bias_gyro))
-
-
-def _rotation_covariance(R_WB: np.ndarray, sigma_tilt: float, sigma_yaw: float) -> np.ndarray:
-    """Covariance of the right rotation error: sigma_tilt about horizontal axes, sigma_yaw about the
-    world vertical (in body coordinates u = R^T e_z)."""
-    u = R_WB.T @ np.array([0.0, 0.0, 1.0])
-    return sigma_tilt**2 * (np.eye(3) - np.outer(u, u)) + sigma_yaw**2 * np.outer(u, u)
 
 
 def _yaw_alignment(R_ref: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -334,17 +327,25 @@ class Pipeline:
                 self.buffer.pop(0)
             return "uninitialized"
         first, rest = self.buffer[0], self.buffer[1:]
-        R, v = np.asarray(res.state.R), np.asarray(res.state.v)
-        p = np.zeros(3)
         sig_yaw, sig_pos = ini.sigma_yaw, ini.sigma_pos
         if self.reference is not None:
-            A = _yaw_alignment(self.reference.R, R)
-            R, v, p = A @ R, A @ v, self.reference.p
             sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, self.cfg.tracking.reinit_sigma_pos
-        x0 = KeyframeState(R, p, v, res.bias_acc, res.bias_gyro)
-        P0 = np.diag(np.r_[[0.0] * 3, [sig_pos] * 3, [ini.sigma_vel_in_motion] * 3, [ini.sigma_acc_bias] * 3,
-                           [ini.sigma_gyro_bias] * 3] ** 2)
-        P0[:3, :3] = _rotation_covariance(R, ini.sigma_tilt_in_motion, sig_yaw)
+        try:  # the visual-inertial MAP over the window; its marginal covariance is the smoother's prior
+            ref = refine_window(self.imu_data, _tracks_of(self.buffer), self.calibration, res, self.params,
+                                sigma_tilt=ini.sigma_tilt_in_motion, sigma_vel=ini.sigma_vel_in_motion,
+                                sigma_acc_bias=ini.sigma_acc_bias, sigma_gyro_bias=ini.sigma_gyro_bias,
+                                sigma_yaw=sig_yaw, sigma_pos=sig_pos, pixel_sigma=self.cfg.backend.pixel_sigma)
+        except RuntimeError:  # singular window information (marginalCovariance): wait for more frames
+            if len(self.buffer) >= ini.in_motion_max_frames:
+                self.buffer.pop(0)
+            return "uninitialized"
+        x0, P0 = ref.states[0], ref.covariance_first
+        if self.reference is not None:  # yaw and position of the reference; v <- v + dv is in world axes
+            A = _yaw_alignment(self.reference.R, np.asarray(x0.R))
+            x0 = KeyframeState(A @ x0.R, A @ x0.p + self.reference.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
+            T = np.eye(15)
+            T[6:9, 6:9] = A
+            P0 = T @ P0 @ T.T
         self._start(first, x0, P0, f"{re}in-motion", res.reason)
         for f in rest:  # replay the window's frames through the smoother
             self._step(f)
