@@ -35,7 +35,8 @@ def _sim_run(name, seed, duration, keyframe_every=4, config=None):
 @pytest.mark.parametrize("name, seed, duration, bound_cm", [
     ("standstill-start", 0, 15.0, 2.0),   # measured 1.0 cm (20 s)
     ("standstill-start", 3, 15.0, 3.0),
-    ("euroc-like", 2, 15.0, 5.0),         # in-motion start; measured 1.9 cm (20 s)
+    ("euroc-like", 0, 15.0, 2.0),         # in-motion start (refined window); measured 0.79 cm
+    ("euroc-like", 2, 15.0, 2.0),         # in-motion start; measured 0.70 cm
 ])
 def test_simulated_tracks_ate(name, seed, duration, bound_cm):
     ds, r, est = _sim_run(name, seed, duration)
