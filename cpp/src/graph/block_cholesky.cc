@@ -172,18 +172,6 @@ int BlockCholesky::slot(int a, int b) const {
 
 void BlockCholesky::setZero() { std::fill(val_.begin(), val_.end(), 0.0); }
 
-void BlockCholesky::add(int slot, const Eigen::Ref<const Eigen::MatrixXd>& M) {
-  const Slot& s = slots_[slot];
-  const Eigen::Index rows = s.transposed ? M.cols() : M.rows(), cols = s.transposed ? M.rows() : M.cols();
-  PanelMap B(val_.data() + s.offset, rows, cols, Eigen::OuterStride<>(s.ld));
-  if (s.diagonal)
-    B.triangularView<Eigen::Lower>() += M.transpose();  // the lower triangle of the symmetric M's upper one
-  else if (s.transposed)
-    B += M.transpose();
-  else
-    B += M;
-}
-
 void BlockCholesky::addDiagonal(const Eigen::VectorXd& d) {
   if (d.size() != dim_) throw std::invalid_argument("BlockCholesky::addDiagonal: wrong size");
   for (int a = 0; a < numNodes(); ++a) {

@@ -30,13 +30,18 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
   for (const auto& e : ij)
     if (uniq.empty() || std::get<0>(uniq.back()) != std::get<0>(e) || std::get<1>(uniq.back()) != std::get<1>(e))
       uniq.push_back(e);
-  blocks_.assign(uniq.size(), Mat15::Zero());
   block_ij_.resize(uniq.size());
-  pose_only_.resize(uniq.size());
+  where_.resize(uniq.size());
   lookup_.reserve(2 * uniq.size());
   for (std::size_t b = 0; b < uniq.size(); ++b) {
     block_ij_[b] = {std::get<1>(uniq[b]), std::get<0>(uniq[b])};
-    pose_only_[b] = static_cast<char>(std::get<2>(uniq[b]));
+    if (std::get<2>(uniq[b])) {
+      where_[b] = -1 - static_cast<int>(v_.pose.size());
+      v_.pose.push_back(Mat6::Zero());
+    } else {
+      where_[b] = static_cast<int>(v_.full.size());
+      v_.full.push_back(Mat15::Zero());
+    }
     lookup_.emplace(keyOf(block_ij_[b].first, block_ij_[b].second), static_cast<int>(b));
   }
   if (dim() > dense_max_dim_) {
@@ -50,7 +55,7 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
       const int i = block_ij_[b].first, j = block_ij_[b].second;
       for (int x = 0; x < 2; ++x)
         for (int y = 0; y < 2; ++y)
-          if (!(pose_only_[b] && (x || y)) && 2 * i + x != 2 * j + y) nodes.emplace_back(2 * i + x, 2 * j + y);
+          if (!(poseOnly(b) && (x || y)) && 2 * i + x != 2 * j + y) nodes.emplace_back(2 * i + x, 2 * j + y);
     }
     chol_ = std::make_unique<BlockCholesky>(sizes, nodes, BlockCholesky::Ordering::kAmd);
     slot_.assign(4 * block_ij_.size(), -1);
@@ -58,7 +63,7 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
       const int i = block_ij_[b].first, j = block_ij_[b].second;
       for (int x = 0; x < 2; ++x)
         for (int y = 0; y < 2; ++y)
-          if (!(pose_only_[b] && (x || y)) && !(i == j && x > y)) slot_[4 * b + 2 * x + y] = chol_->slot(2 * i + x, 2 * j + y);
+          if (!(poseOnly(b) && (x || y)) && !(i == j && x > y)) slot_[4 * b + 2 * x + y] = chol_->slot(2 * i + x, 2 * j + y);
     }
   }
 }
@@ -69,22 +74,32 @@ int BlockSystem::index(int i, int j) const {
   return it == lookup_.end() ? -1 : it->second;
 }
 
+Mat15& BlockSystem::block(int idx) {
+  if (where_[idx] < 0) throw std::logic_error("BlockSystem::block: a pose-only block has no 15x15 storage");
+  return v_.full[where_[idx]];
+}
+
 void BlockSystem::add(int i, int j, const Mat15& M) {
   const int idx = index(i, j);
   if (idx < 0) throw std::logic_error("BlockSystem::add: block not in the pattern");
-  if (i <= j)
-    blocks_[idx] += M;
+  if (where_[idx] < 0 && i <= j)
+    pose(idx) += M.topLeftCorner<6, 6>();
+  else if (where_[idx] < 0)
+    pose(idx) += M.topLeftCorner<6, 6>().transpose();
+  else if (i <= j)
+    v_.full[where_[idx]] += M;
   else
-    blocks_[idx] += M.transpose();
+    v_.full[where_[idx]] += M.transpose();
 }
 
 void BlockSystem::setZero() {
-  for (Mat15& B : blocks_) B.setZero();
+  for (Mat15& B : v_.full) B.setZero();
+  for (Mat6& B : v_.pose) B.setZero();
 }
 
 Eigen::VectorXd BlockSystem::diagonal() const {
   Eigen::VectorXd d(dim());
-  for (int k = 0; k < n_; ++k) d.segment<15>(15 * k) = blocks_[index(k, k)].diagonal();
+  for (int k = 0; k < n_; ++k) d.segment<15>(15 * k) = block(index(k, k)).diagonal();
   return d;
 }
 
@@ -98,14 +113,18 @@ Eigen::MatrixXd BlockSystem::dense() const {
 // round-off; their lower halves are taken from the upper ones so the result is exactly symmetric).
 void BlockSystem::fillDense(Eigen::MatrixXd* H) const {
   H->setZero(dim(), dim());
-  for (std::size_t b = 0; b < blocks_.size(); ++b) {
+  for (std::size_t b = 0; b < block_ij_.size(); ++b) {
     const int i = block_ij_[b].first, j = block_ij_[b].second;
-    if (i != j) {
-      H->block<15, 15>(15 * i, 15 * j) = blocks_[b];
-      H->block<15, 15>(15 * j, 15 * i) = blocks_[b].transpose();
+    if (poseOnly(b)) {
+      const Mat6& P = v_.pose[-1 - where_[b]];
+      H->block<6, 6>(15 * i, 15 * j) = P;
+      H->block<6, 6>(15 * j, 15 * i) = P.transpose();
+    } else if (i != j) {
+      H->block<15, 15>(15 * i, 15 * j) = v_.full[where_[b]];
+      H->block<15, 15>(15 * j, 15 * i) = v_.full[where_[b]].transpose();
     } else {
-      H->block<15, 15>(15 * i, 15 * i).triangularView<Eigen::Upper>() = blocks_[b];
-      H->block<15, 15>(15 * i, 15 * i).triangularView<Eigen::StrictlyLower>() = blocks_[b].transpose();
+      H->block<15, 15>(15 * i, 15 * i).triangularView<Eigen::Upper>() = v_.full[where_[b]];
+      H->block<15, 15>(15 * i, 15 * i).triangularView<Eigen::StrictlyLower>() = v_.full[where_[b]].transpose();
     }
   }
 }
@@ -119,11 +138,14 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
     return llt_->info() == Eigen::Success;
   }
   chol_->setZero();
-  for (std::size_t b = 0; b < blocks_.size(); ++b) {
-    const Mat15& B = blocks_[b];
+  for (std::size_t b = 0; b < block_ij_.size(); ++b) {
     const int* sl = &slot_[4 * b];
+    if (poseOnly(b)) {
+      chol_->add(sl[0], v_.pose[-1 - where_[b]]);
+      continue;
+    }
+    const Mat15& B = v_.full[where_[b]];
     chol_->add(sl[0], B.topLeftCorner<6, 6>());
-    if (pose_only_[b]) continue;
     chol_->add(sl[1], B.topRightCorner<6, 9>());
     if (sl[2] >= 0) chol_->add(sl[2], B.bottomLeftCorner<9, 6>());
     chol_->add(sl[3], B.bottomRightCorner<9, 9>());

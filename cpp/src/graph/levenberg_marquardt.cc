@@ -143,7 +143,7 @@ class Linearizer {
         }
       }
     }
-    if (p_.vision().model != VisionModel::kStructureless) base_ = sys_.blocks();
+    if (p_.vision().model != VisionModel::kStructureless) base_ = sys_.values();
     D_ = sys_.diagonal().cwiseMax(o_.min_diagonal);
     if (p_.vision().model == VisionModel::kStructureless) schur(0.0, &g_reduced_);
     return cost;
@@ -156,7 +156,7 @@ class Linearizer {
     // Structureless: the blocks already hold the (lambda-free) reduced system; damping is added in the
     // factorization, so they are reused as they are.
     if (!structureless) {
-      sys_.blocks() = base_;
+      sys_.values() = base_;
       schur(lambda, &g_reduced_);
     }
     const Eigen::VectorXd damping = lambda * D_;
@@ -225,7 +225,7 @@ class Linearizer {
   // Reduced system without damping (for marginalization and covariances).
   BlockSystem& reduced(Eigen::VectorXd* g) {
     if (p_.vision().model != VisionModel::kStructureless) {
-      sys_.blocks() = base_;
+      sys_.values() = base_;
       schur(0.0, &g_reduced_);
     }
     *g = g_reduced_;
@@ -254,7 +254,7 @@ class Linearizer {
     const Eigen::Matrix<double, Rows, 6> Jp = sw * Jpose;
     const Eigen::Matrix<double, Rows, 3> Jl = sw * Jpoint;
     const Eigen::Matrix<double, Rows, 1> rr = sw * r;
-    sys_.block(pair_idx_[d.pair0 + pairOffset(l.obs.size(), a, a)]).template topLeftCorner<6, 6>().noalias() +=
+    sys_.pose(pair_idx_[d.pair0 + pairOffset(l.obs.size(), a, a)]).noalias() +=
         Jp.transpose() * Jp;
     g_.segment<6>(15 * l.obs[a].keyframe).noalias() += Jp.transpose() * rr;
     Hkl_[d.obs0 + a].noalias() = Jp.transpose() * Jl;
@@ -332,7 +332,7 @@ class Linearizer {
         const Mat63 Ta = Hkl_[d.obs0 + a] * A;
         g->segment<6>(15 * obs[a].keyframe).noalias() -= Hkl_[d.obs0 + a] * Agl;
         for (std::size_t b = a; b < m; ++b)
-          sys_.block(pair_idx_[q++]).topLeftCorner<6, 6>().noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
+          sys_.pose(pair_idx_[q++]).noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
       }
     }
   }
@@ -341,7 +341,7 @@ class Linearizer {
   const SolverOptions& o_;
   std::vector<Landmark*> lms_;
   BlockSystem sys_;
-  std::vector<Mat15> base_;  // pre-Schur blocks (landmark model: the Schur complement depends on lambda)
+  BlockSystem::Values base_;  // pre-Schur blocks (landmark model: the Schur complement depends on lambda)
   Eigen::VectorXd g_, g_reduced_, D_;
   std::vector<LmLin> lm_;
   std::vector<Mat63> Hkl_;

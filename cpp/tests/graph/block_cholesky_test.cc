@@ -61,7 +61,11 @@ Eigen::VectorXd multiply(const BlockSystem& sys, const Eigen::VectorXd& x) {
     for (int j = i; j < sys.numKeyframes(); ++j) {
       const int b = sys.index(i, j);
       if (b < 0) continue;
-      const Mat15& B = sys.block(b);
+      Mat15 B = Mat15::Zero();
+      if (sys.poseOnly(b))
+        B.topLeftCorner<6, 6>() = const_cast<BlockSystem&>(sys).pose(b);
+      else
+        B = sys.block(b);
       if (i == j) {
         const Mat15 S = B.selfadjointView<Eigen::Upper>();
         y.segment<15>(15 * i) += S * x.segment<15>(15 * i);

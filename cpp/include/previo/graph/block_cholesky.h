@@ -27,7 +27,22 @@ class BlockCholesky {
   void setZero();
   // H_ab += M for the slot of (a, b) (M is size(a) x size(b); for a == b only its upper triangle is
   // read, as the symmetric matrix it defines).
-  void add(int slot, const Eigen::Ref<const Eigen::MatrixXd>& M);
+  template <typename Derived>
+  void add(int slot, const Eigen::MatrixBase<Derived>& M) {
+    const Slot& s = slots_[slot];
+    double* p = val_.data() + s.offset;
+    constexpr int R = Derived::RowsAtCompileTime, C = Derived::ColsAtCompileTime;
+    if (s.transposed || s.diagonal) {
+      Eigen::Map<Eigen::Matrix<double, C, R>, 0, Eigen::OuterStride<>> B(p, M.cols(), M.rows(), Eigen::OuterStride<>(s.ld));
+      if (s.diagonal)
+        B.template triangularView<Eigen::Lower>() += M.transpose();  // lower triangle from M's upper one
+      else
+        B += M.transpose();
+    } else {
+      Eigen::Map<Eigen::Matrix<double, R, C>, 0, Eigen::OuterStride<>> B(p, M.rows(), M.cols(), Eigen::OuterStride<>(s.ld));
+      B += M;
+    }
+  }
   // Adds d to the diagonal of H (scalar ordering).
   void addDiagonal(const Eigen::VectorXd& d);
 

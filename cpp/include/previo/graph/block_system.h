@@ -24,17 +24,33 @@ class BlockSystem {
   BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim = 450,
               const std::vector<std::pair<int, int>>& pose_pairs = {});
 
+  // Block values: full 15x15 blocks (diagonal, IMU, prior) and pose-only blocks as their 6x6 part.
+  struct Values {
+    std::vector<Mat15> full;
+    std::vector<Mat6> pose;
+  };
+  using PoseBlock = Eigen::Map<Mat6, 0, Eigen::OuterStride<>>;
+
   int numKeyframes() const { return n_; }
   int dim() const { return 15 * n_; }
   // Index of block (i, j), i <= j; -1 if not in the pattern.
   int index(int i, int j) const;
-  Mat15& block(int idx) { return blocks_[idx]; }
-  const Mat15& block(int idx) const { return blocks_[idx]; }
-  // Adds M to H_ij (and so M^T to H_ji); i and j in any order.
+  bool poseOnly(int idx) const { return where_[idx] < 0; }
+  // A full block (throws std::logic_error for a pose-only one).
+  Mat15& block(int idx);
+  const Mat15& block(int idx) const { return const_cast<BlockSystem*>(this)->block(idx); }
+  // The top-left 6x6 (pose) part of any block.
+  PoseBlock pose(int idx) {
+    const int w = where_[idx];
+    return w >= 0 ? PoseBlock(v_.full[w].data(), 6, 6, Eigen::OuterStride<>(15))
+                  : PoseBlock(v_.pose[-1 - w].data(), 6, 6, Eigen::OuterStride<>(6));
+  }
+  // Adds M to H_ij (and so M^T to H_ji); i and j in any order. Of a pose-only block only the 6x6 part
+  // is kept.
   void add(int i, int j, const Mat15& M);
   void setZero();
-  std::vector<Mat15>& blocks() { return blocks_; }
-  const std::vector<Mat15>& blocks() const { return blocks_; }
+  Values& values() { return v_; }
+  const Values& values() const { return v_; }
   Eigen::VectorXd diagonal() const;
 
   // Solves (H + diag(damping)) x = rhs. Returns false if the matrix is not positive definite.
@@ -51,11 +67,11 @@ class BlockSystem {
 
   int n_;
   int dense_max_dim_;
-  std::vector<Mat15> blocks_;
+  Values v_;
+  std::vector<int> where_;  // per block: index in v_.full (>= 0) or -1 - index in v_.pose
   std::vector<std::pair<int, int>> block_ij_;
   std::unordered_map<long long, int> lookup_;
   // Sparse path: nodes 2k (pose, 6) and 2k + 1 (velocity and biases, 9) of keyframe k.
-  std::vector<char> pose_only_;  // block stored as its 6x6 pose part in the factorization
   std::vector<int> slot_;        // per block: slots of its node blocks [pose-pose, pose-rest, rest-pose, rest-rest]
   std::unique_ptr<BlockCholesky> chol_;
   // Dense path.
