@@ -22,15 +22,14 @@ def body_rotation(t_ns: np.ndarray, gyro: np.ndarray, t0_ns: int, t1_ns: int, bi
     if len(t) == 0 or t[0] > t0_ns:
         raise ValueError(f"no gyro sample at or before t0_ns={t0_ns}")
     bg = np.zeros(3) if bias_gyro is None else np.asarray(bias_gyro, dtype=float)
+    # Samples k0..k1-1 (t[k] < t1) are held over [max(t_k, t0), min(t_k+1, t1)).
     k0 = int(np.searchsorted(t, t0_ns, side="right")) - 1
+    k1 = max(int(np.searchsorted(t, t1_ns, side="left")), k0 + 1)
+    inner = t[k0 + 1:k1]
+    dt = (np.r_[inner, t1_ns] - np.r_[t0_ns, inner]) * 1e-9
     R = np.eye(3)
-    k = k0
-    while k < len(t) and t[k] < t1_ns:
-        a = max(int(t[k]), int(t0_ns))
-        b = min(int(t[k + 1]) if k + 1 < len(t) else int(t1_ns), int(t1_ns))
-        if b > a:
-            R = R @ so3_exp((w[k] - bg) * ((b - a) * 1e-9))
-        k += 1
+    for phi in (w[k0:k1][dt > 0] - bg) * dt[dt > 0, None]:
+        R = R @ so3_exp(phi)
     return R
 
 
