@@ -26,6 +26,20 @@ def test_undistortion_matches_the_camera_model(calibration):
     np.testing.assert_allclose(cam.distort(xn), model.normalized_to_pixel(xn), atol=1e-8)
 
 
+@pytest.mark.parametrize("calibration", [Calibration.euroc_default(), equidistant_calibration()],
+                         ids=["radtan", "equidistant"])
+def test_pixel_jacobian_matches_central_differences(calibration):
+    """d px / d xn from OpenCV's projection Jacobian against central differences of distort (h = 1e-6,
+    truncation ~1e-10 of entries ~450 px), over the image and at its corners."""
+    cam = CameraPoints.from_calibration(calibration)
+    w, h = cam.resolution
+    px = np.r_[np.random.default_rng(2).uniform((0, 0), (w - 1, h - 1), (200, 2)), [[0, 0], [w - 1, h - 1]]]
+    xn = cam.undistort(px)
+    step = 1e-6
+    J_num = np.stack([(cam.distort(xn + step * e) - cam.distort(xn - step * e)) / (2 * step) for e in np.eye(2)], axis=2)
+    np.testing.assert_allclose(cam.pixel_jacobian(xn), J_num, rtol=0, atol=1e-5)
+
+
 def test_camera_points_from_sensor_yaml_fields():
     cam = CameraPoints.from_calibration({"intrinsics": [458.654, 457.296, 367.215, 248.375],
                                          "distortion_model": "radial-tangential",
@@ -54,6 +68,11 @@ def test_body_rotation_integrates_the_gyro_with_zero_order_hold():
     for k in range(3, 7):
         expected = expected @ so3_exp(w2[k] * 0.005)
     np.testing.assert_allclose(R2, expected, atol=1e-12)
+    # Zero-length intervals (on a sample or between samples) and an end past the last sample (held).
+    np.testing.assert_array_equal(body_rotation(t, w2, t[5], t[5]), np.eye(3))
+    np.testing.assert_array_equal(body_rotation(t, w2, t[5] + 7, t[5] + 7), np.eye(3))
+    np.testing.assert_allclose(body_rotation(t, w2, t[-1] - 1_000_000, t[-1] + 2_000_000),
+                               so3_exp(w2[-2] * 0.001) @ so3_exp(w2[-1] * 0.002), atol=1e-12)
     with pytest.raises(ValueError, match="no gyro sample at or before"):
         body_rotation(t, w, -1, 10)
     with pytest.raises(ValueError, match="rows"):

@@ -124,6 +124,22 @@ class CameraPoints:
             out, _ = cv2.projectPoints(P, zero, zero, self.K, D if D.size else None)
         return out.reshape(-1, 2)
 
+    def pixel_jacobian(self, normalized) -> np.ndarray:
+        """d pixel / d normalized (N, 2, 2) at undistorted normalized coordinates (N, 2): OpenCV's projection
+        Jacobian with respect to the translation, which for the point (x, y, 1) seen with R = I, t = 0 is
+        the derivative with respect to the point."""
+        xn = np.ascontiguousarray(normalized, dtype=np.float64).reshape(-1, 2)
+        P = np.c_[xn, np.ones(len(xn))].reshape(-1, 1, 3)
+        D = np.asarray(self.distortion_coefficients)
+        zero = np.zeros(3)
+        if self.distortion_model == "equidistant":  # columns: f (2), c (2), k (4), rvec (3), tvec (3), skew
+            _, jac = cv2.fisheye.projectPoints(P, zero, zero, self.K, D)
+            cols = slice(11, 13)
+        else:  # columns: rvec (3), tvec (3), f (2), c (2), distortion
+            _, jac = cv2.projectPoints(P, zero, zero, self.K, D if D.size else None)
+            cols = slice(3, 5)
+        return np.asarray(jac)[:, cols].reshape(-1, 2, 2)
+
     def in_image(self, pixels, border: float = 0.0) -> np.ndarray:
         """Boolean mask of pixels at least `border` px inside the image."""
         px = np.asarray(pixels).reshape(-1, 2)

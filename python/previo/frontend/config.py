@@ -19,12 +19,13 @@ class FrontendConfig:
     border_px: int = 10
     redetect_min_missing: int = 10  # detect when at least this many tracks are missing
     # Pyramidal KLT and the forward-backward check.
-    klt_window: int = 15
-    klt_levels: int = 3
+    klt_window: int = 11
+    klt_levels: int = 4  # pyramid levels above the base without a rotation hint
+    gyro_levels: int = 2  # with a rotation hint (the gyro prediction leaves the translation parallax)
     klt_iterations: int = 30
     klt_epsilon: float = 0.01
     fb_threshold_px: float = 0.5
-    fb_levels: int = 1  # pyramid levels above the base of the backward pass when a rotation hint was given
+    fb_levels: int = 0  # pyramid levels above the base of the backward pass when a rotation hint was given
     # RANSAC on undistorted normalized points: fundamental matrix, or a homography when the
     # (rotation-compensated) median flow is below `low_parallax_px` (standstill, pure rotation).
     ransac_threshold_px: float = 1.0
@@ -55,7 +56,7 @@ class FrontendConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 raise ValueError(f"FrontendConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("klt_levels", "fb_levels", "stereo_levels", "border_px", "redetect_min_missing"):
+        for name in ("klt_levels", "gyro_levels", "fb_levels", "stereo_levels", "border_px", "redetect_min_missing"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ValueError(f"FrontendConfig.{name} must be an integer >= 0, got {v!r}")

@@ -57,14 +57,29 @@ class CornerDetector:
 
     def detect(self, image: np.ndarray, existing: np.ndarray, n_wanted: int) -> np.ndarray:
         """Up to n_wanted new corners (K, 2) float32 away from the `existing` (N, 2) tracks, searched only
-        in the buckets below their quota."""
+        in the buckets below their quota: the emptiest first, as many as have room for twice n_wanted, and
+        the other ones only when those fall short (FAST costs per pixel searched)."""
         if n_wanted <= 0:
             return np.zeros((0, 2), np.float32)
         cfg = self.cfg
         existing = np.asarray(existing, np.float32).reshape(-1, 2)
         held = np.bincount(self._bucket_of(existing), minlength=cfg.grid_cols * cfg.grid_rows)
         room = np.maximum(self.quota - held, 0)
-        pts, _ = self._candidates(image, np.flatnonzero(room))
+        order = np.argsort(-room, kind="stable")
+        order = order[room[order] > 0]
+        n_first = int(np.searchsorted(np.cumsum(room[order]), 2 * n_wanted)) + 1
+        new = self._select(image, existing, order[:n_first], room, n_wanted)
+        if len(new) < n_wanted and n_first < len(order):
+            more = self._select(image, np.r_[existing, new], order[n_first:], room, n_wanted - len(new))
+            new = np.r_[new, more]
+        return new
+
+    def _select(self, image: np.ndarray, existing: np.ndarray, buckets: np.ndarray, room: np.ndarray,
+                n_wanted: int) -> np.ndarray:
+        """Corners of `buckets`, best per free occupancy cell, each bucket filled up to its room in
+        response order; at most n_wanted."""
+        cfg = self.cfg
+        pts, _ = self._candidates(image, buckets)
         b = cfg.border_px
         keep = (pts[:, 0] >= b) & (pts[:, 0] <= self.width - 1 - b) & (pts[:, 1] >= b) & (pts[:, 1] <= self.height - 1 - b)
         pts = pts[keep]

@@ -100,6 +100,15 @@ def _predict(cam: CameraPoints, xn: np.ndarray, px: np.ndarray, R_prev_cur: np.n
     return pred.astype(np.float32)
 
 
+def _line_distance_px(lines: np.ndarray, h: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Pixel distance of points h (N, 3) from lines (N, 3) in normalized coordinates, to first order: with
+    u - u_h = J (x - x_h), the line n.x + c = 0 is (J^-T n).(u - u_h) = -(l.h) in pixels."""
+    n0, n1 = lines[:, 0], lines[:, 1]
+    a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
+    g = np.hypot(d * n0 - c * n1, a * n1 - b * n0) / np.abs(a * d - b * c)  # |J^-T n|
+    return np.abs(np.sum(lines * h, axis=1)) / g
+
+
 class Frontend:
     """Monocular feature tracker. `process(t_ns, image, rotation_hint)` returns a FrameTracks.
 
@@ -127,11 +136,12 @@ class Frontend:
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, cfg.klt_iterations, cfg.klt_epsilon)
         self._klt: dict[str, Any] = {"winSize": (cfg.klt_window, cfg.klt_window), "maxLevel": cfg.klt_levels,
                                      "criteria": criteria, "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
-        # The backward pass starts at the previous positions, where a correct track must return; with a
-        # gyro prediction few forward tracks are wrong and fb_levels pyramid levels suffice (measured on the
-        # 3.5 rad/s burst: same outlier rate), without one it searches the full pyramid (1 % outliers
-        # instead of 3 % without the gyro).
-        self._klt_back = dict(self._klt, maxLevel=min(self.cfg.fb_levels, self.cfg.klt_levels))
+        # With a gyro prediction only the translation parallax is left to search: the forward pass uses
+        # gyro_levels pyramid levels, and the backward pass, which starts at the previous positions where a
+        # correct track must return, fb_levels (measured on the 3.5 rad/s burst: same outlier rate).
+        # Without one both search the full pyramid (1 % outliers instead of 3 % on the burst).
+        self._klt_gyro = dict(self._klt, maxLevel=min(cfg.gyro_levels, cfg.klt_levels))
+        self._klt_back = dict(self._klt, maxLevel=min(cfg.fb_levels, cfg.klt_levels))
         self._next_id = 0
         self._ids = np.zeros(0, np.int64)
         self._px = np.zeros((0, 2), np.float32)
@@ -268,7 +278,8 @@ class Frontend:
         prev = self._px
         R = self._R_good_cur
         guess = _predict(self.cam, self._xn, prev, R) if R is not None else prev.copy()
-        cur, st, _ = cv2.calcOpticalFlowPyrLK(self._good_img, img, prev, guess, **self._klt)
+        cur, st, _ = cv2.calcOpticalFlowPyrLK(self._good_img, img, prev, guess,
+                                              **(self._klt_gyro if R is not None else self._klt))
         cur = cur.reshape(-1, 2)
         ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
         stats.lost_klt = int(np.count_nonzero(~ok))
@@ -305,11 +316,27 @@ class Frontend:
             comp = x0
         flow_px = self.cam.focal * float(np.median(np.linalg.norm(x1 - comp, axis=1)))
         if flow_px < cfg.low_parallax_px:
-            _, mask = cv2.findHomography(x0, x1, cv2.RANSAC, thr, maxIters=500, confidence=cfg.ransac_confidence)
+            M, mask = cv2.findHomography(x0, x1, cv2.RANSAC, thr, maxIters=500, confidence=cfg.ransac_confidence)
             model = "H"
         else:
-            _, mask = cv2.findFundamentalMat(x0, x1, cv2.FM_RANSAC, thr, cfg.ransac_confidence)
+            M, mask = cv2.findFundamentalMat(x0, x1, cv2.FM_RANSAC, thr, cfg.ransac_confidence)
             model = "F"
-        if mask is None:  # degenerate sample set: keep the KLT/FB survivors
+        if mask is None or M is None:  # degenerate sample set: keep the KLT/FB survivors
             return np.ones(len(x0), bool), ""
-        return mask.ravel().astype(bool), model
+        return self._pixel_inliers(M[:3], model, x0, x1), model
+
+    def _pixel_inliers(self, M: np.ndarray, model: str, x0: np.ndarray, x1: np.ndarray) -> np.ndarray:
+        """Inliers of the fitted model by OpenCV's RANSAC errors (H: transfer error in the current image; F:
+        the larger distance to the epipolar lines in the two images), measured in pixels through the
+        local pixel Jacobian J = d px / d xn. The fit's threshold is in normalized units, 1 px / focal,
+        which near the border of a distorted image is a fraction of a pixel (0.5 px in the EuRoC cam0
+        corners, where J shrinks by up to 1.95 x), and rejects good tracks there."""
+        h0, h1 = np.c_[x0, np.ones(len(x0))], np.c_[x1, np.ones(len(x1))]
+        J1 = self.cam.pixel_jacobian(x1)
+        if model == "H":
+            p = h0 @ M.T
+            r = p[:, :2] / p[:, 2:] - x1
+            err = np.linalg.norm(np.einsum("nij,nj->ni", J1, r), axis=1)
+        else:
+            err = np.maximum(_line_distance_px(h0 @ M.T, h1, J1), _line_distance_px(h1 @ M, h0, self.cam.pixel_jacobian(x0)))
+        return err < self.cfg.ransac_threshold_px
