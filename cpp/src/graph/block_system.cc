@@ -2,7 +2,6 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
-#include <tuple>
 #include <stdexcept>
 
 namespace previo {
@@ -15,34 +14,52 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
                          const std::vector<std::pair<int, int>>& pose_pairs)
     : n_(n), dense_max_dim_(dense_max_dim) {
   if (n <= 0) throw std::invalid_argument("BlockSystem: no keyframes");
-  // (j, i, pose_only), sorted by block column then row; a full entry sorts before a pose-only one.
-  std::vector<std::tuple<int, int, int>> ij;
-  ij.reserve(pairs.size() + pose_pairs.size() + n);
-  for (int k = 0; k < n; ++k) ij.emplace_back(k, k, 0);
+  // Blocks (i, j), i <= j, bucketed by column j (counting sort), deduplicated per column with a marker
+  // (a full entry wins over a pose-only one), rows sorted within each column.
+  std::vector<int> count(n + 1, 0);
+  for (int pose = 0; pose < 2; ++pose)
+    for (const auto& p : pose ? pose_pairs : pairs) {
+      if (std::min(p.first, p.second) < 0 || std::max(p.first, p.second) >= n)
+        throw std::invalid_argument("BlockSystem: block index out of range");
+      ++count[std::max(p.first, p.second) + 1];
+    }
+  for (int j = 0; j < n; ++j) count[j + 1] += count[j];
+  std::vector<std::pair<int, char>> bucket(count[n]);  // (i, pose_only)
+  std::vector<int> fillpos(count.begin(), count.end() - 1);
   for (int pose = 0; pose < 2; ++pose)
     for (const auto& p : pose ? pose_pairs : pairs) {
       const int i = std::min(p.first, p.second), j = std::max(p.first, p.second);
-      if (i < 0 || j >= n) throw std::invalid_argument("BlockSystem: block index out of range");
-      ij.emplace_back(j, i, i == j ? 0 : pose);
+      bucket[fillpos[j]++] = {i, static_cast<char>(pose && i != j)};
     }
-  std::sort(ij.begin(), ij.end());
-  std::vector<std::tuple<int, int, int>> uniq;
-  for (const auto& e : ij)
-    if (uniq.empty() || std::get<0>(uniq.back()) != std::get<0>(e) || std::get<1>(uniq.back()) != std::get<1>(e))
-      uniq.push_back(e);
-  block_ij_.resize(uniq.size());
-  where_.resize(uniq.size());
-  lookup_.reserve(2 * uniq.size());
-  for (std::size_t b = 0; b < uniq.size(); ++b) {
-    block_ij_[b] = {std::get<1>(uniq[b]), std::get<0>(uniq[b])};
-    if (std::get<2>(uniq[b])) {
-      where_[b] = -1 - static_cast<int>(v_.pose.size());
-      v_.pose.push_back(Mat6::Zero());
-    } else {
-      where_[b] = static_cast<int>(v_.full.size());
-      v_.full.push_back(Mat15::Zero());
+  std::vector<int> mark(n, -1), at(n);
+  std::vector<std::pair<int, char>> column;
+  for (int j = 0; j < n; ++j) {
+    column.assign(1, {j, 0});
+    mark[j] = j;
+    at[j] = 0;
+    for (int q = count[j]; q < count[j + 1]; ++q) {
+      const int i = bucket[q].first;
+      if (mark[i] != j) {
+        mark[i] = j;
+        at[i] = static_cast<int>(column.size());
+        column.push_back(bucket[q]);
+      } else if (!bucket[q].second) {
+        column[at[i]].second = 0;
+      }
     }
-    lookup_.emplace(keyOf(block_ij_[b].first, block_ij_[b].second), static_cast<int>(b));
+    std::sort(column.begin(), column.end());
+    for (const auto& e : column) {
+      const int b = static_cast<int>(block_ij_.size());
+      block_ij_.emplace_back(e.first, j);
+      if (e.second) {
+        where_.push_back(-1 - static_cast<int>(v_.pose.size()));
+        v_.pose.push_back(Mat6::Zero());
+      } else {
+        where_.push_back(static_cast<int>(v_.full.size()));
+        v_.full.push_back(Mat15::Zero());
+      }
+      lookup_.emplace(keyOf(e.first, j), b);
+    }
   }
   if (dim() > dense_max_dim_) {
     std::vector<int> sizes;
