@@ -9,7 +9,12 @@ from previo.datasets.imu import ImuData
 from previo.datasets.rotations import quat_to_rot
 from previo.datasets.tracks import Tracks
 from previo.geometry import so3_exp
-from previo.init import InMotionInit, gravity_aligned_rotation, initialize_in_motion, refine_window
+from previo.init import (
+    InMotionInit,
+    gravity_aligned_rotation,
+    initialize_in_motion,
+    refine_window,
+)
 from previo.sim import scenario, simulate
 
 

@@ -89,8 +89,9 @@ def test_refinement_estimates_the_gyro_bias(runs):
         sig = np.sqrt(np.diag(r["ref"].covariance_first))
         print(f"seed {seed}: closed form tilt {r['cf'][0]:.2f} deg, v {r['cf'][1]:.3f} m/s, b_a {r['cf'][2]:.3f}, "
               f"b_g {r['cf'][3]:.4f}; refined {r['refined'][0]:.2f} deg, v {r['refined'][1]:.3f}, b_a "
-              f"{r['refined'][2]:.3f}, b_g {r['refined'][3]:.4f}; sigma v {sig[6:9].round(3)}, b_a {sig[9:12].round(3)}, "
-              f"b_g {sig[12:15].round(4)}; {r['ref'].report.status} in {r['ref'].report.iterations} iterations")
+              f"{r['refined'][2]:.3f}, b_g {r['refined'][3]:.4f}; sigma v {sig[6:9].round(3)}, "
+              f"b_a {sig[9:12].round(3)}, b_g {sig[12:15].round(4)}; {r['ref'].report.status} in "
+              f"{r['ref'].report.iterations} iterations")
         assert r["refined"][3] < 0.004 and r["refined"][3] < 3 * np.linalg.norm(sig[12:15])
         cf, ref = cf + r["cf"][3], ref + r["refined"][3]
     assert ref < cf / 5
@@ -107,7 +108,8 @@ def test_the_bearing_check_is_what_makes_the_refined_start_right(runs, plain_run
     for seed in SEEDS:
         r, q = runs[seed]["refined"], plain_runs[seed]
         print(f"seed {seed}: refined tilt {r[0]:.2f} deg, v {r[1]:.3f} m/s with the check; plain closed form tilt "
-              f"{q['cf'][0]:.2f} deg, v {q['cf'][1]:.3f} m/s, refined {q['refined'][0]:.2f} deg, v {q['refined'][1]:.3f}")
+              f"{q['cf'][0]:.2f} deg, v {q['cf'][1]:.3f} m/s, refined {q['refined'][0]:.2f} deg, "
+              f"v {q['refined'][1]:.3f}")
         assert r[0] < 1.0 and r[1] < 0.15
         ours, plain, off = ours + r[:2], plain + q["refined"][:2], off + (q["refined"][0] > 1.0)
     assert off >= 2 and np.all(plain > 2 * ours)

@@ -30,8 +30,8 @@ from previo.init.window import (
 build_xi = init_build_xi
 
 __all__ = [
-    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "build_xi",
-    "camera_transform", "closed_form", "gauge_prior", "gravity_aligned_rotation", "initialize_in_motion",
-    "is_standstill", "refine_window", "resolvability", "solve_window", "WindowRefinement", "window_from_measurements",
+    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "WindowRefinement",
+    "build_xi", "camera_transform", "closed_form", "gauge_prior", "gravity_aligned_rotation", "initialize_in_motion",
+    "is_standstill", "refine_window", "resolvability", "solve_window", "window_from_measurements",
     "window_from_trajectory",
 ]

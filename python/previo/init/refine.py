@@ -9,10 +9,18 @@ starts from the refined state with the refined problem's marginal covariance ins
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
-from previo._core import KeyframeState, SolveReport, SolverOptions, SolveStatus, marginal_covariance, solve
+from previo._core import (
+    KeyframeState,
+    SolveReport,
+    SolverOptions,
+    SolveStatus,
+    marginal_covariance,
+    solve,
+)
 from previo.backend.keyframes import ImuStream, frames_of
 from previo.backend.vio import batch_problem
 from previo.init.window import camera_transform
@@ -68,7 +76,7 @@ def refine_window(imu, tracks, calibration, init, imu_params, sigma_tilt: float 
     R0 = np.asarray(init.state.R)
     xs = [KeyframeState(R0, np.asarray(init.state.p), np.asarray(init.state.v), np.asarray(init.bias_acc),
                         np.asarray(init.bias_gyro))]
-    for (ta, _, _), (tb, _, _) in zip(frames[:-1], frames[1:]):  # Forster eq. (33) at the closed-form biases
+    for (ta, _, _), (tb, _, _) in pairwise(frames):  # Forster eq. (33) at the closed-form biases
         x = xs[-1]
         R, p, v = stream.preintegrate(imu_params, ta, tb, x.bias_acc, x.bias_gyro).predict(
             x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
