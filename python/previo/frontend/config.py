@@ -34,7 +34,7 @@ class FrontendConfig:
     min_ransac_points: int = 10
     # Keyframe selection: rotation-compensated median parallax, fraction of the last keyframe's tracks
     # still alive, time since the last keyframe.
-    kf_min_parallax_px: float = 10.0
+    kf_min_parallax_px: float = 20.0
     kf_min_tracked_ratio: float = 0.5
     kf_max_interval_s: float = 0.5
     # Stereo (when a right camera is given): KLT from the bearing at a nominal depth, epipolar check.
