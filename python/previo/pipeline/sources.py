@@ -8,6 +8,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from previo.frontend import Frontend, body_rotation, camera_rotation
@@ -55,6 +56,10 @@ def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.nd
     # one is tracked; load_ms is then the time spent waiting for it.
     pool = ThreadPoolExecutor(max_workers=1) if prefetch else None
     pending = pool.submit(frames.image, idx[0]) if pool is not None and idx else None
+    # OpenCV on one thread while the front-end runs (restored after): its worker threads cost 1.3 ms
+    # more CPU per frame for the same wall time on this 2-core machine (docs/pipeline.md, Speed).
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
     try:
         for k, i in enumerate(idx):
             t = int(frames.t_ns[i])
@@ -75,5 +80,6 @@ def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.nd
             yield FrameInput(t, out.ids, out.normalized, out.is_keyframe, (done - loaded) * 1e3, (loaded - start) * 1e3,
                              tuple(out.stats.flags))
     finally:
+        cv2.setNumThreads(threads)
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
