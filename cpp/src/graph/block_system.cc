@@ -6,10 +6,6 @@
 
 namespace previo {
 
-namespace {
-long long keyOf(int i, int j) { return (static_cast<long long>(i) << 32) | static_cast<unsigned>(j); }
-}  // namespace
-
 BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim,
                          const std::vector<std::pair<int, int>>& pose_pairs)
     : n_(n), dense_max_dim_(dense_max_dim) {
@@ -33,6 +29,7 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
     }
   std::vector<int> mark(n, -1), at(n);
   std::vector<std::pair<int, char>> column;
+  col_start_.assign(n + 1, 0);
   for (int j = 0; j < n; ++j) {
     column.assign(1, {j, 0});
     mark[j] = j;
@@ -49,7 +46,6 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
     }
     std::sort(column.begin(), column.end());
     for (const auto& e : column) {
-      const int b = static_cast<int>(block_ij_.size());
       block_ij_.emplace_back(e.first, j);
       if (e.second) {
         where_.push_back(-1 - static_cast<int>(v_.pose.size()));
@@ -58,8 +54,9 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
         where_.push_back(static_cast<int>(v_.full.size()));
         v_.full.push_back(Mat15::Zero());
       }
-      lookup_.emplace(keyOf(e.first, j), b);
+      rows_.push_back(e.first);
     }
+    col_start_[j + 1] = static_cast<int>(rows_.size());
   }
   if (dim() > dense_max_dim_) {
     std::vector<int> sizes;
@@ -87,8 +84,11 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
 
 int BlockSystem::index(int i, int j) const {
   if (i > j) std::swap(i, j);
-  auto it = lookup_.find(keyOf(i, j));
-  return it == lookup_.end() ? -1 : it->second;
+  if (i < 0 || j >= n_) return -1;
+  const int* b = rows_.data() + col_start_[j];
+  const int* e = rows_.data() + col_start_[j + 1];
+  const int* it = std::lower_bound(b, e, i);
+  return it != e && *it == i ? static_cast<int>(it - rows_.data()) : -1;
 }
 
 Mat15& BlockSystem::block(int idx) {

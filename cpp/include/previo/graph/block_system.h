@@ -6,7 +6,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <memory>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -70,7 +69,7 @@ class BlockSystem {
   Values v_;
   std::vector<int> where_;  // per block: index in v_.full (>= 0) or -1 - index in v_.pose
   std::vector<std::pair<int, int>> block_ij_;
-  std::unordered_map<long long, int> lookup_;
+  std::vector<int> col_start_, rows_;  // blocks by column j: rows i of blocks col_start_[j] .. col_start_[j + 1] - 1
   // Sparse path: nodes 2k (pose, 6) and 2k + 1 (velocity and biases, 9) of keyframe k.
   std::vector<int> slot_;        // per block: slots of its node blocks [pose-pose, pose-rest, rest-pose, rest-rest]
   std::unique_ptr<BlockCholesky> chol_;
