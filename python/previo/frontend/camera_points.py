@@ -27,6 +27,13 @@ _N_COEFFS = {"radtan": 4, "equidistant": 4, "none": 0}
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
 
 
+def homogeneous(x: np.ndarray) -> np.ndarray:
+    """(N, 2) -> (N, 3) with a last column of ones (np.c_ costs ~10 us of Python per call)."""
+    h = np.ones((len(x), 3))
+    h[:, :2] = x
+    return h
+
+
 def _field(cal, name):
     if isinstance(cal, dict):
         if name not in cal:
@@ -109,7 +116,7 @@ class CameraPoints:
         xn = np.ascontiguousarray(normalized, dtype=np.float64).reshape(-1, 2)
         if xn.shape[0] == 0:
             return np.zeros((0, 2))
-        return self.project(np.c_[xn, np.ones(len(xn))])
+        return self.project(homogeneous(xn))
 
     def project(self, points_c) -> np.ndarray:
         """Points in the camera frame (N, 3), z > 0 -> distorted pixels (N, 2)."""
@@ -129,7 +136,7 @@ class CameraPoints:
         Jacobian with respect to the translation, which for the point (x, y, 1) seen with R = I, t = 0 is
         the derivative with respect to the point."""
         xn = np.ascontiguousarray(normalized, dtype=np.float64).reshape(-1, 2)
-        P = np.c_[xn, np.ones(len(xn))].reshape(-1, 1, 3)
+        P = homogeneous(xn).reshape(-1, 1, 3)
         D = np.asarray(self.distortion_coefficients)
         zero = np.zeros(3)
         if self.distortion_model == "equidistant":  # columns: f (2), c (2), k (4), rvec (3), tvec (3), skew

@@ -70,8 +70,8 @@ class CornerDetector:
         n_first = int(np.searchsorted(np.cumsum(room[order]), 2 * n_wanted)) + 1
         new = self._select(image, existing, order[:n_first], room, n_wanted)
         if len(new) < n_wanted and n_first < len(order):
-            more = self._select(image, np.r_[existing, new], order[n_first:], room, n_wanted - len(new))
-            new = np.r_[new, more]
+            more = self._select(image, np.concatenate((existing, new)), order[n_first:], room, n_wanted - len(new))
+            new = np.concatenate((new, more))
         return new
 
     def _select(self, image: np.ndarray, existing: np.ndarray, buckets: np.ndarray, room: np.ndarray,

@@ -26,7 +26,7 @@ def body_rotation(t_ns: np.ndarray, gyro: np.ndarray, t0_ns: int, t1_ns: int, bi
     k0 = int(np.searchsorted(t, t0_ns, side="right")) - 1
     k1 = max(int(np.searchsorted(t, t1_ns, side="left")), k0 + 1)
     inner = t[k0 + 1:k1]
-    dt = (np.r_[inner, t1_ns] - np.r_[t0_ns, inner]) * 1e-9
+    dt = (np.concatenate((inner, [t1_ns])) - np.concatenate(([t0_ns], inner))) * 1e-9
     R = np.eye(3)
     for phi in (w[k0:k1][dt > 0] - bg) * dt[dt > 0, None]:
         R = R @ so3_exp(phi)

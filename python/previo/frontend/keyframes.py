@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from previo.frontend.camera_points import homogeneous
 from previo.frontend.config import FrontendConfig
 
 
@@ -38,7 +39,7 @@ class KeyframeSelector:
             return 0.0, ratio
         ref = self._xn[i_kf]
         if self._R_kf_cur is not None:
-            b = np.c_[ref, np.ones(len(ref))] @ self._R_kf_cur
+            b = homogeneous(ref) @ self._R_kf_cur
             front = b[:, 2] > 1e-6
             ref = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], ref)
         return self.focal * float(np.median(np.linalg.norm(xn[i_cur] - ref, axis=1))), ratio

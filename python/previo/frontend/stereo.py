@@ -14,7 +14,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from previo.frontend.camera_points import CameraPoints
+from previo.frontend.camera_points import CameraPoints, homogeneous
 from previo.frontend.config import FrontendConfig
 
 
@@ -53,7 +53,7 @@ class StereoMatcher:
         if n == 0:
             return StereoResult(px_r, xn_r, 0, 0)
         cfg = self.cfg
-        P = cfg.stereo_depth_guess_m * np.c_[xn_left, np.ones(n)] @ self.R_10.T + self.t_10
+        P = cfg.stereo_depth_guess_m * homogeneous(xn_left) @ self.R_10.T + self.t_10
         guess = px_left.astype(np.float32).copy()
         front = P[:, 2] > 0.05
         if np.any(front):
@@ -73,8 +73,8 @@ class StereoMatcher:
             idx = idx[fb]
         if len(idx):
             x1 = self.right.undistort(cur[idx])
-            lines = np.c_[xn_left[idx], np.ones(len(idx))] @ self.E.T
-            dist = np.abs(np.sum(np.c_[x1, np.ones(len(idx))] * lines, axis=1)) / np.linalg.norm(lines[:, :2], axis=1)
+            lines = homogeneous(xn_left[idx]) @ self.E.T
+            dist = np.abs(np.sum(homogeneous(x1) * lines, axis=1)) / np.linalg.norm(lines[:, :2], axis=1)
             epi = dist * self.right.focal <= cfg.stereo_epipolar_px
             rejected_epi = int(np.count_nonzero(~epi))
             idx, x1 = idx[epi], x1[epi]

@@ -24,7 +24,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from previo.frontend.camera_points import CameraPoints
+from previo.frontend.camera_points import CameraPoints, homogeneous
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.keyframes import KeyframeSelector
@@ -89,7 +89,7 @@ class FrameTracks:
 def _predict(cam: CameraPoints, xn: np.ndarray, px: np.ndarray, R_prev_cur: np.ndarray) -> np.ndarray:
     """Pixels of bearings xn (prev camera) seen from a camera rotated by R_prev_cur (points at infinity);
     tracks rotated behind the camera or out of the image keep their last pixel."""
-    b = np.c_[xn, np.ones(len(xn))] @ R_prev_cur  # rows: (R^T b)^T
+    b = homogeneous(xn) @ R_prev_cur  # rows: (R^T b)^T
     front = b[:, 2] > 0.1
     pred = px.astype(np.float64).copy()
     if np.any(front):
@@ -248,11 +248,11 @@ class Frontend:
             new = self.detector.detect(img, self._px, n_missing)
             if len(new):
                 n = len(new)
-                self._ids = np.r_[self._ids, np.arange(self._next_id, self._next_id + n, dtype=np.int64)]
+                self._ids = np.concatenate((self._ids, np.arange(self._next_id, self._next_id + n, dtype=np.int64)))
                 self._next_id += n
-                self._px = np.r_[self._px, new.astype(np.float32)]
-                self._xn = np.r_[self._xn, self.cam.undistort(new)]
-                self._len = np.r_[self._len, np.ones(n, int)]
+                self._px = np.concatenate((self._px, new.astype(np.float32)))
+                self._xn = np.concatenate((self._xn, self.cam.undistort(new)))
+                self._len = np.concatenate((self._len, np.ones(n, int)))
                 stats.new = n
         stats.timing_ms["detect"] = 1e3 * (time.perf_counter() - t1)
         self._good_img, self._good_t, self._R_good_cur = self._last_raw, t_ns, np.eye(3)  # a copy: callers may reuse buffers
@@ -309,7 +309,7 @@ class Frontend:
         cfg = self.cfg
         thr = cfg.ransac_threshold_px / self.cam.focal
         if R_prev_cur is not None:
-            b = np.c_[x0, np.ones(len(x0))] @ R_prev_cur
+            b = homogeneous(x0) @ R_prev_cur
             front = b[:, 2] > 1e-6
             comp = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], x0)
         else:
@@ -331,7 +331,7 @@ class Frontend:
         local pixel Jacobian J = d px / d xn. The fit's threshold is in normalized units, 1 px / focal,
         which near the border of a distorted image is a fraction of a pixel (0.5 px in the EuRoC cam0
         corners, where J shrinks by up to 1.95 x), and rejects good tracks there."""
-        h0, h1 = np.c_[x0, np.ones(len(x0))], np.c_[x1, np.ones(len(x1))]
+        h0, h1 = homogeneous(x0), homogeneous(x1)
         J1 = self.cam.pixel_jacobian(x1)
         if model == "H":
             p = h0 @ M.T
