@@ -4,12 +4,16 @@
     python bench/bench_pipeline.py --accuracy [--seconds 15]                  ATE table, several sequences
 
 Speed: a rendered standstill-start sequence (752 x 480 EuRoC cam0, 20 Hz, as `previo demo`) and the real
-V1_01 tracks (../shared/data/eqvio, back-end only) run through previo.pipeline.run_dataset with
-cv2.setNumThreads(1): the images once on one thread (input.prefetch off) and once with the image decoding
-prefetched in a second thread (the default); each run is repeated `passes` times and per frame the least time of the
-passes counts (the machines here are shared; runs are deterministic, so the frames and keyframes are the
-same in every pass). The table gives medians over frames, the mean whole-frame time, and the real-time factors of
-the whole run from wall and CPU time (sensor seconds / process seconds).
+V1_01 tracks (../shared/data/eqvio, back-end only) run through previo.pipeline.run_dataset (which runs
+OpenCV on one thread): the images once on one thread (input.prefetch off) and once with the image decoding
+prefetched in a second thread (the default), both with the PNGs as the renderer writes them and re-encoded
+uncompressed; each run is repeated `passes` times and per frame the least time of the passes counts (the
+machines here are shared; runs are deterministic, so the frames and keyframes are the same in every
+pass). The table gives medians over frames, the mean whole-frame time, the real-time factors of the whole
+run from wall and CPU time (sensor seconds / process seconds), and the CPU per frame split into the image
+source alone (decoding, gyro hint, front-end: measured without the back-end) and the rest (back-end, loop,
+set-up and output), so that the front-end's share stands apart from the back-end's. Then the PNG decoding
+CPU time of the renderer's files, the raw ones and the real EuRoC V1_01 cam0 files (../shared/data/euroc).
 Targets: front-end <= 4 ms per frame, whole pipeline >= 10x real time on one core; OpenVINS documents
 12.8 ms per frame for its monocular pipeline (about 4x real time at 20 Hz).
 
@@ -21,7 +25,9 @@ tracks (no front-end, every input.keyframe_every-th frame a keyframe).
 from __future__ import annotations
 
 import argparse
+import glob
 import os
+import shutil
 import tempfile
 import time
 
@@ -35,7 +41,10 @@ from previo.pipeline import (
     smoothed_states,
     track_source,
 )
+from previo.frontend import FrontendConfig
+from previo.pipeline.inputs import open_dataset
 from previo.pipeline.output import _gt
+from previo.pipeline.sources import image_source
 from previo.sim import scenario, simulate
 from previo.sim.render_dataset import write_rendered_euroc
 
@@ -43,6 +52,7 @@ TRACKS = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "
                       "V1_01_easy_first30s_tracks.csv")
 if not os.path.exists(TRACKS):
     TRACKS = "/work/shared/data/eqvio/V1_01_easy_first30s_tracks.csv"
+EUROC_CAM0 = os.path.join(os.path.dirname(TRACKS), "..", "euroc", "V1_01_easy", "mav0")
 
 
 def timed_passes(dataset, passes: int, out: str, config: PipelineConfig):
@@ -65,32 +75,78 @@ def med(x) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
+def source_cpu_ms(dataset, passes: int) -> float:
+    """Least over passes of the CPU ms per frame of the image source alone (decoding, gyro hint, front-end;
+    no back-end), zero gyro bias: what the run costs without the back-end and the loop around it."""
+    run = open_dataset(dataset)
+    ds = run.dataset
+    best = float("inf")
+    for _ in range(passes):
+        c0 = time.process_time()
+        n = sum(1 for _ in image_source(ds.frames, ds.calibration, ds.imu, FrontendConfig(), lambda: np.zeros(3),
+                                        prefetch=False))
+        best = min(best, (time.process_time() - c0) / n * 1e3)
+    return best
+
+
+def uncompressed_copy(mav0: str, out: str) -> str:
+    """The recording with its cam0 PNGs re-encoded uncompressed without row filters (zlib level 0,
+    PNG filter none): what decoding costs when the writer does not compress."""
+    dst = os.path.join(out, "mav0")
+    shutil.copytree(mav0, dst)
+    for p in glob.glob(os.path.join(dst, "cam0", "data", "*.png")):
+        img = cv2.imread(p, cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(p, img, [cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE])
+    return dst
+
+
+def decode_ms(paths: list[str], passes: int) -> float:
+    """Least over passes of the CPU ms per image of cv2.imread (as the pipeline reads them)."""
+    best = float("inf")
+    for _ in range(passes):
+        c0 = time.process_time()
+        for p in paths:
+            cv2.imread(p, cv2.IMREAD_UNCHANGED)
+        best = min(best, (time.process_time() - c0) / len(paths) * 1e3)
+    return best
+
+
 def speed(args) -> None:
     cv2.setNumThreads(1)
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
         s = scenario("standstill-start", args.seed, args.seconds)
         data = write_rendered_euroc(s, os.path.join(tmp, "data"))
+        raw = uncompressed_copy(data, os.path.join(tmp, "raw"))
         one = PipelineConfig()
         one.input.prefetch = False
-        sets = [(f"rendered {args.seconds:g} s, images, 1 thread", data, one),
-                (f"rendered {args.seconds:g} s, images, prefetch", data, PipelineConfig())]
+        sets = [(f"rendered {args.seconds:g} s, 1 thread", data, one),
+                (f"rendered {args.seconds:g} s, prefetch", data, PipelineConfig()),
+                (f"rendered {args.seconds:g} s, raw PNG, 1 thread", raw, one),
+                (f"rendered {args.seconds:g} s, raw PNG, prefetch", raw, PipelineConfig())]
         if os.path.exists(TRACKS):
             sets.append(("real V1_01 30 s, track file", TRACKS, PipelineConfig()))
         for name, path, cfg in sets:
             t, kf, cpu, wall, data_s = timed_passes(path, args.passes, os.path.join(tmp, "out"), cfg)
+            src = source_cpu_ms(path, args.passes) if path != TRACKS and not cfg.input.prefetch else float("nan")
             rows.append((name, len(t), int(kf.sum()), med(t[:, 1]), med(t[:, 2]), med(t[kf, 3]), med(t[:, 3]),
-                         med(t[:, 4]), float(np.mean(t[:, 4])), data_s / wall, data_s / cpu))
-    print(f"{'sequence':38s} {'frames':>6s} {'kf':>4s} {'load':>6s} {'front':>6s} {'back/kf':>7s} {'back/fr':>7s} "
-          f"{'whole':>6s} {'mean':>6s} {'RTF run':>7s} {'RTF cpu':>7s}")
-    for name, n, nk, load, fe, bk, bf, whole, mean, wall_rtf, cpu_rtf in rows:
+                         med(t[:, 4]), float(np.mean(t[:, 4])), data_s / wall, data_s / cpu, cpu / len(t) * 1e3, src))
+        dec = [(name, decode_ms(sorted(glob.glob(os.path.join(d, "cam0", "data", "*.png")))[:40], args.passes))
+               for name, d in (("renderer's PNG", data), ("raw PNG", raw), ("EuRoC V1_01 cam0 PNG", EUROC_CAM0))
+               if os.path.isdir(os.path.join(d, "cam0", "data"))]
+    print(f"{'sequence':34s} {'frames':>6s} {'kf':>4s} {'load':>6s} {'front':>6s} {'back/kf':>7s} {'back/fr':>7s} "
+          f"{'whole':>6s} {'mean':>6s} {'RTF run':>7s} {'RTF cpu':>7s} {'cpu/fr':>6s} {'source':>6s} {'rest':>6s}")
+    for name, n, nk, load, fe, bk, bf, whole, mean, wall_rtf, cpu_rtf, cpu_fr, src in rows:
         f = lambda v: "     -" if not np.isfinite(v) else f"{v:6.2f}"
-        print(f"{name:38s} {n:6d} {nk:4d} {f(load)} {f(fe)} {f(bk):>7s} {f(bf):>7s} {f(whole)} {f(mean)} "
-              f"{wall_rtf:6.1f}x {cpu_rtf:6.1f}x")
+        print(f"{name:34s} {n:6d} {nk:4d} {f(load)} {f(fe)} {f(bk):>7s} {f(bf):>7s} {f(whole)} {f(mean)} "
+              f"{wall_rtf:6.1f}x {cpu_rtf:6.1f}x {f(cpu_fr)} {f(src)} {f(cpu_fr - src)}")
     print("ms: medians over frames of the per-frame least of the passes (load: PNG decoding, or waiting for the "
           "prefetched image; back/kf per keyframe; mean: whole ms per frame, mean). RTF run = sensor s / "
-          "wall s of the best whole run; RTF cpu = sensor s / process CPU s. Targets: front <= 4 ms, RTF >= 10x "
-          "on one core; OpenVINS ~4x.")
+          "wall s of the best whole run; RTF cpu = sensor s / process CPU s (every thread). CPU ms per frame: "
+          "cpu/fr the whole run, source the image source alone (decoding + gyro hint + front-end), rest = "
+          "back-end, loop and run set-up/output. Raw PNG: the same images re-encoded uncompressed, no filter. "
+          "Targets: front <= 4 ms, RTF >= 10x on one core; OpenVINS ~4x.")
+    print("PNG decoding, CPU ms per image (cv2.imread): " + ", ".join(f"{n} {v:.2f}" for n, v in dec))
 
 
 def accuracy(args) -> None:
