@@ -1,8 +1,10 @@
 """Tracked features against the true projection of the tracked surface points (rendered sequences).
 
-Tolerances have margin over the values measured here (radtan / equidistant): 0.066 / 0.058 px one frame
-after detection, 0.16 / 0.16 px median up to 10 frames, 0.43 / 0.37 px median and 1.8 / 1.6 px 95th
-percentile overall, 0.3 / 0.2 % gross outliers, median track length 13 / 14 frames. Asserted:
+Tolerances have margin over the values measured here (radtan / equidistant): 0.056 / 0.051 px one frame
+after detection, 0.15 / 0.14 px median up to 10 frames, 0.39 / 0.33 px median and 1.56 / 1.35 px 95th
+percentile overall, 0.00 / 0.02 % gross outliers, median track length 17 / 31 frames (with 15 x 15 KLT
+windows and RANSAC inliers in normalized units: 0.066 / 0.058, 0.16 / 0.16, 0.43 / 0.37, 1.8 / 1.6 px,
+0.3 / 0.2 %, 13 / 14 frames). Asserted:
 - one frame after detection the median error is below 0.15 px (KLT on noisy 8-bit renders);
 - over tracks up to 10 frames old the median error is below 0.3 px, and over all observations the median
   is below 0.7 px and the 95th percentile below 2.5 px (translational KLT drifts as the patch deforms);
