@@ -129,18 +129,26 @@ BlockCholesky::BlockCholesky(const std::vector<int>& sizes, const std::vector<st
   std::size_t nscalar = 0;
   for (const Supernode& s : sn_) nscalar += s.rows - s.width;
   scalar_rows_.reserve(nscalar);
-  map0_.resize(row_nodes_.size());
+  map0_.reserve(row_nodes_.size() + 1);
   for (const Supernode& s : sn_) {
     srow0_.push_back(static_cast<long long>(scalar_rows_.size()));
     const RowNode* rn = row_nodes_.data() + s.row0;
     for (int r = 0; r < s.nrow_nodes; ++r)
       for (int i = 0; i < new_size[rn[r].node]; ++i) scalar_rows_.push_back(new_start_[rn[r].node] + i);
     for (int c = 0; c < s.nrow_nodes; ++c) {
-      map0_[s.row0 + c] = static_cast<long long>(map_.size());
+      map0_.push_back(static_cast<long long>(runs_.size()));
       const int t = snode_of_[rn[c].node];
-      for (int r = c; r < s.nrow_nodes; ++r) map_.push_back(panelRow(t, rn[r].node));
+      for (int r = c + 1; r < s.nrow_nodes; ++r) {
+        const Run run{rn[r].offset, panelRow(t, rn[r].node), new_size[rn[r].node]};
+        if (runs_.size() > static_cast<std::size_t>(map0_.back()) && runs_.back().src + runs_.back().len == run.src &&
+            runs_.back().dst + runs_.back().len == run.dst)
+          runs_.back().len += run.len;  // contiguous in both panels: one longer run
+        else
+          runs_.push_back(run);
+      }
     }
   }
+  map0_.push_back(static_cast<long long>(runs_.size()));
 
   // Slots of the pattern's node blocks (both orders) and of the diagonal.
   auto addSlot = [&](int a, int b) {
@@ -196,19 +204,23 @@ bool BlockCholesky::factorize() {
     PanelMap U(update_.data(), below, below, Eigen::OuterStride<>(below));
     U.triangularView<Eigen::Lower>() = B * B.transpose();
     // Scatter U into the ancestors' panels: column node c of the structure updates supernode
-    // snode_of_(c) at its column; rows r >= c go to the panel rows in map_.
+    // snode_of_(c) at its column: the lower triangle of its own node block, then the runs of rows below.
     const RowNode* rn = row_nodes_.data() + s.row0;
     for (int c = 0; c < s.nrow_nodes; ++c) {
       const int u = rn[c].node, wu = size_[perm_[u]], cu = rn[c].offset;
       const Supernode& T = sn_[snode_of_[u]];
       double* Pt = val_.data() + T.val0 + static_cast<long long>(col_off_[u]) * T.rows;
-      const int* mp = map_.data() + map0_[s.row0 + c];
-      for (int r = c; r < s.nrow_nodes; ++r) {
-        const int wx = size_[perm_[rn[r].node]], rx = rn[r].offset, dst = mp[r - c];
+      for (int j = 0; j < wu; ++j) {
+        double* out = Pt + static_cast<long long>(j) * T.rows + col_off_[u];
+        const double* in = update_.data() + static_cast<long long>(cu + j) * below + cu;
+        for (int i = j; i < wu; ++i) out[i] -= in[i];
+      }
+      for (long long q = map0_[s.row0 + c]; q < map0_[s.row0 + c + 1]; ++q) {
+        const Run& run = runs_[q];
         for (int j = 0; j < wu; ++j) {
-          double* out = Pt + static_cast<long long>(j) * T.rows + dst;
-          const double* in = update_.data() + static_cast<long long>(cu + j) * below + rx;
-          for (int i = r == c ? j : 0; i < wx; ++i) out[i] -= in[i];
+          double* out = Pt + static_cast<long long>(j) * T.rows + run.dst;
+          const double* in = update_.data() + static_cast<long long>(cu + j) * below + run.src;
+          for (int i = 0; i < run.len; ++i) out[i] -= in[i];
         }
       }
     }

@@ -94,7 +94,7 @@ class Linearizer {
       for (std::size_t a = 0; a < keys.size(); ++a) {
         g_.segment<15>(15 * keys[a]).noalias() += J[a].transpose() * r;
         for (std::size_t b = a; b < keys.size(); ++b) {
-          const Mat15 M = J[a].transpose() * J[b];
+          const Mat15 M = J[a].transpose().lazyProduct(J[b]);  // small: no GEMM packing
           sys_.add(keys[a], keys[b], M);
           if (a != b && keys[a] == keys[b]) sys_.add(keys[a], keys[b], M.transpose());
         }

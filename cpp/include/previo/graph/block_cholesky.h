@@ -79,10 +79,14 @@ class BlockCholesky {
   int dim_ = 0;
   std::vector<Supernode> sn_;
   std::vector<RowNode> row_nodes_;
-  // Scatter map: for supernode s and each below-diagonal node row r, the panel row in the target
-  // supernode t = snode_of_(column node) for every column node <= r; flattened per (s, column node).
-  std::vector<long long> map0_;  // per below-diagonal row node of s: first entry in map_
-  std::vector<int> map_;
+  // Scatter map of the rank update of supernode s: for each of its below-diagonal row nodes c (a
+  // column of the target supernode t = snode_of_(c)), the rows below c as runs that are contiguous
+  // both in the update and in t's panel.
+  struct Run {
+    int src, dst, len;  // first row in the update, first row in t's panel, rows
+  };
+  std::vector<long long> map0_;  // per below-diagonal row node (in row_nodes_ order): first run; one more at the end
+  std::vector<Run> runs_;
   std::vector<int> scalar_rows_;  // per supernode: scalar indices (new order) of its below-diagonal rows
   std::vector<int> new_start_;    // scalar offset of each node in the new order
   std::vector<long long> srow0_;  // per supernode: first entry in scalar_rows_
