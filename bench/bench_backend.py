@@ -3,7 +3,15 @@ graph (same measurements, same initial values), with landmark variables (project
 structureless / smart factors; fixed-lag update time per keyframe. Simulated figure-eight
 (previo.sim "figure-eight"), 60 s, 200 Hz IMU, 10 Hz keyframes (601), ~40 features per keyframe, 1 px.
 
-Run: python bench/bench_backend.py [--duration S] [--repeats N]   (or `previo bench backend`)
+Batch times are CPU times (time.process_time; the gtsam 4.3.0 wheel is single-threaded, no TBB), so a
+loaded machine slows both sides alike; fixed-lag update times are wall times of each update (ours from
+the C++ smoother, ISAM2's around isam.update).
+
+--reobserved gives every observation of one simulated point the same landmark id (the setting of the
+issue's gtsam figures: points re-observed over the whole run, so co-visibility spans revisits), instead
+of one landmark per feature track.
+
+Run: python bench/bench_backend.py [--duration S] [--repeats N] [--reobserved]   (or `previo bench backend`)
 """
 
 from __future__ import annotations
@@ -32,6 +40,25 @@ MIN_OBS_ISAM2 = 5  # a landmark enters ISAM2 at this many observations (fewer: i
 
 def _traj(xs, t):
     return GroundTruth(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+
+
+def reobserved(tracks, landmarks, points):
+    """Tracks relabelled so that all tracks of one simulated point (`points` (P, 3); `landmarks`: the
+    dataset's track_id -> p_W) share its index as landmark id; a second view of a point in one frame is
+    dropped."""
+    from previo.datasets.tracks import Tracks
+
+    nearest = np.argmin(((landmarks.p_W[:, None, :] - points[None]) ** 2).sum(-1), axis=1)
+    point_of = dict(zip(landmarks.track_id.tolist(), nearest.tolist()))
+    ids = np.array([point_of[int(t)] for t in tracks.track_id])
+    order = np.lexsort((ids, tracks.frame))
+    keep = order[np.r_[True, (np.diff(tracks.frame[order]) != 0) | (np.diff(ids[order]) != 0)]]
+    keep.sort()
+    out = Tracks(tracks.frame_t_ns, tracks.frame[keep], ids[keep], tracks.xn[keep], tracks.uv[keep],
+                 None if tracks.outlier is None else tracks.outlier[keep], tracks.bearing[keep])
+    order = np.lexsort((out.track_id, out.frame))
+    return Tracks(out.frame_t_ns, out.frame[order], out.track_id[order], out.xn[order], out.uv[order],
+                  None if out.outlier is None else out.outlier[order], out.bearing[order])
 
 
 def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
@@ -99,20 +126,24 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--scenario", default="figure-eight")
-    ap.add_argument("--no-smart", action="store_true", help="skip gtsam smart factors (~10 s per solve)")
+    ap.add_argument("--no-smart", action="store_true", help="skip gtsam smart factors")
+    ap.add_argument("--reobserved", action="store_true", help="one landmark per simulated point, not per track")
     args = ap.parse_args(argv)
     import gtsam
 
     sc = sim.scenario(args.scenario, seed=0, duration=args.duration)
     sc = dataclasses.replace(sc, vision=dataclasses.replace(sc.vision, max_features=40, outlier_fraction=0.0))
     d = sim.simulate(sc)
+    if args.reobserved:
+        d.tracks = reobserved(d.tracks, d.landmarks, np.asarray(sc.landmarks, float))
     gt, imu = d.ground_truth, d.imu
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = d.calibration.R_BC, d.calibration.t_BC
     x0 = KeyframeState(quat_to_rot(gt.q[0]), gt.p[0], gt.v[0], gt.b_a[0], gt.b_g[0])
     params = d.calibration.imu
 
-    print(f"{args.scenario}, {args.duration:.0f} s, keyframes at 10 Hz, {d.tracks.num_observations} observations")
+    print(f"{args.scenario}, {args.duration:.0f} s, keyframes at 10 Hz, {d.tracks.num_observations} observations, "
+          f"{len(np.unique(d.tracks.track_id))} landmark ids" + (" (re-observed points)" if args.reobserved else ""))
     rows = []
     fl = []
     for _ in range(args.repeats):
@@ -142,23 +173,23 @@ def main(argv=None) -> int:
             p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model=model,
                                     loss="none", keyframe_every=2)
             lms = p.triangulate_landmarks() if vision == "projection" else None
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             rep = solve(p, BATCH)
-            ours_t.append(time.perf_counter() - t0)
+            ours_t.append(time.process_time() - t0)
             ours_ate = ate(_traj(p.states, t_kf), gt).rmse
         graph, values = ref.build_graph(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, 1 / 458.0,
                                         vision=vision, landmarks=lms, keyframe_every=2)
         g_t = []
         for _ in range(args.repeats if vision == "projection" else 1):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             opt = gtsam.LevenbergMarquardtOptimizer(graph, values, gtsam.LevenbergMarquardtParams())
             out = opt.optimize()
-            g_t.append(time.perf_counter() - t0)
+            g_t.append(time.process_time() - t0)
         g_ate = ate(_traj(ref.states_from_values(out, len(init)), t_kf), gt).rmse
         rows.append((model, vision, statistics.median(ours_t), rep.iterations, ours_ate, statistics.median(g_t),
                      opt.iterations(), g_ate))
 
-    print("\nbatch solve (median of repeats; same graph, same initial values)")
+    print("\nbatch solve (CPU seconds, median of repeats; same graph, same initial values)")
     print(f"{'previo model':<14} {'gtsam factors':<13} {'previo s':>9} {'its':>4} {'ATE cm':>7} {'gtsam s':>8} {'its':>4} "
           f"{'ATE cm':>7} {'speed-up':>8}")
     for m, v, t, it, a, gt_, git, ga in rows:
