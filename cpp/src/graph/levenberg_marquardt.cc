@@ -161,7 +161,10 @@ class Linearizer {
     }
     const Eigen::VectorXd damping = lambda * D_;
     if (!sys_.solve(damping, -g_reduced_, dx)) return false;
-    *predicted = 0.5 * dx->dot(damping.cwiseProduct(*dx) - g_reduced_);
+    // Decrease of the damped quadratic model, 1/2 h^T (lambda D h - g) over h = (dx, dl) and the full
+    // gradient g = (g_x, g_l): landmarks' terms are added below; structureless landmarks are eliminated
+    // exactly, so there the reduced gradient is the gradient.
+    *predicted = 0.5 * dx->dot(damping.cwiseProduct(*dx) - (structureless ? g_reduced_ : g_));
     dl->assign(lms_.size(), Vec3::Zero());
     if (!structureless) {
       for (std::size_t li = 0; li < lms_.size(); ++li) {
@@ -201,7 +204,7 @@ class Linearizer {
           poses.push_back(&xs[o.keyframe].nav);
           uv.push_back(o.uv);
         }
-        if (!refinePoint(poses, uv, vo.camera, vo.triangulation.min_depth, 3, &pt)) {
+        if (!refinePoint(poses, uv, vo.camera, vo.triangulation.min_depth, 3, &pt, vo.loss, vo.sigma)) {
           cost = kInf;
           break;
         }

@@ -93,7 +93,8 @@ bool Problem::triangulateLandmark(Landmark* l) const {
   Vec3 p;
   TriangulationOptions opt = vision_.triangulation;
   if (l->has_point) opt.gauss_newton_iterations = std::min(opt.gauss_newton_iterations, 3);  // warm start
-  const TriangulationStatus s = triangulate(poses, uv, vision_.camera, opt, &p, l->has_point ? &l->point : nullptr);
+  const TriangulationStatus s = triangulate(poses, uv, vision_.camera, opt, &p, l->has_point ? &l->point : nullptr,
+                                               vision_.loss, vision_.sigma);
   switch (s) {
     case TriangulationStatus::kOk:
       l->point = p;

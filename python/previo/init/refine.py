@@ -17,7 +17,6 @@ from previo._core import (
     KeyframeState,
     SolveReport,
     SolverOptions,
-    SolveStatus,
     marginal_covariance,
     solve,
 )
@@ -82,26 +81,11 @@ def refine_window(imu, tracks, calibration, init, imu_params, sigma_tilt: float 
             x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
         xs.append(KeyframeState(R, p, v, x.bias_acc, x.bias_gyro))
     P0 = gauge_prior(R0, sigma_tilt, sigma_yaw, sigma_pos, sigma_vel, sigma_acc_bias, sigma_gyro_bias)
-    # The landmark model: the structureless one stalls here (docs/martinelli.md section 9).
-    def build():
-        return batch_problem(imu_params, T_BC, imu.t_ns, imu.acc, imu.gyro, frames, xs, P0, pixel_sigma=pixel_sigma,
-                             focal=float(camera.intrinsics[0]), model="landmark")
-
-    problem, stamps = build()
+    problem, stamps = batch_problem(imu_params, T_BC, imu.t_ns, imu.acc, imu.gyro, frames, xs, P0,
+                                    pixel_sigma=pixel_sigma, focal=float(camera.intrinsics[0]), model="landmark")
     options = SolverOptions()
     options.max_iterations = int(max_iterations)
     report = solve(problem, options)
-    # Levenberg-Marquardt stops early in the flat tilt / b_a / velocity valley (0.6 deg off on exact data):
-    # Gauss-Newton from its result (same prior and factors) reaches the minimum; kept if it lowers the cost.
-    polished, _ = build()
-    for k, x in enumerate(problem.states):
-        polished.set_state(k, x)
-    for i, point in problem.landmark_points().items():
-        polished.set_landmark_point(i, point)
-    options.gauss_newton = True
-    polish = solve(polished, options)
-    if polish.status != SolveStatus.FAILED and polished.cost() < problem.cost():
-        problem, report = polished, polish
     n = problem.num_keyframes
     C = marginal_covariance(problem, [0, n - 1], options)
     return WindowRefinement(stamps, xs, list(problem.states), C[:15, :15], C[15:, 15:], report)
