@@ -146,3 +146,19 @@ def test_unreadable_frame_stops_and_keeps_the_estimates(rendered_flight, tmp_pat
     assert info["status"] == "stopped" and "simulated I/O error" in info["stopped"]
     assert len(np.loadtxt(tmp_path / "trajectory.txt")) == bad
     assert os.path.exists(tmp_path / "states.csv")
+
+
+def test_a_run_records_its_cpu_time_and_restores_opencv_threads(rendered_still, tmp_path):
+    """The image source runs OpenCV on one thread and restores the caller's setting afterwards; run.json
+    carries the loop's CPU time and the real-time factor from it (sensor s / CPU s)."""
+    import cv2
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(2)
+    try:
+        result, s = run_dataset(rendered_still, tmp_path)
+        assert cv2.getNumThreads() == 2
+    finally:
+        cv2.setNumThreads(before)
+    assert result.stopped is None and s["cpu_s"] > 0
+    assert s["timing"]["realtime_factor_cpu"] == s["data_s"] / s["cpu_s"]

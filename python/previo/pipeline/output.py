@@ -48,7 +48,8 @@ def timing_summary(result: RunResult) -> dict:
     is_kf = np.array([int(r[0]) in kf for r in result.timing], bool) if result.timing else np.zeros(0, bool)
     return {"load_ms_per_frame": _median(t[:, 1]), "frontend_ms_per_frame": _median(t[:, 2]),
             "backend_ms_per_keyframe": _median(t[is_kf, 3]), "backend_ms_per_frame": _median(t[:, 3]),
-            "total_ms_per_frame": _median(t[:, 4]), "realtime_factor": result.realtime_factor}
+            "total_ms_per_frame": _median(t[:, 4]), "realtime_factor": result.realtime_factor,
+            "realtime_factor_cpu": result.realtime_factor_cpu}
 
 
 def write_run(out_dir, result: RunResult, smoothed: list, config: PipelineConfig, info: dict,
@@ -83,6 +84,7 @@ def write_run(out_dir, result: RunResult, smoothed: list, config: PipelineConfig
         "events": result.events,
         "timing": timing_summary(result),
         "wall_s": result.wall_s,
+        "cpu_s": result.cpu_s,
         "data_s": result.data_s,
     })
     with open(os.path.join(out_dir, "run.json"), "w", encoding="utf-8") as f:

@@ -69,10 +69,16 @@ class RunResult:
     wall_s: float
     data_s: float  # sensor time processed
     imu_params: object = None
+    cpu_s: float = float("nan")  # process CPU time of the loop (every thread: decoding prefetch included)
 
     @property
     def realtime_factor(self) -> float:
         return self.data_s / self.wall_s if self.wall_s > 0 else float("nan")
+
+    @property
+    def realtime_factor_cpu(self) -> float:
+        """Sensor time over CPU time: the real-time factor on one core of an otherwise idle machine."""
+        return self.data_s / self.cpu_s if self.cpu_s > 0 else float("nan")
 
 
 def _copy(x) -> KeyframeState:
@@ -145,7 +151,7 @@ class Pipeline:
         timing = []
         stopped = None
         self.t_first = None
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         t_last = None
         it = iter(source)
         while True:
@@ -190,9 +196,9 @@ class Pipeline:
         self._close_segment()
         counts["posed"] = len(self.frames)
         counts["uninitialized"] = counts["processed"] - counts["posed"] - counts["lost"] - counts["no_imu"]
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
         data_s = (t_last - self.t_first) * 1e-9 if t_last is not None else 0.0
-        return RunResult(self.frames, self.segments, self.events, timing, counts, stopped, wall, data_s, self.params)
+        return RunResult(self.frames, self.segments, self.events, timing, counts, stopped, wall, data_s, self.params, cpu)
 
     # ----------------------------------------------------------------------------------------------
     def _step(self, fr: FrameInput) -> str:
