@@ -107,7 +107,8 @@ def main() -> int:
 
     n = len(frames)
     print(f"front-end on {n} rendered frames of 752x480 (euroc-like seed {args.seed}, {args.seconds:g} s, 20 Hz), "
-          f"max_features={cfg.max_features}, klt {cfg.klt_window}x{cfg.klt_window} x {cfg.klt_levels + 1} levels")
+          f"max_features={cfg.max_features}, klt {cfg.klt_window}x{cfg.klt_window}, {cfg.gyro_levels + 1} levels with the "
+          f"gyro hint ({cfg.klt_levels + 1} without; the reference tracker's)")
     print(f"{'threads':>7} | {'median ms':>9} | {'p90 ms':>7} | {'CPU ms':>6} | {'klt':>5} | {'ransac':>6} | "
           f"{'detect':>6} | {'reference ms':>12} | {'ratio':>5} | target 4 ms")
     for threads, med, p90, cpu, st, ref in rows:
