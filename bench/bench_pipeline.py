@@ -34,6 +34,7 @@ import time
 import cv2
 import numpy as np
 from previo.eval import ate, load_trajectory
+from previo.frontend import FrontendConfig
 from previo.pipeline import (
     Pipeline,
     PipelineConfig,
@@ -41,7 +42,6 @@ from previo.pipeline import (
     smoothed_states,
     track_source,
 )
-from previo.frontend import FrontendConfig
 from previo.pipeline.inputs import open_dataset
 from previo.pipeline.output import _gt
 from previo.pipeline.sources import image_source
