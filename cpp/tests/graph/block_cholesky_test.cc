@@ -16,8 +16,6 @@ namespace {
 // factor, plus `damp` on the diagonal.
 struct RandomSystem {
   std::vector<std::pair<int, int>> pairs, pose_pairs;
-  std::vector<std::pair<int, int>> full_blocks;  // (i, j) with its Gram matrix added
-  std::vector<Eigen::MatrixXd> grams;
 };
 
 RandomSystem randomSystem(int K, int band, int long_range, std::mt19937* rng) {
