@@ -1,6 +1,6 @@
 """Front-end and renderer speed on a rendered EuRoC-like sequence (752 x 480, 20 Hz), in one process.
 
-    python bench/bench_frontend.py [--seconds 6] [--seed 0]      (or: previo bench frontend)
+    python bench/bench_frontend.py [--seconds 6] [--seed 0] [--scenarios] [--euroc-warp]   (or: previo bench frontend)
 
 Frames: the `euroc-like` scenario's flight rendered in the default textured room with EuRoC cam0
 (pinhole + radial-tangential), exposure flicker and pixel noise. Each configuration runs the whole sequence
@@ -68,6 +68,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--euroc-warp", action="store_true",
+                    help="also: a real EuRoC cam0 image under known rotations, default and 15x15 KLT windows")
     ap.add_argument("--scenarios", action="store_true",
                     help="also: tracking accuracy against rendered truth on several scenarios, with and without gyro")
     args = ap.parse_args()
@@ -130,9 +132,61 @@ def main() -> int:
           f"{render_ms[1]:.1f} ms CPU; with 5-sample motion blur {blur_ms[0]:.1f} ms wall, {blur_ms[1]:.1f} ms CPU")
     print(f"20 s at 20 Hz (400 frames): {400 * render_ms[0] / 1e3:.1f} s wall, {400 * render_ms[1] / 1e3:.1f} s CPU "
           f"({400 * blur_ms[0] / 1e3:.1f} s / {400 * blur_ms[1] / 1e3:.1f} s blurred)")
+    if args.euroc_warp:
+        euroc_warp_table()
     if args.scenarios:
         accuracy_table(args.seconds, args.seed, cal)
     return 0
+
+
+def euroc_warp_table() -> None:
+    """Real texture under known motion: the first V1_01 cam0 image (../shared/data/euroc) as seen by a
+    pinhole camera rotating about a fixed axis (40 frames of 0.15 rad sin(2 pi f t), f = 0.5 and 1.5 Hz, at
+    20 Hz: peak 0.5 and 1.4 rad/s), each frame the warp K R^T K^-1 of it plus N(0, 2) grey levels, with the
+    gyro hint. Errors: each observation mapped back to the first image against its track's first
+    observation (drift), in pixels. Levels: without a hint / with one / backward pass."""
+    import glob
+    import os
+
+    from previo.frontend import CameraPoints
+    from previo.geometry import so3_exp
+
+    files = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data", "euroc", "V1_01_easy",
+                                          "mav0", "cam0", "data", "*.png")))
+    files = files or sorted(glob.glob("/work/shared/data/euroc/V1_01_easy/mav0/cam0/data/*.png"))
+    if not files:
+        print("no EuRoC cam0 image in ../shared/data: --euroc-warp skipped")
+        return
+    img0 = cv2.imread(files[0], cv2.IMREAD_GRAYSCALE).astype(np.float32)
+    cam = CameraPoints((458.654, 457.296, 367.215, 248.375), "none", (), (752, 480))
+    K, Kinv = cam.K, np.linalg.inv(cam.K)
+    axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
+    old = FrontendConfig(klt_window=15, klt_levels=3, gyro_levels=3, fb_levels=1)
+    print()
+    print("real EuRoC texture under known rotation (V1_01 cam0 frame 0 warped, pinhole, 40 frames at 20 Hz)")
+    print(f"{'Hz':>4} | {'KLT':>22} | {'median px':>9} | {'p95 px':>6} | {'> 3 px %':>8} | min tracked")
+    for freq in (0.5, 1.5):
+        for name, cfg in (("11x11, levels 5/3/1", FrontendConfig()), ("15x15, levels 4/4/2", old)):
+            rng = np.random.default_rng(0)
+            fe = Frontend(cam, cfg)
+            R_prev, first, errs, tracked = np.eye(3), {}, [], []
+            for k in range(40):
+                R = so3_exp(axis * 0.15 * np.sin(2 * np.pi * freq * k * 0.05))  # R_{C0 Ck}
+                H = K @ R.T @ Kinv  # pixels of C0 -> pixels of Ck (every point at infinity)
+                img = cv2.warpPerspective(img0, H, (752, 480), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+                img = np.clip(img + rng.normal(0, 2, img.shape), 0, 255).astype(np.uint8)
+                out = fe.process(k * 50_000_000, img, None if k == 0 else R_prev.T @ R)
+                R_prev = R
+                back = np.c_[out.pixels, np.ones(len(out))] @ np.linalg.inv(H).T
+                for i, p0 in zip(out.ids, back[:, :2] / back[:, 2:]):
+                    if int(i) in first:
+                        errs.append(np.linalg.norm(p0 - first[int(i)]))
+                    else:
+                        first[int(i)] = p0
+                tracked.append(out.stats.tracked)
+            e = np.array(errs)
+            print(f"{freq:4.1f} | {name:>22} | {np.median(e):9.3f} | {np.percentile(e, 95):6.2f} | "
+                  f"{100 * np.mean(e > 3):8.2f} | {min(tracked[1:])}")
 
 
 def accuracy_table(seconds: float, seed: int, cal) -> None:
