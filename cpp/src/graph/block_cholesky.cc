@@ -158,6 +158,8 @@ BlockCholesky::BlockCholesky(const std::vector<int>& sizes, const std::vector<st
     Slot sl;
     sl.ld = s.rows;
     sl.offset = s.val0 + static_cast<long long>(col_off_[c]) * s.rows + panelRow(snode_of_[c], r);
+    sl.rows = size_[a];
+    sl.cols = size_[b];
     sl.transposed = va < vb;
     sl.diagonal = a == b;
     slot_keys_.emplace_back(static_cast<long long>(a) * N + b, static_cast<int>(slots_.size()));

@@ -209,6 +209,8 @@ TEST(BlockCholesky, BadInputThrows) {
   BlockCholesky C({6, 9, 6}, {{0, 1}});
   EXPECT_NO_THROW(C.slot(1, 0));
   EXPECT_THROW(C.slot(0, 2), std::invalid_argument);
+  EXPECT_NO_THROW(C.add(C.slot(1, 0), Eigen::MatrixXd::Zero(9, 6)));
+  EXPECT_THROW(C.add(C.slot(0, 1), Eigen::MatrixXd::Zero(9, 6)), std::invalid_argument);
   Eigen::MatrixXd X(20, 1);
   EXPECT_THROW(C.solveInPlace(X), std::invalid_argument);
 }

@@ -7,6 +7,7 @@
 // for Sparse Linear Systems", ch. 4 and 9).
 #pragma once
 #include <Eigen/Core>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -29,7 +30,8 @@ class BlockCholesky {
   // read, as the symmetric matrix it defines).
   template <typename Derived>
   void add(int slot, const Eigen::MatrixBase<Derived>& M) {
-    const Slot& s = slots_[slot];
+    const Slot& s = slots_.at(slot);
+    if (M.rows() != s.rows || M.cols() != s.cols) throw std::invalid_argument("BlockCholesky::add: block size does not match the nodes");
     double* p = val_.data() + s.offset;
     constexpr int R = Derived::RowsAtCompileTime, C = Derived::ColsAtCompileTime;
     if (s.transposed || s.diagonal) {
@@ -68,6 +70,7 @@ class BlockCholesky {
   struct Slot {
     long long offset;  // first value of the block in the panel of the earlier node
     int ld;
+    int rows, cols;   // size(a) x size(b)
     bool transposed;  // the stored block is (b, a)
     bool diagonal;
   };
