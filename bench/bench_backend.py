@@ -22,8 +22,7 @@ import statistics
 import time
 
 import numpy as np
-
-import previo.sim as sim
+from previo import sim
 from previo.backend import KeyframeState, SolverOptions, Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
 from previo.datasets import GroundTruth
@@ -66,7 +65,6 @@ def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
     factors: a landmark enters (with its point from `landmarks` and its earlier observations) at its
     MIN_OBS_ISAM2-th observation. Returns the update times [s] and the final estimates."""
     import gtsam
-
     from previo.backend.keyframes import ImuStream, frames_of
 
     X, V, B, L = gtsam.symbol_shorthand.X, gtsam.symbol_shorthand.V, gtsam.symbol_shorthand.B, gtsam.symbol_shorthand.L
