@@ -4,6 +4,7 @@ for each setting given as keyword arguments of previo.backend.Vio.
 
     python bench/scan_v101.py                                   # window 20, every 1st..8th frame
     python bench/scan_v101.py "window=15,keyframe_every=6" "pixel_sigma=1.0,keyframe_every=6"
+    python bench/scan_v101.py "camera=camera"             # pixel noise through the distortion (Vio camera=)
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def main(argv: list[str]) -> int:
     specs = argv or [f"keyframe_every={k}" for k in range(1, 9)]
     print(f"V1_01, ATE 5.6-30 s (OpenVINS: {ov * 100:.2f} cm); defaults {DEFAULTS}")
     for spec in specs:
-        kw = {**DEFAULTS, **eval(f"dict({spec})")}  # noqa: S307 (command-line keyword arguments)
+        kw = {**DEFAULTS, **eval(f"dict({spec})", {"camera": cal.camera})}  # noqa: S307 (command-line kwargs)
         vio = Vio(params, T, focal=cal.camera.intrinsics[0], **kw)
         c0 = time.process_time()
         res = vio.run(d.imu.t_ns, d.imu.acc, d.imu.gyro, d.tracks, init.state, init.covariance)

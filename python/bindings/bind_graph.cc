@@ -28,6 +28,7 @@ namespace {
 using IntArray = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using UvArray = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using DepthArray = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using WhiteningArray = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
 
 std::vector<std::pair<int, Vec2>> observationList(const IntArray& ids, const UvArray& uv) {
   if (uv.shape(1) != 2) throw nb::value_error("uv must have shape (N, 2)");
@@ -35,6 +36,16 @@ std::vector<std::pair<int, Vec2>> observationList(const IntArray& ids, const UvA
   std::vector<std::pair<int, Vec2>> out(ids.shape(0));
   for (std::size_t k = 0; k < ids.shape(0); ++k)
     out[k] = {static_cast<int>(ids(k)), Vec2(uv(k, 0), uv(k, 1))};
+  return out;
+}
+
+// Per-observation whitening (N, 2, 2) as a list; empty if none was given.
+std::vector<Mat2> whiteningList(const std::optional<WhiteningArray>& W, std::size_t n) {
+  if (!W) return {};
+  if (W->shape(0) != n || W->shape(1) != 2 || W->shape(2) != 2)
+    throw nb::value_error("whitening must have shape (N, 2, 2), one matrix per observation");
+  std::vector<Mat2> out(n);
+  for (std::size_t k = 0; k < n; ++k) out[k] << (*W)(k, 0, 0), (*W)(k, 0, 1), (*W)(k, 1, 0), (*W)(k, 1, 1);
   return out;
 }
 
@@ -162,17 +173,22 @@ void bindGraph(nb::module_& m) {
       .def(nb::init<const VisionOptions&>(), "vision"_a = VisionOptions())
       .def("add_keyframe", &Problem::addKeyframe, "initial"_a, "Adds a keyframe variable; returns its index.")
       .def("add_factor", &Problem::addFactor, "factor"_a)
-      .def("add_observation", nb::overload_cast<int, int, const Vec2&>(&Problem::addObservation), "landmark_id"_a,
-           "keyframe"_a, "uv"_a)
+      .def("add_observation", nb::overload_cast<int, int, const Vec2&, const Mat2&>(&Problem::addObservation),
+           "landmark_id"_a, "keyframe"_a, "uv"_a, "W"_a = Mat2::Identity(),
+           "W: whitening relative to vision.sigma (the residual enters as W r / sigma).")
       .def("add_observation", nb::overload_cast<int, int, const Vec2&, double>(&Problem::addObservation),
            "landmark_id"_a, "keyframe"_a, "uv"_a, "depth"_a,
            "RGB-D observation (u, v, d), d = depth z_C [m] > 0 (Liu eqs. 3-6); landmark model only.")
       .def(
           "add_observations",
-          [](Problem& p, int keyframe, const IntArray& ids, const UvArray& uv) {
-            for (const auto& o : observationList(ids, uv)) p.addObservation(o.first, keyframe, o.second);
+          [](Problem& p, int keyframe, const IntArray& ids, const UvArray& uv, std::optional<WhiteningArray> W) {
+            const auto obs = observationList(ids, uv);
+            const auto Ws = whiteningList(W, obs.size());
+            for (std::size_t k = 0; k < obs.size(); ++k)
+              p.addObservation(obs[k].first, keyframe, obs[k].second, Ws.empty() ? Mat2::Identity() : Ws[k]);
           },
-          "keyframe"_a, "landmark_ids"_a, "uv"_a, "All observations of one keyframe: ids (N,), uv (N, 2).")
+          "keyframe"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(),
+          "All observations of one keyframe: ids (N,), uv (N, 2), optional whitening (N, 2, 2).")
       .def(
           "add_rgbd_observations",
           [](Problem& p, int keyframe, const IntArray& ids, const UvArray& uv, const DepthArray& depth) {
@@ -240,19 +256,24 @@ void bindGraph(nb::module_& m) {
       .def(
           "initialize",
           [](FixedLagSmoother& s, double t, const KeyframeState& x0, const Mat15& cov, std::optional<IntArray> ids,
-             std::optional<UvArray> uv) {
+             std::optional<UvArray> uv, std::optional<WhiteningArray> W) {
             if (ids.has_value() != uv.has_value())
               throw std::invalid_argument("initialize: give both landmark_ids and uv, or neither");
-            s.initialize(t, x0, cov, ids ? observationList(*ids, *uv) : std::vector<std::pair<int, Vec2>>{});
+            const auto obs = ids ? observationList(*ids, *uv) : std::vector<std::pair<int, Vec2>>{};
+            s.initialize(t, x0, cov, obs, whiteningList(W, obs.size()));
           },
           "t"_a, "x0"_a, "prior_covariance"_a, "landmark_ids"_a = nb::none(), "uv"_a = nb::none(),
+          "whitening"_a = nb::none(),
           "First keyframe: estimate, prior covariance (15x15) and optionally its observations.")
       .def(
           "add_keyframe",
-          [](FixedLagSmoother& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv) {
-            return s.addKeyframe(t, pim, observationList(ids, uv));
+          [](FixedLagSmoother& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv,
+             std::optional<WhiteningArray> W) {
+            const auto obs = observationList(ids, uv);
+            return s.addKeyframe(t, pim, obs, whiteningList(W, obs.size()));
           },
-          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a)
+          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(),
+          "Next keyframe; whitening (N, 2, 2): per-observation W (see Problem.add_observation).")
       // A copy: a reference into the window would change under the caller at the next keyframe.
       .def_prop_ro("latest", [](const FixedLagSmoother& s) { return s.latest(); })
       .def("window", &FixedLagSmoother::window)

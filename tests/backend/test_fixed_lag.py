@@ -20,13 +20,14 @@ RUNS = 20
 @pytest.mark.parametrize("marginalize_landmarks", [False, True])
 def test_monte_carlo_nees_of_the_latest_keyframe(marginalize_landmarks):
     """Per run: initial state drawn from the prior around the truth, 6 s of flight, window 10; NEES of
-    the full 15-dof state of the last keyframe with its marginal covariance, mean over 20 runs.
+    the full 15-dof state of the last keyframe with its marginal covariance, mean over 20 runs, inside the
+    two-sided 95% bounds of chi^2(15 * 20) / 20 = [12.70, 17.49].
 
-    Dropping the oldest keyframe's observations at marginalization (marginalize_landmarks=False) keeps
-    the mean inside the two-sided 95% bounds of chi^2(15 * 20) / 20. Marginalizing its landmarks into
-    the prior (the default, more accurate) is overconfident without first-estimate Jacobians: measured
-    18.9 against an upper bound of 17.5 (docs/backend.md); the test holds it below 1.5 x 15 so that a
-    larger inconsistency fails."""
+    The simulator adds 1 px noise in the distorted image, so the observations are whitened through the
+    camera's distortion (Vio camera=, backend.pixel_whitening). Measured: 15.3 when the oldest keyframe's
+    landmarks are marginalized into the prior (the default), 13.0 when its observations are dropped
+    instead; without the whitening (isotropic noise in normalized coordinates assumed) 18.9 and 14.5, and
+    the whole-sequence batch 19.7, i.e. the overconfidence was the noise model, not the marginalization."""
     nees = []
     L = np.linalg.cholesky(P0)
     for seed in range(RUNS):
@@ -34,7 +35,7 @@ def test_monte_carlo_nees_of_the_latest_keyframe(marginalize_landmarks):
         rng = np.random.default_rng(seed)
         x0 = truth_state(d.ground_truth, 0).retract(L @ rng.standard_normal(15))
         vio = Vio(d.calibration.imu, T, loss="none", keyframe_every=2, window=10,
-                  marginalize_landmarks=marginalize_landmarks)
+                  marginalize_landmarks=marginalize_landmarks, camera=d.calibration.camera)
         res = vio.run(d.imu.t_ns, d.imu.acc, d.imu.gyro, d.tracks, x0, P0)
         truth = truth_at(d.ground_truth, res.t_ns[-1:])[0]
         e = res.states[-1].local(truth)
@@ -43,10 +44,7 @@ def test_monte_carlo_nees_of_the_latest_keyframe(marginalize_landmarks):
     mean = float(np.mean(nees))
     print(f"NEES mean {mean:.2f} over {RUNS} runs (15 dof, marginalize_landmarks={marginalize_landmarks}), "
           f"bounds [{lo:.2f}, {hi:.2f}]")
-    if marginalize_landmarks:
-        assert lo <= mean <= 1.5 * 15
-    else:
-        assert lo <= mean <= hi
+    assert lo <= mean <= hi
 
 
 def test_keyframes_without_features_outliers_and_bounded_window():

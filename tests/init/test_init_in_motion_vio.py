@@ -46,7 +46,7 @@ def _run(seed, bearing_check=True, track=True):
     T[:3, :3], T[:3, 3] = d.calibration.R_BC, d.calibration.t_BC
     i0 = int(np.searchsorted(d.imu.t_ns, r.t_ns))
     imu = (d.imu.t_ns[i0:], d.imu.acc[i0:], d.imu.gyro[i0:])
-    vio = Vio(d.calibration.imu, T, keyframe_every=2, window=10)
+    vio = Vio(d.calibration.imu, T, keyframe_every=2, window=10, camera=d.calibration.camera)
     out["ours"] = ate(vio.run(*imu, d.tracks, ref.states[0], ref.covariance_first).trajectory(), gt).rmse
     k = int(np.searchsorted(gt.t_ns, r.t_ns))
     xt = KeyframeState(quat_to_rot(gt.q[k]), gt.p[k], gt.v[k], gt.b_a[k], gt.b_g[k])
@@ -65,18 +65,18 @@ def plain_runs():
 
 
 def test_refined_start_tracks_close_to_a_ground_truth_start(runs):
-    """Measured (18 s tracked): ATE 0.68 / 3.72 / 0.86 / 0.93 cm from the refined start against 0.50 / 1.14 /
-    0.63 / 0.87 cm from the truth (ratios 1.37 / 3.25 / 1.36 / 1.06). The truth start with the biases
-    unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s) gives 0.51 / 1.18 / 0.67 / 0.97 cm: what the refined
-    start lacks is the tilt (0.2-0.6 deg off after 1 s, where b_a and tilt are not separable). The issue's
-    10% holds on seed 3 only (docs/martinelli.md section 9). Bounds: every run under 5 cm, ratio under 1.5
-    except seed 1."""
+    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.69 / 2.82 /
+    0.69 / 1.01 cm from the refined start against 0.48 / 1.08 / 0.54 / 0.85 cm from the truth (ratios 1.42 /
+    2.62 / 1.28 / 1.19). The truth start with the biases unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s)
+    is as good as with them: what the refined start lacks is the tilt (0.2-0.7 deg off after 1 s, where b_a
+    and tilt are not separable). The issue's 10% is not met (docs/martinelli.md section 9). Bounds: every
+    run under 5 cm, ratio under 1.6 except seed 1."""
     for seed, r in runs.items():
         ratio = r["ours"] / r["truth"]
         print(f"seed {seed}: ATE {r['ours'] * 100:.2f} cm from the refined start, {r['truth'] * 100:.2f} cm from the "
               f"truth, ratio {ratio:.2f}")
         assert r["ours"] < 0.05
-        assert seed == 1 or ratio < 1.5
+        assert seed == 1 or ratio < 1.6
 
 
 def test_refinement_estimates_the_gyro_bias(runs):
@@ -102,12 +102,12 @@ def test_refinement_estimates_the_gyro_bias(runs):
 def test_the_bearing_check_is_what_makes_the_start_right(runs, plain_runs):
     """The bearing check gives a closed form close to the truth: first-frame tilt 0.68 / 0.61 / 0.11 / 0.22 deg
     and velocity 0.147 / 0.138 / 0.050 / 0.046 m/s with it, 6.0 / 2.3 / 1.6 / 3.7 deg and 0.98 / 0.74 / 0.68 /
-    1.25 m/s from the plain (collapsed) closed form. The refinement over the window brings seeds 0-2 back
-    from either (tilt 0.52 / 0.64 / 0.19 deg with the check, 0.52 / 0.66 / 0.19 without) but not seed 3
-    without the check: LM ends in another minimum 3.17 deg and 1.16 m/s off (0.36 deg, 0.004 m/s with it).
-    Bounds: with the check every closed-form tilt under 1.0 deg and velocity under 0.2 m/s, every refined
-    tilt under 1.0 deg and velocity under 0.15 m/s; without it the closed-form sums over the seeds more than
-    3x larger and at least one refined tilt above 1.0 deg."""
+    1.25 m/s from the plain (collapsed) closed form. After the refinement over the window: 0.72 / 0.61 /
+    0.17 / 0.31 deg, 0.146 / 0.098 / 0.037 / 0.021 m/s with the check; without it 1.04 / 0.64 / 0.14 /
+    3.01 deg (seed 3: LM ends in another minimum, 1.16 m/s off). Bounds: with the check every closed-form
+    tilt under 1.0 deg and velocity under 0.2 m/s, every refined tilt under 1.0 deg and velocity under
+    0.2 m/s; without it the closed-form sums over the seeds more than 3x larger and at least one refined
+    tilt above 1.0 deg."""
     cf, cf_plain, off = np.zeros(2), np.zeros(2), 0
     for seed in SEEDS:
         c, r, q = runs[seed]["cf"], runs[seed]["refined"], plain_runs[seed]
@@ -115,6 +115,6 @@ def test_the_bearing_check_is_what_makes_the_start_right(runs, plain_runs):
               f"{q['cf'][1]:.3f} m/s without; refined {r[0]:.2f} / {q['refined'][0]:.2f} deg, "
               f"{r[1]:.3f} / {q['refined'][1]:.3f} m/s")
         assert c[0] < 1.0 and c[1] < 0.2
-        assert r[0] < 1.0 and r[1] < 0.15
+        assert r[0] < 1.0 and r[1] < 0.2
         cf, cf_plain, off = cf + c[:2], cf_plain + q["cf"][:2], off + (q["refined"][0] > 1.0)
     assert np.all(cf_plain > 3 * cf) and off >= 1

@@ -33,8 +33,15 @@ void projectPositiveSemidefinite(LinearPrior* pr) {
   pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);
 }
 
-// Throws std::invalid_argument on a non-finite uv or a landmark observed twice.
-void checkObservations(const std::vector<std::pair<int, Vec2>>& obs) {
+// Throws std::invalid_argument on a non-finite uv, a landmark observed twice or a whitening list of the
+// wrong length.
+void checkObservations(const std::vector<std::pair<int, Vec2>>& obs, const std::vector<Mat2>& whitening) {
+  if (!whitening.empty() && whitening.size() != obs.size())
+    throw std::invalid_argument("FixedLagSmoother: " + std::to_string(whitening.size()) + " whitening matrices for " +
+                                std::to_string(obs.size()) + " observations");
+  for (const Mat2& W : whitening)
+    if (!W.allFinite() || !(std::abs(W.determinant()) > 1e-12))
+      throw std::invalid_argument("FixedLagSmoother: a whitening matrix is not finite and invertible");
   std::set<int> seen;
   for (const auto& o : obs) {
     if (!o.second.allFinite())
@@ -51,13 +58,19 @@ FixedLagSmoother::FixedLagSmoother(const VisionOptions& vision, const FixedLagOp
   if (options.window < 2) throw std::invalid_argument("FixedLagOptions.window must be >= 2");
 }
 
+void FixedLagSmoother::addTrackObservations(int keyframe_id, const std::vector<std::pair<int, Vec2>>& obs,
+                                            const std::vector<Mat2>& whitening) {
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    tracks_[obs[k].first].push_back({keyframe_id, obs[k].second, whitening.empty() ? Mat2::Identity() : whitening[k]});
+}
+
 void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15& cov,
-                                  const std::vector<std::pair<int, Vec2>>& obs) {
+                                  const std::vector<std::pair<int, Vec2>>& obs, const std::vector<Mat2>& whitening) {
   Eigen::LLT<Mat15> llt(cov);
   if (llt.info() != Eigen::Success)
     throw std::invalid_argument("FixedLagSmoother::initialize: prior covariance is not positive definite");
   if (!finiteState(x0)) throw std::invalid_argument("FixedLagSmoother::initialize: non-finite state");
-  checkObservations(obs);
+  checkObservations(obs, whitening);
   window_.clear();
   edges_.clear();
   tracks_.clear();
@@ -67,7 +80,7 @@ void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15
   next_id_ = 0;
   window_.push_back({next_id_++, t, x0});
   causal_.push_back(window_.back());
-  for (const auto& o : obs) tracks_[o.first].emplace_back(window_.back().id, o.second);
+  addTrackObservations(window_.back().id, obs, whitening);
   prior_ = LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)};
 }
 
@@ -86,8 +99,8 @@ Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
   p.setLinearPrior(pr);
   for (const auto& kv : tracks_) {
     // Marginalization takes the oldest keyframe's landmarks only when they leave with it.
-    if (only_oldest && (!opt_.marginalize_landmarks || kv.second.front().first != id0)) continue;
-    for (const auto& o : kv.second) p.addObservation(kv.first, o.first - id0, o.second);
+    if (only_oldest && (!opt_.marginalize_landmarks || kv.second.front().keyframe_id != id0)) continue;
+    for (const auto& o : kv.second) p.addObservation(kv.first, o.keyframe_id - id0, o.uv, o.W);
     auto it = points_.find(kv.first);
     if (it != points_.end()) p.setLandmarkPoint(kv.first, it->second);
   }
@@ -95,13 +108,14 @@ Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
 }
 
 FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& pim,
-                                             const std::vector<std::pair<int, Vec2>>& obs) {
+                                             const std::vector<std::pair<int, Vec2>>& obs,
+                                             const std::vector<Mat2>& whitening) {
   if (window_.empty()) throw std::logic_error("FixedLagSmoother::addKeyframe before initialize()");
   if (!(t > window_.back().t))
     throw std::invalid_argument("FixedLagSmoother::addKeyframe: time " + std::to_string(t) +
                                 " is not after the previous keyframe's " + std::to_string(window_.back().t));
   if (!(pim.deltaT() > 0.0)) throw std::invalid_argument("FixedLagSmoother::addKeyframe: empty preintegration");
-  checkObservations(obs);
+  checkObservations(obs, whitening);
   FixedLagUpdate up;
   const KeyframeState& prev = window_.back().x;
   const KeyframeState predicted(pim.predict(prev.nav, prev.ba, prev.bg), prev.ba, prev.bg);
@@ -109,7 +123,7 @@ FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& p
   window_.push_back({id, t, predicted});
   edges_.push_back({std::make_shared<ImuFactor>(0, 1, pim),
                     std::make_shared<BiasRandomWalkFactor>(0, 1, pim.deltaT(), pim.params())});
-  for (const auto& o : obs) tracks_[o.first].emplace_back(id, o.second);
+  addTrackObservations(id, obs, whitening);
 
   Problem p = buildProblem(false);
   up.report = solve(p, opt_.solver);
@@ -170,7 +184,7 @@ void FixedLagSmoother::marginalizeOldest() {
 
   for (auto it = tracks_.begin(); it != tracks_.end();) {
     auto& obs = it->second;
-    const bool seen_by_oldest = obs.front().first == id0;
+    const bool seen_by_oldest = obs.front().keyframe_id == id0;
     const auto lm = p.landmarks().find(it->first);
     const bool in_prior = seen_by_oldest && lm != p.landmarks().end() && lm->second.status == LandmarkStatus::kActive;
     if (in_prior && opt_.marginalize_landmarks) {

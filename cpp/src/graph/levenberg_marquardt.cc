@@ -116,7 +116,6 @@ class Linearizer {
     }
     const VisionOptions& vo = p_.vision();
     const double w = 1.0 / vo.sigma;
-    const Vec3 wd(w, w, 1.0 / vo.depth_sigma);  // whitening of an RGB-D (u, v, d) residual
     Projection pr;
     RgbdProjection rd;
     active_ = 0;
@@ -132,14 +131,18 @@ class Linearizer {
         const Observation& o = l.obs[a];
         if (o.hasDepth()) {  // Liu eqs. (3)-(9): the depth row joins the landmark's rows, so the Schur step has it
           projectRgbd(states[o.keyframe].nav, vo.camera, l.point, Vec3(o.uv.x(), o.uv.y(), o.depth), -kInf, &rd);
-          const Mat36 Jp = wd.asDiagonal() * rd.J_pose;
-          const Mat3 Jl = wd.asDiagonal() * rd.J_point;
-          cost += addObservationRows<3>(l, d, a, wd.cwiseProduct(rd.r), Jp, Jl);
+          Mat3 Wd = Mat3::Zero();  // whitening of the (u, v, d) residual
+          Wd.topLeftCorner<2, 2>() = w * o.W;
+          Wd(2, 2) = 1.0 / vo.depth_sigma;
+          const Mat36 Jp = Wd * rd.J_pose;
+          const Mat3 Jl = Wd * rd.J_point;
+          cost += addObservationRows<3>(l, d, a, Wd * rd.r, Jp, Jl);
         } else {
           project(states[o.keyframe].nav, vo.camera, l.point, o.uv, -kInf, &pr);
-          const Mat26 Jp = w * pr.J_pose;
-          const Mat23 Jl = w * pr.J_point;
-          cost += addObservationRows<2>(l, d, a, w * pr.r, Jp, Jl);
+          const Mat2 Wo = w * o.W;
+          const Mat26 Jp = Wo * pr.J_pose;
+          const Mat23 Jl = Wo * pr.J_point;
+          cost += addObservationRows<2>(l, d, a, Wo * pr.r, Jp, Jl);
         }
       }
     }
@@ -193,6 +196,7 @@ class Linearizer {
     pts->resize(lms_.size());
     std::vector<const NavState*> poses;
     std::vector<Vec2> uv;
+    std::vector<Mat2> W;
     for (std::size_t li = 0; li < lms_.size() && std::isfinite(cost); ++li) {
       Landmark& l = *lms_[li];
       if (!lm_[li].active) continue;
@@ -200,11 +204,13 @@ class Linearizer {
       if (vo.model == VisionModel::kStructureless) {
         poses.clear();
         uv.clear();
+        W.clear();
         for (const Observation& o : l.obs) {
           poses.push_back(&xs[o.keyframe].nav);
           uv.push_back(o.uv);
+          W.push_back(o.W);
         }
-        if (!refinePoint(poses, uv, vo.camera, vo.triangulation.min_depth, 3, &pt, vo.loss, vo.sigma)) {
+        if (!refinePoint(poses, uv, vo.camera, vo.triangulation.min_depth, 3, &pt, vo.loss, vo.sigma, &W)) {
           cost = kInf;
           break;
         }

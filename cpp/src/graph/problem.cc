@@ -39,19 +39,22 @@ void Problem::addFactor(std::shared_ptr<KeyframeFactor> f) {
   factors_.push_back(std::move(f));
 }
 
-void Problem::addObservation(int id, int kf, const Vec2& uv) {
+void Problem::addObservation(int id, int kf, const Vec2& uv, const Mat2& W) {
   if (kf < 0 || kf >= numKeyframes())
     throw std::invalid_argument("Problem::addObservation: landmark " + std::to_string(id) + ": keyframe " +
                                 std::to_string(kf) + " does not exist");
   if (!uv.allFinite())
     throw std::invalid_argument("Problem::addObservation: landmark " + std::to_string(id) + ": non-finite uv");
+  if (!W.allFinite() || !(std::abs(W.determinant()) > 1e-12))
+    throw std::invalid_argument("Problem::addObservation: landmark " + std::to_string(id) +
+                                ": whitening W is not finite and invertible");
   auto& obs = landmarks_[id].obs;
   auto it = std::lower_bound(obs.begin(), obs.end(), kf,
                              [](const Observation& o, int k) { return o.keyframe < k; });
   if (it != obs.end() && it->keyframe == kf)
     throw std::invalid_argument("Problem::addObservation: landmark " + std::to_string(id) +
                                 " observed twice in keyframe " + std::to_string(kf));
-  obs.insert(it, Observation{kf, uv});
+  obs.insert(it, Observation{kf, uv, W});
 }
 
 void Problem::addObservation(int id, int kf, const Vec2& uv, double depth) {
@@ -86,15 +89,17 @@ void Problem::setLinearPrior(const LinearPrior& p) {
 bool Problem::triangulateLandmark(Landmark* l) const {
   std::vector<const NavState*> poses;
   std::vector<Vec2> uv;
+  std::vector<Mat2> W;
   for (const Observation& o : l->obs) {
     poses.push_back(&states_[o.keyframe].nav);
     uv.push_back(o.uv);
+    W.push_back(o.W);
   }
   Vec3 p;
   TriangulationOptions opt = vision_.triangulation;
   if (l->has_point) opt.gauss_newton_iterations = std::min(opt.gauss_newton_iterations, 3);  // warm start
   const TriangulationStatus s = triangulate(poses, uv, vision_.camera, opt, &p, l->has_point ? &l->point : nullptr,
-                                               vision_.loss, vision_.sigma);
+                                               vision_.loss, vision_.sigma, &W);
   switch (s) {
     case TriangulationStatus::kOk:
       l->point = p;
@@ -129,13 +134,13 @@ double Problem::visionCost(const Landmark& l) const {
       if (!projectRgbd(states_[o.keyframe].nav, vision_.camera, l.point, Vec3(o.uv.x(), o.uv.y(), o.depth),
                        vision_.triangulation.min_depth, &rd))
         return std::numeric_limits<double>::infinity();
-      c += 0.5 * vision_.loss.rho((w * w) * rd.r.head<2>().squaredNorm() + (wd * wd) * rd.r.z() * rd.r.z());
+      c += 0.5 * vision_.loss.rho((w * w) * (o.W * rd.r.head<2>()).squaredNorm() + (wd * wd) * rd.r.z() * rd.r.z());
       continue;
     }
     if (!project(states_[o.keyframe].nav, vision_.camera, l.point, o.uv, vision_.triangulation.min_depth, &pr,
                  false))
       return std::numeric_limits<double>::infinity();
-    c += 0.5 * vision_.loss.rho((w * w) * pr.r.squaredNorm());
+    c += 0.5 * vision_.loss.rho((w * w) * (o.W * pr.r).squaredNorm());
   }
   return c;
 }

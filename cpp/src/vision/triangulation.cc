@@ -18,7 +18,8 @@ const char* toString(TriangulationStatus s) {
 
 TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,
                                 const CameraExtrinsics& cam, const TriangulationOptions& opt, Vec3* p_W,
-                                const Vec3* warm_start, const RobustLoss& loss, double sigma) {
+                                const Vec3* warm_start, const RobustLoss& loss, double sigma,
+                                const std::vector<Mat2>* W) {
   const std::size_t n = poses.size();
   if (n < 2) return TriangulationStatus::kTooFewViews;
   if (!hasParallax(poses, uv, cam, opt.min_parallax_deg)) return TriangulationStatus::kDegenerate;
@@ -41,7 +42,7 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
     }
     p = A.ldlt().solve(b);
   }
-  if (!refinePoint(poses, uv, cam, opt.min_depth, opt.gauss_newton_iterations, &p, loss, sigma))
+  if (!refinePoint(poses, uv, cam, opt.min_depth, opt.gauss_newton_iterations, &p, loss, sigma, W))
     return TriangulationStatus::kBehindCamera;
   // Rays with parallax can still meet far away (an outlier track): the point is then near infinity.
   if (!pointHasParallax(poses, cam, p, opt.min_parallax_deg)) return TriangulationStatus::kDegenerate;
@@ -75,7 +76,7 @@ bool pointHasParallax(const std::vector<const NavState*>& poses, const CameraExt
 
 bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,
                  const CameraExtrinsics& cam, double min_depth, int iterations, Vec3* p_W,
-                 const RobustLoss& loss, double sigma) {
+                 const RobustLoss& loss, double sigma, const std::vector<Mat2>* W) {
   Vec3& p = *p_W;
   Projection pr;
   for (int it = 0; it < iterations; ++it) {
@@ -83,9 +84,12 @@ bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Ve
     Vec3 g = Vec3::Zero();
     for (std::size_t k = 0; k < poses.size(); ++k) {
       if (!project(*poses[k], cam, p, uv[k], min_depth, &pr)) return false;
-      const double w = loss.weight(pr.r.squaredNorm() / (sigma * sigma));
-      H.noalias() += w * pr.J_point.transpose() * pr.J_point;
-      g.noalias() += w * pr.J_point.transpose() * pr.r;
+      const Mat2 Wk = W ? (*W)[k] : Mat2::Identity();
+      const Vec2 r = Wk * pr.r;
+      const Mat23 J = Wk * pr.J_point;
+      const double w = loss.weight(r.squaredNorm() / (sigma * sigma));
+      H.noalias() += w * J.transpose() * J;
+      g.noalias() += w * J.transpose() * r;
     }
     const Eigen::LDLT<Mat3> ldlt(H);
     if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * ldlt.vectorD().maxCoeff()))

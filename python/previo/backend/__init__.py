@@ -7,7 +7,7 @@ bias_factor.h, previo/vision)."""
 from previo._core import (BiasRandomWalkFactor, CameraExtrinsics, FixedLagOptions, FixedLagSmoother, ImuFactor,
                           KeyframeFactor, KeyframeState, LossKind, PriorFactor, Problem, SolveReport, SolverOptions,
                           SolveStatus, VisionModel, VisionOptions, marginal_covariance, solve)
-from previo.backend.keyframes import ImuStream, frames_of, vision_options
+from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.backend.standstill import StandstillResult, detect_standstill, standstill_init
 from previo.backend.vio import Vio, VioResult, batch_problem
 
@@ -15,5 +15,6 @@ __all__ = [
     "BiasRandomWalkFactor", "CameraExtrinsics", "FixedLagOptions", "FixedLagSmoother", "ImuFactor", "ImuStream",
     "KeyframeFactor", "KeyframeState", "LossKind", "PriorFactor", "Problem", "SolveReport", "SolveStatus",
     "SolverOptions", "StandstillResult", "Vio", "VioResult", "VisionModel", "VisionOptions", "batch_problem",
-    "detect_standstill", "frames_of", "marginal_covariance", "solve", "standstill_init", "vision_options",
+    "detect_standstill", "frames_of", "marginal_covariance", "pixel_whitening", "solve", "standstill_init",
+    "vision_options",
 ]

@@ -32,6 +32,16 @@ def vision_options(T_BC: np.ndarray, sigma: float, model: str = "structureless",
     return o
 
 
+def pixel_whitening(camera, focal: float, uv: np.ndarray) -> np.ndarray:
+    """(N, 2, 2) per-observation whitening W for image noise that is isotropic in the pixels of the
+    distorted image (docs/backend.md, "Vision"): W = diag(fx, fy) / focal J_d(uv), J_d = d distorted / d
+    undistorted at the undistorted normalized uv (N, 2), so that W r / (pixel_sigma / focal) is the
+    residual in pixel sigmas to first order. camera: previo.datasets.CameraModel."""
+    fx, fy = camera.intrinsics[:2]
+    J = camera.distort_jacobian(np.asarray(uv, float).reshape(-1, 2))
+    return np.ascontiguousarray(np.array([[fx], [fy]]) / focal * J)
+
+
 def frames_of(tracks) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """[(t_ns, landmark ids int64 (N,), normalized uv (N, 2))] from a previo.datasets.Tracks (its `xn`,
     outliers included: the back-end is robust to them) or from such a list."""

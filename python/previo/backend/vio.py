@@ -10,7 +10,7 @@ import numpy as np
 
 from previo._core import (BiasRandomWalkFactor, FixedLagOptions, FixedLagSmoother, ImuFactor, KeyframeState,
                           PriorFactor, Problem)
-from previo.backend.keyframes import ImuStream, frames_of, vision_options
+from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.datasets.groundtruth import GroundTruth
 from previo.datasets.rotations import rot_to_quat
 
@@ -40,12 +40,14 @@ class Vio:
     imu_params: previo.ImuParams; T_BC: 4x4 camera pose in the body frame; pixel_sigma / focal: the
     measurement noise in normalized coordinates; window: keyframes in the fixed-lag window; model:
     "structureless" (Forster section VI) or "landmark"; loss: "cauchy", "huber" or "none" (threshold in
-    sigmas); keyframe_every: use every k-th frame as a keyframe."""
+    sigmas); keyframe_every: use every k-th frame as a keyframe; camera: a previo.datasets.CameraModel
+    whose distortion turns the pixel noise into per-observation whitening (pixel_whitening), or None for
+    noise isotropic in normalized coordinates."""
 
     def __init__(self, imu_params, T_BC, pixel_sigma: float = 1.0, focal: float = 458.0, window: int = 10,
                  model: str = "structureless", loss: str = "cauchy", loss_threshold: float = 3.0,
                  keyframe_every: int = 1, marginalize_landmarks: bool = True, max_iterations: int = 8,
-                 min_parallax_deg: float = 1.0):
+                 min_parallax_deg: float = 1.0, camera=None):
         if keyframe_every < 1:
             raise ValueError("keyframe_every must be >= 1")
         self.params = imu_params
@@ -55,6 +57,10 @@ class Vio:
         self.options.marginalize_landmarks = bool(marginalize_landmarks)
         self.options.solver.max_iterations = int(max_iterations)
         self.keyframe_every = int(keyframe_every)
+        self.camera, self.focal = camera, float(focal)
+
+    def _whitening(self, uv: np.ndarray):
+        return None if self.camera is None else pixel_whitening(self.camera, self.focal, uv)
 
     def run(self, imu_t_ns, imu_acc, imu_gyro, tracks, x0: KeyframeState, P0: np.ndarray,
             progress: bool = False) -> VioResult:
@@ -66,7 +72,7 @@ class Vio:
             raise ValueError("Vio.run: no frame inside the IMU time span")
         s = FixedLagSmoother(self.vision, self.options)
         t0, ids0, uv0 = frames[0]
-        s.initialize(t0 * 1e-9, x0, np.asarray(P0, float), ids0, uv0)
+        s.initialize(t0 * 1e-9, x0, np.asarray(P0, float), ids0, uv0, self._whitening(uv0))
         times, reports = [0.0], []
         it = frames[1:]
         if progress:
@@ -78,7 +84,7 @@ class Vio:
             x = s.latest.x
             pim = imu.preintegrate(self.params, prev_t, t, x.bias_acc, x.bias_gyro)
             start = time.perf_counter()
-            up = s.add_keyframe(t * 1e-9, pim, ids, uv)
+            up = s.add_keyframe(t * 1e-9, pim, ids, uv, self._whitening(uv))
             times.append(time.perf_counter() - start)
             reports.append(up.report)
             prev_t = t
@@ -93,11 +99,11 @@ class Vio:
 
 def batch_problem(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial: list, P0: np.ndarray,
                   pixel_sigma: float = 1.0, focal: float = 458.0, model: str = "structureless", loss: str = "cauchy",
-                  loss_threshold: float = 3.0, keyframe_every: int = 1) -> tuple[Problem, np.ndarray]:
+                  loss_threshold: float = 3.0, keyframe_every: int = 1, camera=None) -> tuple[Problem, np.ndarray]:
     """The whole-sequence problem: one keyframe per (k-th) frame with initial values `initial`
     (KeyframeState per keyframe), IMU and bias factors between consecutive keyframes (preintegrated at
     the initial biases), a prior (covariance P0) on the first, and every observation. Returns the
-    problem and the keyframe stamps; solve it with previo._core.solve."""
+    problem and the keyframe stamps; solve it with previo._core.solve. camera: as for Vio."""
     imu = ImuStream(imu_t_ns, imu_acc, imu_gyro)
     frames = [f for f in frames_of(tracks)[::keyframe_every] if imu.t[0] <= f[0] <= imu.t[-1]]
     if len(initial) != len(frames):
@@ -112,5 +118,5 @@ def batch_problem(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial
             pim = imu.preintegrate(imu_params, frames[k - 1][0], t, x.bias_acc, x.bias_gyro)
             p.add_factor(ImuFactor(k - 1, k, pim))
             p.add_factor(BiasRandomWalkFactor(k - 1, k, pim.delta_t, imu_params))
-        p.add_observations(k, ids, uv)
+        p.add_observations(k, ids, uv, None if camera is None else pixel_whitening(camera, focal, uv))
     return p, np.array([f[0] for f in frames], dtype=np.int64)

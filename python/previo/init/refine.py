@@ -82,7 +82,8 @@ def refine_window(imu, tracks, calibration, init, imu_params, sigma_tilt: float 
         xs.append(KeyframeState(R, p, v, x.bias_acc, x.bias_gyro))
     P0 = gauge_prior(R0, sigma_tilt, sigma_yaw, sigma_pos, sigma_vel, sigma_acc_bias, sigma_gyro_bias)
     problem, stamps = batch_problem(imu_params, T_BC, imu.t_ns, imu.acc, imu.gyro, frames, xs, P0,
-                                    pixel_sigma=pixel_sigma, focal=float(camera.intrinsics[0]), model="landmark")
+                                    pixel_sigma=pixel_sigma, focal=float(camera.intrinsics[0]), model="landmark",
+                                    camera=camera)
     options = SolverOptions()
     options.max_iterations = int(max_iterations)
     report = solve(problem, options)

@@ -24,6 +24,7 @@ from previo.backend import (
     FixedLagSmoother,
     ImuStream,
     KeyframeState,
+    pixel_whitening,
     vision_options,
 )
 from previo.backend.standstill import detect_standstill, standstill_init
@@ -106,7 +107,7 @@ class Pipeline:
         self.params = imu_params
         self.calibration = calibration
         b = self.cfg.backend
-        focal = float(calibration.camera.intrinsics[0])
+        focal = self.focal = float(calibration.camera.intrinsics[0])
         self.vision = vision_options(calibration.T_BC, b.pixel_sigma / focal, b.model, b.loss, b.loss_threshold,
                                      b.min_parallax_deg)
         self.options = FixedLagOptions()
@@ -251,12 +252,16 @@ class Pipeline:
         R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
         return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)
 
+    def _whitening(self, xn: np.ndarray) -> np.ndarray:
+        """Per-observation whitening: the tracker's pixel noise through the lens distortion."""
+        return pixel_whitening(self.calibration.camera, self.focal, xn)
+
     def _add_keyframe(self, fr: FrameInput) -> None:
         sm, seg, t_kf = self._live()
         x = sm.latest.x
         pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
         try:
-            up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn)
+            up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn, self._whitening(fr.xn))
         except (ValueError, RuntimeError) as e:
             raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
         if up.reset:
@@ -359,7 +364,7 @@ class Pipeline:
 
     def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str) -> None:
         self.smoother = FixedLagSmoother(self.vision, self.options)
-        self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float))
+        self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float), fr.ids, fr.xn, self._whitening(fr.xn))
         self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])
         self.last_kf_t = fr.t_ns
         self.buffer = []

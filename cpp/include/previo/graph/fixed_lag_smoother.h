@@ -53,14 +53,17 @@ class FixedLagSmoother {
   FixedLagSmoother(const VisionOptions& vision, const FixedLagOptions& options = FixedLagOptions());
 
   // First keyframe, its estimate, the covariance (15x15, tangent order) of the prior on it and its
-  // observations (used once later keyframes see the same landmarks).
+  // observations (used once later keyframes see the same landmarks). `whitening`: empty, or one W per
+  // observation (graph/problem.h, Observation::W).
   void initialize(double t, const KeyframeState& x0, const Mat15& prior_covariance,
-                  const std::vector<std::pair<int, Vec2>>& observations = {});
+                  const std::vector<std::pair<int, Vec2>>& observations = {},
+                  const std::vector<Mat2>& whitening = {});
   // Next keyframe: IMU preintegrated since the previous keyframe (any bias linearization point) and its
   // observations (landmark id, undistorted normalized uv). The initial guess is the IMU prediction.
   // Throws std::logic_error before initialize() and std::invalid_argument on bad input.
   FixedLagUpdate addKeyframe(double t, const PreintegratedImu& pim,
-                             const std::vector<std::pair<int, Vec2>>& observations);
+                             const std::vector<std::pair<int, Vec2>>& observations,
+                             const std::vector<Mat2>& whitening = {});
 
   const KeyframeEstimate& latest() const { return window_.back(); }
   std::vector<KeyframeEstimate> window() const { return {window_.begin(), window_.end()}; }
@@ -87,7 +90,14 @@ class FixedLagSmoother {
   std::deque<KeyframeEstimate> window_;
   std::deque<Edge> edges_;  // edges_[k] connects window_[k] to window_[k + 1]
   // landmark id -> observations (keyframe id, uv), and its last point
-  std::map<int, std::vector<std::pair<int, Vec2>>> tracks_;
+  struct TrackObservation {
+    int keyframe_id;
+    Vec2 uv;
+    Mat2 W;
+  };
+  void addTrackObservations(int keyframe_id, const std::vector<std::pair<int, Vec2>>& obs,
+                            const std::vector<Mat2>& whitening);
+  std::map<int, std::vector<TrackObservation>> tracks_;
   std::map<int, Vec3> points_;
   // Prior over keyframe ids (keys are ids, not window positions).
   LinearPrior prior_;

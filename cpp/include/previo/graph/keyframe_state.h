@@ -7,6 +7,7 @@
 namespace previo {
 
 using Vec2 = Eigen::Vector2d;
+using Mat2 = Eigen::Matrix2d;
 using Vec15 = Eigen::Matrix<double, 15, 1>;
 using Mat15 = Eigen::Matrix<double, 15, 15>;
 

@@ -30,6 +30,10 @@ struct VisionOptions {
 struct Observation {
   int keyframe;
   Vec2 uv;  // undistorted normalized image coordinates
+  // Whitening relative to VisionOptions::sigma: the residual r (normalized coordinates) enters as W r / sigma.
+  // Identity for isotropic noise in normalized coordinates; for noise that is isotropic in *pixels* of a
+  // distorted image, W = diag(fx, fy) / f J_d(uv) with J_d = d distorted / d undistorted (docs/backend.md).
+  Mat2 W = Mat2::Identity();
   double depth = 0.0;  // measured depth z_C [m] of an RGB-D observation (Liu eqs. 3-6); 0: none
   bool hasDepth() const { return depth > 0.0; }
 };
@@ -68,8 +72,8 @@ class Problem {
   // Throws std::invalid_argument if a key is out of range.
   void addFactor(std::shared_ptr<KeyframeFactor> f);
   // Throws std::invalid_argument on an unknown keyframe, non-finite uv, or a second observation of
-  // the same landmark in the same keyframe.
-  void addObservation(int landmark_id, int keyframe, const Vec2& uv);
+  // the same landmark in the same keyframe, or a whitening W that is not finite and invertible.
+  void addObservation(int landmark_id, int keyframe, const Vec2& uv, const Mat2& W = Mat2::Identity());
   // RGB-D observation (u, v, d): adds the depth row r_d = (z_C - d) / depth_sigma to the landmark's
   // residual (vision/rgbd_projection.h). A landmark with a depth is determined by one view. Throws
   // std::invalid_argument as above, on a depth that is not finite and > 0, or with the structureless

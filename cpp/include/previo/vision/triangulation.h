@@ -22,12 +22,13 @@ const char* toString(TriangulationStatus s);
 
 // poses[k] and uv[k] for each view. On kOk writes *p_W. If `warm_start` is given, the linear step is
 // skipped and Gauss-Newton starts from it.
-// The Gauss-Newton steps minimize the robust cost sum rho(|r_k / sigma|^2) (IRLS weights rho'), the
-// cost the solver evaluates, so a structureless landmark's point is the minimizer of that cost.
+// The Gauss-Newton steps minimize the robust cost sum rho(|W_k r_k / sigma|^2) (IRLS weights rho'; W_k
+// the per-view whitening of graph/problem.h's Observation, identity if W is null), the cost the solver
+// evaluates, so a structureless landmark's point is the minimizer of that cost.
 TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,
                                 const CameraExtrinsics& cam, const TriangulationOptions& opt, Vec3* p_W,
                                 const Vec3* warm_start = nullptr, const RobustLoss& loss = RobustLoss(),
-                                double sigma = 1.0);
+                                double sigma = 1.0, const std::vector<Mat2>* W = nullptr);
 
 // True if the largest angle between the world bearing rays of the views reaches min_parallax_deg.
 bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv, const CameraExtrinsics& cam,
@@ -45,6 +46,7 @@ bool pointHasParallax(const std::vector<const NavState*>& poses, const CameraExt
 // the camera or the normal equations are singular; *p_W is then unspecified.
 bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv,
                  const CameraExtrinsics& cam, double min_depth, int iterations, Vec3* p_W,
-                 const RobustLoss& loss = RobustLoss(), double sigma = 1.0);
+                 const RobustLoss& loss = RobustLoss(), double sigma = 1.0,
+                 const std::vector<Mat2>* W = nullptr);
 
 }  // namespace previo
