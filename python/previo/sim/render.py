@@ -28,6 +28,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+# Stored (uncompressed, unfiltered) PNGs, like EuRoC's own cam0 files (362 KB for 752 x 480): decoding is
+# then 0.4 ms instead of 3-4 ms for zlib-compressed ones, which the pipeline's speed would otherwise measure.
+PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
+
 # In-plane axes (a, b) of the faces normal to axis k: texture u along a, v along b
 # (x-faces: y, z; y-faces: x, z; floor and ceiling: x, y).
 _A_AX = (1, 0, 0)
@@ -325,7 +329,7 @@ def render_sequence(trajectory, times, calibration, out_dir, room: Room | None =
     n = len(times)
     for i, (t_ns, img) in enumerate(render_frames(renderer, trajectory, times, seed, exposure_s, blur_samples,
                                                   gain_sigma, noise_sigma, t0_ns)):
-        if not cv2.imwrite(os.path.join(cam_dir, "data", f"{t_ns}.png"), img):
+        if not cv2.imwrite(os.path.join(cam_dir, "data", f"{t_ns}.png"), img, PNG_PARAMS):
             raise OSError(f"could not write {os.path.join(cam_dir, 'data', f'{t_ns}.png')}")
         stamps.append(t_ns)
         if progress is not None:
