@@ -2,7 +2,7 @@
 docs/pipeline.md. A YAML config has one optional section per part:
 
     frontend: {max_features: 150, ...}   # previo.frontend.FrontendConfig
-    backend:  {window: 15, ...}          # BackendConfig
+    backend:  {window: 20, ...}          # BackendConfig
     init:     {standstill_acc_dev: 0.15, ...}  # InitConfig
     tracking: {min_features: 8, ...}     # TrackingConfig
     input:    {source: auto, ...}        # InputConfig
@@ -26,9 +26,9 @@ class InputConfig:
     # "auto": images through the front-end when the dataset has them, else its feature tracks;
     # "images" or "tracks" force one.
     source: str = "auto"
-    # Track files and datasets whose tracks are used directly: every k-th frame is a keyframe (0.2 s at
+    # Track files and datasets whose tracks are used directly: every k-th frame is a keyframe (0.3 s at
     # 20 Hz; docs/pipeline.md has the sweep on V1_01 and the simulated scenarios).
-    keyframe_every: int = 4
+    keyframe_every: int = 6
     # Process only frames in [start_s, end_s] seconds after the first frame (end_s 0: to the end).
     start_s: float = 0.0
     end_s: float = 0.0
@@ -39,8 +39,8 @@ class InputConfig:
 @dataclass
 class BackendConfig:
     # Fixed-lag smoother (previo.backend): keyframes in the window, pixel noise, landmark model, robust loss.
-    window: int = 15
-    pixel_sigma: float = 1.0
+    window: int = 20
+    pixel_sigma: float = 0.5
     model: str = "structureless"
     loss: str = "cauchy"
     loss_threshold: float = 3.0
