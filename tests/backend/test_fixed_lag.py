@@ -25,7 +25,7 @@ def test_monte_carlo_nees_of_the_latest_keyframe(marginalize_landmarks):
 
     The simulator adds 1 px noise in the distorted image, so the observations are whitened through the
     camera's distortion (Vio camera=, backend.pixel_whitening). Measured: 15.3 when the oldest keyframe's
-    landmarks are marginalized into the prior (the default), 13.0 when its observations are dropped
+    landmarks are marginalized into the prior (the default), 14.2 when its observations are dropped
     instead; without the whitening (isotropic noise in normalized coordinates assumed) 18.9 and 14.5, and
     the whole-sequence batch 19.7, i.e. the overconfidence was the noise model, not the marginalization."""
     nees = []

@@ -65,18 +65,18 @@ def plain_runs():
 
 
 def test_refined_start_tracks_close_to_a_ground_truth_start(runs):
-    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.69 / 2.82 /
-    0.69 / 1.01 cm from the refined start against 0.48 / 1.08 / 0.54 / 0.85 cm from the truth (ratios 1.42 /
-    2.62 / 1.28 / 1.19). The truth start with the biases unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s)
+    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.52 / 1.85 /
+    0.61 / 0.65 cm from the refined start against 0.43 / 0.73 / 0.55 / 0.61 cm from the truth (ratios 1.20 /
+    2.55 / 1.11 / 1.06). The truth start with the biases unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s)
     is as good as with them: what the refined start lacks is the tilt (0.2-0.7 deg off after 1 s, where b_a
-    and tilt are not separable). The issue's 10% is not met (docs/martinelli.md section 9). Bounds: every
-    run under 5 cm, ratio under 1.6 except seed 1."""
+    and tilt are not separable). The issue's 10% holds on seed 3 only (docs/martinelli.md section 9).
+    Bounds: every run under 5 cm, ratio under 1.4 except seed 1."""
     for seed, r in runs.items():
         ratio = r["ours"] / r["truth"]
         print(f"seed {seed}: ATE {r['ours'] * 100:.2f} cm from the refined start, {r['truth'] * 100:.2f} cm from the "
               f"truth, ratio {ratio:.2f}")
         assert r["ours"] < 0.05
-        assert seed == 1 or ratio < 1.6
+        assert seed == 1 or ratio < 1.4
 
 
 def test_refinement_estimates_the_gyro_bias(runs):

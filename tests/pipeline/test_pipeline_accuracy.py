@@ -93,7 +93,7 @@ def test_real_v101_tracks_through_the_command_line(tmp_path, capsys):
     assert "EuRoC ADIS16448 defaults" in (out / "log.txt").read_text()
     assert main(["eval", str(out / "trajectory.txt"), GT, "--window", "5.6", "30", "--json", str(tmp_path / "e.json")]) == 0
     rmse = json.loads((tmp_path / "e.json").read_text())["ate"]["rmse"]
-    # measured 1.03 cm with the defaults (window 20, every 6th frame a keyframe, 0.5 px); OpenVINS 1.27 cm
+    # measured 1.04 cm with the defaults (window 20, every 6th frame a keyframe, 0.5 px); OpenVINS 1.27 cm
     assert rmse < 0.0127
     info = json.loads((out / "run.json").read_text())
     assert info["frames"]["posed"] == 601 and info["segments"][0]["method"] == "standstill"

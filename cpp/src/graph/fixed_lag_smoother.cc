@@ -24,7 +24,8 @@ bool finiteState(const KeyframeState& x) {
 void projectPositiveSemidefinite(LinearPrior* pr) {
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(pr->H);
   const Eigen::VectorXd D = ldlt.vectorD();
-  if (ldlt.info() == Eigen::Success && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
+  // (Eigen's LDLT reports NumericalIssue for exactly semi-definite matrices too: the pivots decide.)
+  if (D.allFinite() && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(pr->H);
   const Eigen::VectorXd& l = es.eigenvalues();
   const Eigen::MatrixXd& U = es.eigenvectors();
