@@ -65,9 +65,9 @@ def plain_runs():
 
 
 def test_refined_start_tracks_close_to_a_ground_truth_start(runs):
-    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.52 / 1.85 /
-    0.61 / 0.65 cm from the refined start against 0.43 / 0.73 / 0.55 / 0.61 cm from the truth (ratios 1.20 /
-    2.55 / 1.11 / 1.06). The truth start with the biases unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s)
+    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.50 / 1.85 /
+    0.61 / 0.65 cm from the refined start against 0.43 / 0.73 / 0.55 / 0.61 cm from the truth (ratios 1.16 /
+    2.55 / 1.12 / 1.07). The truth start with the biases unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s)
     is as good as with them: what the refined start lacks is the tilt (0.2-0.7 deg off after 1 s, where b_a
     and tilt are not separable). The issue's 10% holds on seed 3 only (docs/martinelli.md section 9).
     Bounds: every run under 5 cm, ratio under 1.4 except seed 1."""
@@ -102,8 +102,8 @@ def test_refinement_estimates_the_gyro_bias(runs):
 def test_the_bearing_check_is_what_makes_the_start_right(runs, plain_runs):
     """The bearing check gives a closed form close to the truth: first-frame tilt 0.68 / 0.61 / 0.11 / 0.22 deg
     and velocity 0.147 / 0.138 / 0.050 / 0.046 m/s with it, 6.0 / 2.3 / 1.6 / 3.7 deg and 0.98 / 0.74 / 0.68 /
-    1.25 m/s from the plain (collapsed) closed form. After the refinement over the window: 0.72 / 0.61 /
-    0.17 / 0.31 deg, 0.146 / 0.098 / 0.037 / 0.021 m/s with the check; without it 1.04 / 0.64 / 0.14 /
+    1.25 m/s from the plain (collapsed) closed form. After the refinement over the window: 0.60 / 0.61 /
+    0.15 / 0.34 deg, 0.110 / 0.098 / 0.042 / 0.005 m/s with the check; without it 1.04 / 0.63 / 0.14 /
     3.01 deg (seed 3: LM ends in another minimum, 1.16 m/s off). Bounds: with the check every closed-form
     tilt under 1.0 deg and velocity under 0.2 m/s, every refined tilt under 1.0 deg and velocity under
     0.2 m/s; without it the closed-form sums over the seeds more than 3x larger and at least one refined
