@@ -149,6 +149,7 @@ void bindGraph(nb::module_& m) {
       .def_rw("max_iterations", &SolverOptions::max_iterations)
       .def_rw("gauss_newton", &SolverOptions::gauss_newton)
       .def_rw("initial_lambda", &SolverOptions::initial_lambda)
+      .def_rw("diagonal_damping", &SolverOptions::diagonal_damping)
       .def_rw("max_lambda", &SolverOptions::max_lambda)
       .def_rw("relative_cost_tol", &SolverOptions::relative_cost_tol)
       .def_rw("step_tol", &SolverOptions::step_tol)

@@ -99,16 +99,15 @@ def test_refinement_estimates_the_gyro_bias(runs):
     assert ref < cf / 5
 
 
-def test_the_bearing_check_is_what_makes_the_start_right(runs, plain_runs):
+def test_the_bearing_check_is_what_makes_the_closed_form_right(runs, plain_runs):
     """The bearing check gives a closed form close to the truth: first-frame tilt 0.68 / 0.61 / 0.11 / 0.22 deg
     and velocity 0.147 / 0.138 / 0.050 / 0.046 m/s with it, 6.0 / 2.3 / 1.6 / 3.7 deg and 0.98 / 0.74 / 0.68 /
-    1.25 m/s from the plain (collapsed) closed form. After the refinement over the window: 0.60 / 0.61 /
-    0.15 / 0.34 deg, 0.110 / 0.098 / 0.042 / 0.005 m/s with the check; without it 1.04 / 0.63 / 0.14 /
-    3.01 deg (seed 3: LM ends in another minimum, 1.16 m/s off). Bounds: with the check every closed-form
-    tilt under 1.0 deg and velocity under 0.2 m/s, every refined tilt under 1.0 deg and velocity under
-    0.2 m/s; without it the closed-form sums over the seeds more than 3x larger and at least one refined
-    tilt above 1.0 deg."""
-    cf, cf_plain, off = np.zeros(2), np.zeros(2), 0
+    1.25 m/s from the plain (collapsed) closed form. The refinement over the window reaches the same minimum
+    from either: 0.60 / 0.61 / 0.15 / 0.34 deg with the check, 0.56 / 0.63 / 0.14 / 0.31 deg without.
+    Bounds: with the check every closed-form tilt under 1.0 deg and velocity under 0.2 m/s; without it the
+    closed-form sums over the seeds more than 3x larger; both refined tilts under 1.0 deg, within 0.1 deg
+    and 0.03 m/s of each other."""
+    cf, cf_plain = np.zeros(2), np.zeros(2)
     for seed in SEEDS:
         c, r, q = runs[seed]["cf"], runs[seed]["refined"], plain_runs[seed]
         print(f"seed {seed}: closed form tilt {c[0]:.2f} deg, v {c[1]:.3f} m/s with the check, {q['cf'][0]:.2f} deg, "
@@ -116,5 +115,6 @@ def test_the_bearing_check_is_what_makes_the_start_right(runs, plain_runs):
               f"{r[1]:.3f} / {q['refined'][1]:.3f} m/s")
         assert c[0] < 1.0 and c[1] < 0.2
         assert r[0] < 1.0 and r[1] < 0.2
-        cf, cf_plain, off = cf + c[:2], cf_plain + q["cf"][:2], off + (q["refined"][0] > 1.0)
-    assert np.all(cf_plain > 3 * cf) and off >= 1
+        assert abs(r[0] - q["refined"][0]) < 0.1 and abs(r[1] - q["refined"][1]) < 0.03
+        cf, cf_plain = cf + c[:2], cf_plain + q["cf"][:2]
+    assert np.all(cf_plain > 3 * cf)

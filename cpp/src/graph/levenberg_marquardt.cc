@@ -147,7 +147,8 @@ class Linearizer {
       }
     }
     if (p_.vision().model != VisionModel::kStructureless) base_ = sys_.values();
-    D_ = sys_.diagonal().cwiseMax(o_.min_diagonal);
+    D_ = o_.diagonal_damping ? Eigen::VectorXd(sys_.diagonal().cwiseMax(o_.min_diagonal))
+                             : Eigen::VectorXd::Ones(sys_.dim());
     if (p_.vision().model == VisionModel::kStructureless) schur(0.0, &g_reduced_);
     return cost;
   }
@@ -178,7 +179,7 @@ class Linearizer {
         for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
           rhs.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
         (*dl)[li] = -Hd.ldlt().solve(rhs);
-        const Vec3 Dl = lambda * d.Hll.diagonal().cwiseMax(o_.min_diagonal);
+        const Vec3 Dl = lambda * landmarkDamping(d);
         *predicted += 0.5 * (*dl)[li].dot(Dl.cwiseProduct((*dl)[li]) - d.gl);
       }
     }
@@ -277,9 +278,13 @@ class Linearizer {
     return a * m - a * (a - 1) / 2 + (b - a);
   }
 
+  Vec3 landmarkDamping(const LmLin& d) const {
+    return o_.diagonal_damping ? Vec3(d.Hll.diagonal().cwiseMax(o_.min_diagonal)) : Vec3::Ones();
+  }
+
   Mat3 dampedHll(const LmLin& d, double lambda) const {
     Mat3 H = d.Hll;
-    H.diagonal() += lambda * d.Hll.diagonal().cwiseMax(o_.min_diagonal);
+    H.diagonal() += lambda * landmarkDamping(d);
     return H;
   }
 
@@ -402,8 +407,11 @@ SolveReport solve(Problem& problem, const SolverOptions& o) {
       if (!ok || !std::isfinite(Fn)) return finish(SolveStatus::kFailed, ok ? "non-finite cost" : "singular system");
     } else if (!ok || !std::isfinite(Fn) || Fn >= F) {
       // At the minimum to within the tolerance the model promises no more than round-off (the
-      // re-triangulation of structureless landmarks then decides the sign of F - Fn): stop.
-      if (ok && std::isfinite(Fn) && predicted < o.relative_cost_tol * F) return finish(SolveStatus::kConverged, "converged");
+      // re-triangulation of structureless landmarks then decides the sign of F - Fn), or the step is
+      // below step_tol (a zero-residual minimum, where F itself is round-off): stop.
+      if (ok && std::isfinite(Fn) &&
+          (predicted < o.relative_cost_tol * F || dx.lpNorm<Eigen::Infinity>() < o.step_tol))
+        return finish(SolveStatus::kConverged, "converged");
       lambda = (lambda > 0.0 ? lambda : o.initial_lambda) * nu;
       nu *= 2.0;
       if (lambda > o.max_lambda) return finish(SolveStatus::kNoDecrease, "no decrease at lambda = max_lambda");
@@ -414,15 +422,16 @@ SolveReport solve(Problem& problem, const SolverOptions& o) {
       nu = 2.0;
     }
     lin.accept(xs, pts);
-    const double decrease = F - Fn;
+    rep.final_cost = Fn;
+    // Converged on this step: no relinearization (its Jacobians would not be used).
+    if (F - Fn < o.relative_cost_tol * std::max(Fn, 1e-300) || dx.lpNorm<Eigen::Infinity>() < o.step_tol)
+      return finish(SolveStatus::kConverged, "converged");
     F = lin.linearize();  // the active set may change here; F is the cost of the new linearization
     ++rep.linearizations;
     rep.final_cost = F;
     rep.active_landmarks = lin.active();
     rep.inactive_landmarks = lin.inactive();
     if (!std::isfinite(F)) return finish(SolveStatus::kFailed, "non-finite cost after relinearization");
-    if (std::abs(decrease) < o.relative_cost_tol * std::max(F, 1e-300) || dx.lpNorm<Eigen::Infinity>() < o.step_tol)
-      return finish(SolveStatus::kConverged, "converged");
   }
   return finish(SolveStatus::kMaxIterations, "max iterations");
 }

@@ -86,9 +86,6 @@ def refine_window(imu, tracks, calibration, init, imu_params, sigma_tilt: float 
                                     camera=camera)
     options = SolverOptions()
     options.max_iterations = int(max_iterations)
-    # The cost is flat along tilt / b_a / velocity over one second: at the default tolerance (1e-5) LM
-    # stops 0.1 deg and 0.04 m/s short of the minimum (euroc-like seed 0), at 1e-10 in ~20 steps (~40 ms).
-    options.relative_cost_tol = 1e-10
     report = solve(problem, options)
     n = problem.num_keyframes
     C = marginal_covariance(problem, [0, n - 1], options)

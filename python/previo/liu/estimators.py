@@ -68,12 +68,15 @@ def solver_options(dense: bool = False) -> SolverOptions:
     """Levenberg-Marquardt to a tight minimum (relative cost decrease 1e-12, step 1e-10, up to 200
     iterations): over short sequences the cost has flat valleys (velocity, scale, biases) where the default
     tolerance stops early at different points for different problems, and the comparison is between the
-    MAP estimates. dense=True factors the reduced system densely at any size (as a dense solver would:
-    the cost model behind the paper's naive timing)."""
+    MAP estimates. Marquardt's damping D = diag(H): the three formulations parametrize the same motion
+    differently (Euler angles, the manifold, 91 full-rate states), and diag(H) scaling makes the damped
+    steps invariant to that. dense=True factors the reduced system densely at any size (as a dense solver
+    would: the cost model behind the paper's naive timing)."""
     o = SolverOptions()
     o.max_iterations = 200
     o.relative_cost_tol = 1e-12
     o.step_tol = 1e-10
+    o.diagonal_damping = True
     if dense:
         o.dense_max_dim = 1 << 30
     return o

@@ -14,7 +14,10 @@ namespace previo {
 struct SolverOptions {
   int max_iterations = 50;
   bool gauss_newton = false;        // undamped steps, always accepted
-  double initial_lambda = 1e-4;     // relative to diag(H) (Marquardt scaling)
+  double initial_lambda = 1e-4;     // damping H + lambda D (D below)
+  bool diagonal_damping = false;    // D = diag(H) (Marquardt) instead of D = I (Levenberg, gtsam's default):
+                                    // diag(H) is dominated by the stiff IMU position rows, which damps the
+                                    // soft drift modes of a keyframe chain ~1e8x more than the rest
   double max_lambda = 1e12;         // no acceptable step below this: stop (kNoDecrease)
   double relative_cost_tol = 1e-5;  // stop when (F - F_new) < tol * F on an accepted step (gtsam LM default),
                                     // or when a rejected step's predicted decrease is below tol * F
