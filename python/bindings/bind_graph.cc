@@ -241,6 +241,7 @@ void bindGraph(nb::module_& m) {
   nb::class_<FixedLagOptions>(m, "FixedLagOptions")
       .def(nb::init<>())
       .def_rw("window", &FixedLagOptions::window)
+      .def_rw("initial_span_s", &FixedLagOptions::initial_span_s)
       .def_rw("solver", &FixedLagOptions::solver)
       .def_rw("marginalize_landmarks", &FixedLagOptions::marginalize_landmarks)
       .def_rw("max_speed", &FixedLagOptions::max_speed);

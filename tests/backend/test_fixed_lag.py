@@ -100,3 +100,30 @@ def test_first_keyframe_observations_are_used_and_checked():
         s.initialize(0.0, x0, P0, np.array([1]), np.full((1, 2), np.nan))
     with pytest.raises(ValueError, match="both landmark_ids and uv"):
         s.initialize(0.0, x0, P0, np.array([1]))
+
+
+def test_initial_span_delays_marginalization():
+    """FixedLagOptions.initial_span_s: the window keeps every keyframe until it spans the given time, then
+    marginalizes down to `window` keyframes in one update and stays there; the first keyframe is re-estimated
+    until it leaves. Keyframes every 0.1 s, window 5, span 0.95 s: up to 10 keyframes (0.9 s), then 5."""
+    from previo.backend import FixedLagOptions, ImuStream
+
+    d, T = simulate(seed=6, duration=3.0)
+    frames = [(f.t_ns, f.ids, f.xn) for f in d.tracks][::2]
+    st = ImuStream(d.imu.t_ns, d.imu.acc, d.imu.gyro)
+    o = FixedLagOptions()
+    o.window, o.initial_span_s = 5, 0.95
+    s = FixedLagSmoother(vision_options(T, 1 / 458), o)
+    s.initialize(frames[0][0] * 1e-9, truth_state(d.ground_truth, 0), P0, frames[0][1], frames[0][2])
+    sizes, first = [], []
+    for (ta, _, _), (tb, ids, uv) in zip(frames[:-1], frames[1:]):
+        x = s.latest.x
+        s.add_keyframe(tb * 1e-9, st.preintegrate(d.calibration.imu, ta, tb, x.bias_acc, x.bias_gyro), ids, uv)
+        sizes.append(len(s.window()))
+        first.append(s.history()[0].x.p.copy())
+    assert sizes[:9] == list(range(2, 11)) and sizes[9:] == [5] * (len(sizes) - 9), sizes
+    moved = [np.linalg.norm(b - a) for a, b in zip(first[:-1], first[1:])]
+    assert min(moved[:8]) > 0.0 and max(moved[9:]) == 0.0
+    o.initial_span_s = -1.0
+    with pytest.raises(ValueError, match="initial_span_s must be >= 0"):
+        FixedLagSmoother(vision_options(T, 1 / 458), o)

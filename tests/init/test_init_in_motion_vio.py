@@ -1,9 +1,9 @@
 """Issue 5 item 6: a simulated EuRoC-like flight (1 px noise, 2% gross outliers) started mid-air at 2 s is
 initialized by the closed form (with the bearing check) from 20 frames (0.95 s), refined by the
 visual-inertial MAP over those frames (previo.init.refine_window), then tracked by the fixed-lag smoother
-from the refined first state with the refinement's marginal covariance; its ATE (SE(3) alignment) is
-compared with the same run started from the ground-truth state. docs/martinelli.md section 9 has the
-measurements and the gap to the issue's 10%."""
+from the refined first state with the refinement's prior, the window's frames replayed, and no
+marginalization over the first 7 s (initial_span_s); its ATE (SE(3) alignment) is compared with the same
+smoother started from the ground-truth state. docs/martinelli.md section 9 has the measurements."""
 
 import numpy as np
 import pytest
@@ -15,6 +15,7 @@ from previo.sim import scenario, simulate
 
 SEEDS = (0, 1, 2, 3)
 START_S, DURATION_S = 2.0, 20.0
+SPAN_S = 7.0  # no marginalization before the window spans this long (as the pipeline's init.in_motion_span_s)
 P_TRUTH = np.diag([1e-6] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)
 
 
@@ -46,8 +47,8 @@ def _run(seed, bearing_check=True, track=True):
     T[:3, :3], T[:3, 3] = d.calibration.R_BC, d.calibration.t_BC
     i0 = int(np.searchsorted(d.imu.t_ns, r.t_ns))
     imu = (d.imu.t_ns[i0:], d.imu.acc[i0:], d.imu.gyro[i0:])
-    vio = Vio(d.calibration.imu, T, keyframe_every=2, window=10, camera=d.calibration.camera)
-    out["ours"] = ate(vio.run(*imu, d.tracks, ref.states[0], ref.covariance_first).trajectory(), gt).rmse
+    vio = Vio(d.calibration.imu, T, keyframe_every=2, window=10, camera=d.calibration.camera, initial_span_s=SPAN_S)
+    out["ours"] = ate(vio.run(*imu, d.tracks, ref.states[0], ref.prior_covariance).trajectory(), gt).rmse
     k = int(np.searchsorted(gt.t_ns, r.t_ns))
     xt = KeyframeState(quat_to_rot(gt.q[k]), gt.p[k], gt.v[k], gt.b_a[k], gt.b_g[k])
     out["truth"] = ate(vio.run(*imu, d.tracks, xt, P_TRUTH).trajectory(), gt).rmse
@@ -65,18 +66,18 @@ def plain_runs():
 
 
 def test_refined_start_tracks_close_to_a_ground_truth_start(runs):
-    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.50 / 1.85 /
-    0.61 / 0.65 cm from the refined start against 0.43 / 0.73 / 0.55 / 0.61 cm from the truth (ratios 1.16 /
-    2.55 / 1.12 / 1.07). The truth start with the biases unknown (zero, sigma 0.05 m/s^2 and 0.02 rad/s)
-    is as good as with them: what the refined start lacks is the tilt (0.2-0.7 deg off after 1 s, where b_a
-    and tilt are not separable). The issue's 10% holds on seed 3 only (docs/martinelli.md section 9).
-    Bounds: every run under 5 cm, ratio under 1.4 except seed 1."""
+    """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.41 / 0.54 /
+    0.34 / 0.73 cm from the refined start against 0.40 / 0.52 / 0.36 / 0.68 cm from the truth (ratios 1.02 /
+    1.05 / 0.96 / 1.06). Without the 7 s initial span the same starts give 1.18 / 2.39 / 1.15 / 0.99: over the
+    first second b_a and tilt are not separable (0.2-0.6 deg off), and a window of 1 s marginalizes the
+    first keyframes before the turns separate them. Bounds: the issue's, every ratio under 1.10, and every
+    run under 1 cm."""
     for seed, r in runs.items():
         ratio = r["ours"] / r["truth"]
         print(f"seed {seed}: ATE {r['ours'] * 100:.2f} cm from the refined start, {r['truth'] * 100:.2f} cm from the "
               f"truth, ratio {ratio:.2f}")
-        assert r["ours"] < 0.05
-        assert seed == 1 or ratio < 1.4
+        assert r["ours"] < 0.01
+        assert ratio < 1.10
 
 
 def test_refinement_estimates_the_gyro_bias(runs):

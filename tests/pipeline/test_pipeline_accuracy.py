@@ -33,10 +33,10 @@ def _sim_run(name, seed, duration, keyframe_every=4, config=None):
 
 
 @pytest.mark.parametrize("name, seed, duration, bound_cm", [
-    ("standstill-start", 0, 15.0, 2.0),   # measured 1.0 cm (20 s)
-    ("standstill-start", 3, 15.0, 3.0),
-    ("euroc-like", 0, 15.0, 2.0),         # in-motion start (refined window); measured 0.79 cm
-    ("euroc-like", 2, 15.0, 2.0),         # in-motion start; measured 0.70 cm
+    ("standstill-start", 0, 15.0, 2.0),   # measured 0.45 cm
+    ("standstill-start", 3, 15.0, 3.0),   # measured 0.36 cm
+    ("euroc-like", 0, 15.0, 2.0),         # in-motion start (refined window); measured 0.65 cm
+    ("euroc-like", 2, 15.0, 2.0),         # in-motion start; measured 0.44 cm
 ])
 def test_simulated_tracks_ate(name, seed, duration, bound_cm):
     ds, r, est = _sim_run(name, seed, duration)
@@ -162,3 +162,18 @@ def test_demo_command(tmp_path, capsys):
     (other / "mine.txt").write_text("x")
     assert main(["demo", "--out", str(other), "--quiet"]) == 1
     assert "is not a previo demo directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, method", [("euroc-like", "in-motion"), ("standstill-start", "standstill")])
+def test_only_in_motion_starts_use_the_initial_span(name, method):
+    """init.in_motion_span_s reaches the smoother (FixedLagOptions.initial_span_s, whose behaviour
+    tests/backend/test_fixed_lag.py checks) after an in-motion start; a standstill start uses none."""
+    from previo.pipeline import PipelineConfig
+
+    cfg = PipelineConfig()
+    cfg.init.in_motion_span_s = 3.5
+    ds = simulate(scenario(name, 0, 5.0))
+    p = Pipeline(ds.imu, ds.calibration, ds.calibration.imu, cfg)
+    r = p.run(track_source(ds.tracks, 4))
+    assert [g.method for g in r.segments] == [method]
+    assert p.options.initial_span_s == (3.5 if method == "in-motion" else 0.0)

@@ -57,6 +57,7 @@ void checkObservations(const std::vector<std::pair<int, Vec2>>& obs, const std::
 FixedLagSmoother::FixedLagSmoother(const VisionOptions& vision, const FixedLagOptions& options)
     : vision_(vision), opt_(options) {
   if (options.window < 2) throw std::invalid_argument("FixedLagOptions.window must be >= 2");
+  if (!(options.initial_span_s >= 0.0)) throw std::invalid_argument("FixedLagOptions.initial_span_s must be >= 0");
 }
 
 void FixedLagSmoother::addTrackObservations(int keyframe_id, const std::vector<std::pair<int, Vec2>>& obs,
@@ -79,6 +80,7 @@ void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15
   done_.clear();
   causal_.clear();
   next_id_ = 0;
+  grown_ = false;
   window_.push_back({next_id_++, t, x0});
   causal_.push_back(window_.back());
   addTrackObservations(window_.back().id, obs, whitening);
@@ -142,9 +144,10 @@ FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& p
   for (const auto& kv : p.landmarks())
     if (kv.second.has_point && kv.second.status == LandmarkStatus::kActive) points_[kv.first] = kv.second.point;
   causal_.push_back(window_.back());
-  if (static_cast<int>(window_.size()) > opt_.window) {
+  grown_ = grown_ || window_.back().t - window_.front().t >= opt_.initial_span_s;
+  if (grown_ && static_cast<int>(window_.size()) > opt_.window) {
     const auto t0 = std::chrono::steady_clock::now();
-    marginalizeOldest();
+    while (static_cast<int>(window_.size()) > opt_.window) marginalizeOldest();
     up.marginalize_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return up;
@@ -211,6 +214,7 @@ void FixedLagSmoother::resetWindow(const KeyframeState& x) {
   last.x = x;
   for (std::size_t k = 0; k + 1 < window_.size(); ++k) done_.push_back(window_[k]);
   window_ = {last};
+  grown_ = false;
   edges_.clear();
   tracks_.clear();
   points_.clear();

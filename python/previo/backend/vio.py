@@ -42,18 +42,20 @@ class Vio:
     "structureless" (Forster section VI) or "landmark"; loss: "cauchy", "huber" or "none" (threshold in
     sigmas); keyframe_every: use every k-th frame as a keyframe; camera: a previo.datasets.CameraModel
     whose distortion turns the pixel noise into per-observation whitening (pixel_whitening), or None for
-    noise isotropic in normalized coordinates."""
+    noise isotropic in normalized coordinates; initial_span_s: no marginalization before the window spans
+    this long (FixedLagOptions.initial_span_s; for starts in motion)."""
 
     def __init__(self, imu_params, T_BC, pixel_sigma: float = 1.0, focal: float = 458.0, window: int = 10,
                  model: str = "structureless", loss: str = "cauchy", loss_threshold: float = 3.0,
                  keyframe_every: int = 1, marginalize_landmarks: bool = True, max_iterations: int = 8,
-                 min_parallax_deg: float = 1.0, camera=None):
+                 min_parallax_deg: float = 1.0, camera=None, initial_span_s: float = 0.0):
         if keyframe_every < 1:
             raise ValueError("keyframe_every must be >= 1")
         self.params = imu_params
         self.vision = vision_options(T_BC, pixel_sigma / focal, model, loss, loss_threshold, min_parallax_deg)
         self.options = FixedLagOptions()
         self.options.window = int(window)
+        self.options.initial_span_s = float(initial_span_s)
         self.options.marginalize_landmarks = bool(marginalize_landmarks)
         self.options.solver.max_iterations = int(max_iterations)
         self.keyframe_every = int(keyframe_every)

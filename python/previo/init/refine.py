@@ -3,7 +3,9 @@ ORB-SLAM3 refine their closed-form or inertial-only start: one keyframe per fram
 states propagated with the IMU from the closed-form state, IMU and bias random-walk factors between them,
 every observation of the window (landmark model, Cauchy loss), and a prior that fixes the gauge (position
 and yaw of the first frame) while tilt, velocity and biases are only loosely bounded. The smoother then
-starts from the refined state with the refined problem's marginal covariance instead of hand-set sigmas.
+starts from the refined first state with that same prior (`prior_covariance`) and the window's frames are
+replayed through it, so their information enters once; the marginal covariances describe the refined
+states (the first frame's would count the window twice if the smoother started from it and replayed).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class WindowRefinement:
     those stamps; states: the refined KeyframeState per frame (world frame of the closed-form state:
     gravity-aligned, yaw and position of the first frame kept); covariance_first, covariance_last: 15x15
     marginal covariances [rot, pos, vel, b_a, b_g] of the first and last state (tangent on the right);
+    prior_covariance: the refinement's prior on the first frame (gauge_prior, at the refined attitude);
     report: the solver's SolveReport."""
 
     t_ns: np.ndarray
@@ -38,6 +41,7 @@ class WindowRefinement:
     states: list
     covariance_first: np.ndarray
     covariance_last: np.ndarray
+    prior_covariance: np.ndarray
     report: SolveReport
 
 
@@ -89,4 +93,7 @@ def refine_window(imu, tracks, calibration, init, imu_params, sigma_tilt: float 
     report = solve(problem, options)
     n = problem.num_keyframes
     C = marginal_covariance(problem, [0, n - 1], options)
-    return WindowRefinement(stamps, xs, list(problem.states), C[:15, :15], C[15:, 15:], report)
+    states = list(problem.states)
+    prior = gauge_prior(np.asarray(states[0].R), sigma_tilt, sigma_yaw, sigma_pos, sigma_vel, sigma_acc_bias,
+                        sigma_gyro_bias)
+    return WindowRefinement(stamps, xs, states, C[:15, :15], C[15:, 15:], prior, report)

@@ -64,13 +64,17 @@ class InitConfig:
     # euroc-like scenario and the smoother diverges; 10 frames (0.45 s) start it within its reach.
     in_motion_min_frames: int = 10
     in_motion_max_frames: int = 20
+    # After an in-motion start nothing is marginalized before the window spans this long [s]: tilt and
+    # accelerometer bias separate only as the vehicle turns (FixedLagOptions.initial_span_s,
+    # docs/martinelli.md section 9).
+    in_motion_span_s: float = 7.0
     # Prior of the first keyframe (standard deviations).
     sigma_yaw: float = 1e-3
     sigma_pos: float = 1e-3
     sigma_vel: float = 0.01
     # In-motion start: the prior of the visual-inertial MAP over the closed form's window
-    # (previo.init.refine_window), loose in tilt and velocity; the smoother then starts with that MAP's
-    # marginal covariance (docs/martinelli.md section 9).
+    # (previo.init.refine_window), loose in tilt and velocity; the smoother starts from that MAP with the
+    # same prior and replays the window (docs/martinelli.md section 9).
     sigma_tilt_in_motion: float = 0.1
     sigma_vel_in_motion: float = 1.0
     sigma_acc_bias: float = 0.1
@@ -163,7 +167,7 @@ def _check_section(name: str, sec, source: str) -> None:
                 raise ValueError(f"{key} must be one of {list(_CHOICES[(name, f.name)])}, got {v!r}")
         elif isinstance(v, bool):
             continue
-        elif f.name in ("start_s", "end_s"):
+        elif f.name in ("start_s", "end_s", "in_motion_span_s"):
             if not v >= 0:
                 raise ValueError(f"{key} must be >= 0, got {v!r}")
         elif isinstance(v, (int, float)) and not v > 0:

@@ -341,7 +341,7 @@ class Pipeline:
         sig_yaw, sig_pos = ini.sigma_yaw, ini.sigma_pos
         if self.reference is not None:
             sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, self.cfg.tracking.reinit_sigma_pos
-        try:  # the visual-inertial MAP over the window; its marginal covariance is the smoother's prior
+        try:  # the visual-inertial MAP over the window; the smoother starts from it with the same prior
             ref = refine_window(self.imu_data, _tracks_of(self.buffer), self.calibration, res, self.params,
                                 sigma_tilt=ini.sigma_tilt_in_motion, sigma_vel=ini.sigma_vel_in_motion,
                                 sigma_acc_bias=ini.sigma_acc_bias, sigma_gyro_bias=ini.sigma_gyro_bias,
@@ -350,19 +350,21 @@ class Pipeline:
             if len(self.buffer) >= ini.in_motion_max_frames:
                 self.buffer.pop(0)
             return "uninitialized"
-        x0, P0 = ref.states[0], ref.covariance_first
+        x0, P0 = ref.states[0], ref.prior_covariance
         if self.reference is not None:  # yaw and position of the reference; v <- v + dv is in world axes
             A = _yaw_alignment(self.reference.R, np.asarray(x0.R))
             x0 = KeyframeState(A @ x0.R, A @ x0.p + self.reference.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
             T = np.eye(15)
             T[6:9, 6:9] = A
             P0 = T @ P0 @ T.T
-        self._start(first, x0, P0, f"{re}in-motion", res.reason)
-        for f in rest:  # replay the window's frames through the smoother
+        self._start(first, x0, P0, f"{re}in-motion", res.reason, span_s=ini.in_motion_span_s)
+        for f in rest:  # replay the window's frames through the smoother (their information enters once)
             self._step(f)
         return "posed"
 
-    def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str) -> None:
+    def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str,
+               span_s: float = 0.0) -> None:
+        self.options.initial_span_s = span_s
         self.smoother = FixedLagSmoother(self.vision, self.options)
         self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float), fr.ids, fr.xn, self._whitening(fr.xn))
         self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])

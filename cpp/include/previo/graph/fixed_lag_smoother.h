@@ -20,6 +20,11 @@ namespace previo {
 
 struct FixedLagOptions {
   int window = 10;  // keyframes in the window (>= 2)
+  // No marginalization until the window spans this long [s] (0: from the start): a start whose tilt and
+  // accelerometer bias are not yet separated (in motion, from the closed form: docs/martinelli.md
+  // section 9) keeps relinearizing its first keyframes while the window grows, then marginalizes down to
+  // `window` keyframes in one update. Applies again after a divergence reset.
+  double initial_span_s = 0.0;
   SolverOptions solver;
   // At marginalization, the landmarks seen by the oldest keyframe are marginalized with it (all their
   // window observations go into the prior and the track restarts: consistent), or (false) only the
@@ -33,9 +38,6 @@ struct FixedLagOptions {
   FixedLagOptions() {
     solver.max_iterations = 8;
     solver.relative_cost_tol = 1e-4;
-    // Each window starts from the previous solution and the IMU prediction, near its minimum: little
-    // initial damping (figure-eight bench: 2.0 instead of 3.8 steps per update, ATE 1.33 instead of 1.46 cm).
-    solver.initial_lambda = 1e-8;
   }
 };
 
@@ -107,6 +109,7 @@ class FixedLagSmoother {
   std::vector<KeyframeEstimate> done_, causal_;
   int next_id_ = 0;
   int resets_ = 0;
+  bool grown_ = false;  // the initial span is over
 };
 
 }  // namespace previo
