@@ -9,6 +9,7 @@ for each setting given as keyword arguments of previo.backend.Vio.
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -25,6 +26,9 @@ DEFAULTS = dict(pixel_sigma=0.5, window=20, keyframe_every=6)
 
 
 def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("settings", nargs="*", help='keyword arguments of previo.backend.Vio, e.g. "window=15,keyframe_every=6"')
+    specs = ap.parse_args(argv).settings or [f"keyframe_every={k}" for k in range(1, 9)]
     d = load_track_file(os.path.join(DATA, "eqvio", "V1_01_easy_first30s_tracks.csv"))
     params = ImuParams.from_yaml(os.path.join(DATA, "euroc", "V1_01_easy", "mav0", "imu0", "sensor.yaml"))
     gt = read_euroc_groundtruth(os.path.join(DATA, "groundtruth", "V1_01_easy.csv"))
@@ -33,10 +37,12 @@ def main(argv: list[str]) -> int:
     T[:3, :3], T[:3, 3] = cal.R_BC, cal.t_BC
     init = standstill_init(d.imu.t_ns, d.imu.acc, d.imu.gyro)
     ov = ate(load_trajectory(os.path.join(DATA, "peers", "openvins_V1_01_easy.txt")), gt, window=(5.6, 30.0)).rmse
-    specs = argv or [f"keyframe_every={k}" for k in range(1, 9)]
     print(f"V1_01, ATE 5.6-30 s (OpenVINS: {ov * 100:.2f} cm); defaults {DEFAULTS}")
     for spec in specs:
-        kw = {**DEFAULTS, **eval(f"dict({spec})", {"camera": cal.camera})}  # noqa: S307 (command-line kwargs)
+        try:
+            kw = {**DEFAULTS, **eval(f"dict({spec})", {"camera": cal.camera})}  # noqa: S307 (command-line kwargs)
+        except Exception as e:  # noqa: BLE001 - a malformed setting: say which
+            ap.error(f"setting {spec!r}: {e}")
         vio = Vio(params, T, focal=cal.camera.intrinsics[0], **kw)
         c0 = time.process_time()
         res = vio.run(d.imu.t_ns, d.imu.acc, d.imu.gyro, d.tracks, init.state, init.covariance)
