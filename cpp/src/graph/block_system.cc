@@ -30,6 +30,7 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
   std::vector<int> mark(n, -1), at(n);
   std::vector<std::pair<int, char>> column;
   col_start_.assign(n + 1, 0);
+  int npose = 0, nfull = 0;  // the value blocks are allocated once at the end (no regrowth)
   for (int j = 0; j < n; ++j) {
     column.assign(1, {j, 0});
     mark[j] = j;
@@ -47,17 +48,13 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
     std::sort(column.begin(), column.end());
     for (const auto& e : column) {
       block_ij_.emplace_back(e.first, j);
-      if (e.second) {
-        where_.push_back(-1 - static_cast<int>(v_.pose.size()));
-        v_.pose.push_back(Mat6::Zero());
-      } else {
-        where_.push_back(static_cast<int>(v_.full.size()));
-        v_.full.push_back(Mat15::Zero());
-      }
+      where_.push_back(e.second ? -1 - npose++ : nfull++);
       rows_.push_back(e.first);
     }
     col_start_[j + 1] = static_cast<int>(rows_.size());
   }
+  v_.pose.assign(npose, Mat6::Zero());
+  v_.full.assign(nfull, Mat15::Zero());
   if (dim() > dense_max_dim_) {
     std::vector<int> sizes;
     std::vector<std::pair<int, int>> nodes;
@@ -146,9 +143,19 @@ void BlockSystem::fillDense(Eigen::MatrixXd* H) const {
   }
 }
 
-bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
+bool BlockSystem::factorize(const Eigen::VectorXd& damping, const std::vector<Mat6>& pose_addend) {
+  const bool add = !pose_addend.empty();
   if (dim() <= dense_max_dim_) {
     fillDense(&dense_);
+    for (std::size_t b = 0; add && b < block_ij_.size(); ++b) {
+      const int i = block_ij_[b].first, j = block_ij_[b].second;
+      if (i == j) {
+        dense_.block<6, 6>(15 * i, 15 * i) += Mat6(pose_addend[b].selfadjointView<Eigen::Upper>());
+      } else {
+        dense_.block<6, 6>(15 * i, 15 * j) += pose_addend[b];
+        dense_.block<6, 6>(15 * j, 15 * i) += pose_addend[b].transpose();
+      }
+    }
     dense_.diagonal() += damping;
     if (!llt_) llt_ = std::make_unique<Eigen::LLT<Eigen::MatrixXd>>(dim());
     llt_->compute(dense_);
@@ -157,12 +164,10 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping) {
   chol_->setZero();
   for (std::size_t b = 0; b < block_ij_.size(); ++b) {
     const int* sl = &slot_[4 * b];
-    if (poseOnly(b)) {
-      chol_->add(sl[0], v_.pose[-1 - where_[b]]);
-      continue;
-    }
+    const Mat6 P = add ? Mat6(pose(b) + pose_addend[b]) : Mat6(pose(b));
+    chol_->add(sl[0], P);
+    if (poseOnly(b)) continue;
     const Mat15& B = v_.full[where_[b]];
-    chol_->add(sl[0], B.topLeftCorner<6, 6>());
     chol_->add(sl[1], B.topRightCorner<6, 9>());
     if (sl[2] >= 0) chol_->add(sl[2], B.bottomLeftCorner<9, 6>());
     chol_->add(sl[3], B.bottomRightCorner<9, 9>());
@@ -178,14 +183,17 @@ Eigen::MatrixXd BlockSystem::solveFactored(const Eigen::MatrixXd& rhs) const {
   return x;
 }
 
-bool BlockSystem::solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x) {
-  if (!factorize(damping)) return false;
+bool BlockSystem::solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x,
+                        const std::vector<Mat6>& pose_addend) {
+  if (!pose_addend.empty() && pose_addend.size() != where_.size())
+    throw std::invalid_argument("BlockSystem::solve: pose_addend needs one block per block of the pattern");
+  if (!factorize(damping, pose_addend)) return false;
   *x = solveFactored(rhs);
   return x->allFinite();
 }
 
 bool BlockSystem::inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols) {
-  if (!factorize(Eigen::VectorXd::Zero(dim()))) return false;
+  if (!factorize(Eigen::VectorXd::Zero(dim()), {})) return false;
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(dim(), 15 * keyframes.size());
   for (std::size_t k = 0; k < keyframes.size(); ++k) {
     if (keyframes[k] < 0 || keyframes[k] >= n_) throw std::invalid_argument("inverseColumns: unknown keyframe");

@@ -146,7 +146,6 @@ class Linearizer {
         }
       }
     }
-    if (p_.vision().model != VisionModel::kStructureless) base_ = sys_.values();
     D_ = o_.diagonal_damping ? Eigen::VectorXd(sys_.diagonal().cwiseMax(o_.min_diagonal))
                              : Eigen::VectorXd::Ones(sys_.dim());
     if (p_.vision().model == VisionModel::kStructureless) schur(0.0, &g_reduced_);
@@ -157,14 +156,11 @@ class Linearizer {
   // the decrease predicted by the quadratic model. False if the system is not positive definite.
   bool step(double lambda, Eigen::VectorXd* dx, std::vector<Vec3>* dl, double* predicted) {
     const bool structureless = p_.vision().model == VisionModel::kStructureless;
-    // Structureless: the blocks already hold the (lambda-free) reduced system; damping is added in the
-    // factorization, so they are reused as they are.
-    if (!structureless) {
-      sys_.values() = base_;
-      schur(lambda, &g_reduced_);
-    }
+    // Structureless: the Schur complement of the linearization is lambda-free (damping is added in the
+    // factorization), so it is reused as it is.
+    if (!structureless) schur(lambda, &g_reduced_);
     const Eigen::VectorXd damping = lambda * D_;
-    if (!sys_.solve(damping, -g_reduced_, dx)) return false;
+    if (!sys_.solve(damping, -g_reduced_, dx, schur_)) return false;
     // Decrease of the damped quadratic model, 1/2 h^T (lambda D h - g) over h = (dx, dl) and the full
     // gradient g = (g_x, g_l): landmarks' terms are added below; structureless landmarks are eliminated
     // exactly, so there the reduced gradient is the gradient.
@@ -232,12 +228,11 @@ class Linearizer {
       if (lm_[li].active) lms_[li]->point = pts[li];
   }
 
-  // Reduced system without damping (for marginalization and covariances).
+  // Reduced system without damping (for marginalization and covariances): the Schur complement is
+  // added to the blocks, so no step may follow.
   BlockSystem& reduced(Eigen::VectorXd* g) {
-    if (p_.vision().model != VisionModel::kStructureless) {
-      sys_.values() = base_;
-      schur(0.0, &g_reduced_);
-    }
+    if (p_.vision().model != VisionModel::kStructureless) schur(0.0, &g_reduced_);
+    for (int idx = 0; idx < sys_.numBlocks(); ++idx) sys_.pose(idx) += schur_[idx];
     *g = g_reduced_;
     return sys_;
   }
@@ -328,11 +323,12 @@ class Linearizer {
     return true;
   }
 
-  // Subtracts each landmark's Schur complement (eqs. 45-46 for structureless landmarks, where the
-  // projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F) from the
-  // current blocks and writes the reduced gradient.
+  // Writes minus the landmarks' Schur complements (eqs. 45-46 for structureless landmarks, where the
+  // projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F) per block
+  // to schur_, kept apart from the linearization's blocks, and the reduced gradient.
   void schur(double lambda, Eigen::VectorXd* g) {
     *g = g_;
+    schur_.assign(sys_.numBlocks(), Mat6::Zero());
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
       if (!d.active) continue;
@@ -346,7 +342,7 @@ class Linearizer {
         const Mat63 Ta = Hkl_[d.obs0 + a] * A;
         g->segment<6>(15 * obs[a].keyframe).noalias() -= Hkl_[d.obs0 + a] * Agl;
         for (std::size_t b = a; b < m; ++b)
-          sys_.pose(pair_idx_[q++]).noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
+          schur_[pair_idx_[q++]].noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
       }
     }
   }
@@ -355,7 +351,7 @@ class Linearizer {
   const SolverOptions& o_;
   std::vector<Landmark*> lms_;
   BlockSystem sys_;
-  BlockSystem::Values base_;  // pre-Schur blocks (landmark model: the Schur complement depends on lambda)
+  std::vector<Mat6> schur_;  // per block of sys_: minus the landmarks' Schur complement in its pose part
   Eigen::VectorXd g_, g_reduced_, D_;
   std::vector<LmLin> lm_;
   std::vector<Mat63> Hkl_;

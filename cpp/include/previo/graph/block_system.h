@@ -31,6 +31,7 @@ class BlockSystem {
   using PoseBlock = Eigen::Map<Mat6, 0, Eigen::OuterStride<>>;
 
   int numKeyframes() const { return n_; }
+  int numBlocks() const { return static_cast<int>(where_.size()); }
   int dim() const { return 15 * n_; }
   // Index of block (i, j), i <= j; -1 if not in the pattern.
   int index(int i, int j) const;
@@ -52,8 +53,11 @@ class BlockSystem {
   const Values& values() const { return v_; }
   Eigen::VectorXd diagonal() const;
 
-  // Solves (H + diag(damping)) x = rhs. Returns false if the matrix is not positive definite.
-  bool solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x);
+  // Solves (H + P + diag(damping)) x = rhs, where P adds pose_addend[idx] (symmetric for a diagonal
+  // block) to the pose part of block idx (none if empty): a Schur complement that changes per solve
+  // while H is kept. Returns false if the matrix is not positive definite.
+  bool solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x,
+             const std::vector<Mat6>& pose_addend = {});
   // Columns of H^{-1} for the given keyframes (15 each), i.e. marginal covariance blocks when H is the
   // information matrix. Returns false if H is not positive definite.
   bool inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols);
@@ -61,7 +65,7 @@ class BlockSystem {
   void fillDense(Eigen::MatrixXd* H) const;
 
  private:
-  bool factorize(const Eigen::VectorXd& damping);
+  bool factorize(const Eigen::VectorXd& damping, const std::vector<Mat6>& pose_addend);
   Eigen::MatrixXd solveFactored(const Eigen::MatrixXd& rhs) const;
 
   int n_;
