@@ -148,7 +148,10 @@ class Linearizer {
     }
     D_ = o_.diagonal_damping ? Eigen::VectorXd(sys_.diagonal().cwiseMax(o_.min_diagonal))
                              : Eigen::VectorXd::Ones(sys_.dim());
-    if (p_.vision().model == VisionModel::kStructureless) schur(0.0, &g_reduced_);
+    if (p_.vision().model == VisionModel::kStructureless) {
+      schur(0.0, &g_reduced_);
+      foldSchur();
+    }
     return cost;
   }
 
@@ -156,8 +159,8 @@ class Linearizer {
   // the decrease predicted by the quadratic model. False if the system is not positive definite.
   bool step(double lambda, Eigen::VectorXd* dx, std::vector<Vec3>* dl, double* predicted) {
     const bool structureless = p_.vision().model == VisionModel::kStructureless;
-    // Structureless: the Schur complement of the linearization is lambda-free (damping is added in the
-    // factorization), so it is reused as it is.
+    // Structureless: the blocks already hold the lambda-free reduced system (damping is added in the
+    // factorization), and schur_ is empty.
     if (!structureless) schur(lambda, &g_reduced_);
     const Eigen::VectorXd damping = lambda * D_;
     if (!sys_.solve(damping, -g_reduced_, dx, schur_)) return false;
@@ -231,8 +234,10 @@ class Linearizer {
   // Reduced system without damping (for marginalization and covariances): the Schur complement is
   // added to the blocks, so no step may follow.
   BlockSystem& reduced(Eigen::VectorXd* g) {
-    if (p_.vision().model != VisionModel::kStructureless) schur(0.0, &g_reduced_);
-    for (int idx = 0; idx < sys_.numBlocks(); ++idx) sys_.pose(idx) += schur_[idx];
+    if (p_.vision().model != VisionModel::kStructureless) {
+      schur(0.0, &g_reduced_);
+      foldSchur();
+    }
     *g = g_reduced_;
     return sys_;
   }
@@ -321,6 +326,12 @@ class Linearizer {
     }
     l->status = LandmarkStatus::kActive;
     return true;
+  }
+
+  // Adds schur_ to the blocks and empties it (no addend in the factorizations that follow).
+  void foldSchur() {
+    for (int idx = 0; idx < sys_.numBlocks(); ++idx) sys_.pose(idx) += schur_[idx];
+    schur_.clear();
   }
 
   // Writes minus the landmarks' Schur complements (eqs. 45-46 for structureless landmarks, where the
