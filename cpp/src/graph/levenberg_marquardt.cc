@@ -148,10 +148,7 @@ class Linearizer {
     }
     D_ = o_.diagonal_damping ? Eigen::VectorXd(sys_.diagonal().cwiseMax(o_.min_diagonal))
                              : Eigen::VectorXd::Ones(sys_.dim());
-    if (p_.vision().model == VisionModel::kStructureless) {
-      schur(0.0, &g_reduced_);
-      foldSchur();
-    }
+    if (p_.vision().model == VisionModel::kStructureless) schurIntoBlocks(0.0);
     return cost;
   }
 
@@ -161,7 +158,10 @@ class Linearizer {
     const bool structureless = p_.vision().model == VisionModel::kStructureless;
     // Structureless: the blocks already hold the lambda-free reduced system (damping is added in the
     // factorization), and schur_ is empty.
-    if (!structureless) schur(lambda, &g_reduced_);
+    if (!structureless) {
+      schur_.assign(sys_.numBlocks(), Mat6::Zero());
+      schur(lambda, &g_reduced_, [this](int idx) -> Mat6& { return schur_[idx]; });
+    }
     const Eigen::VectorXd damping = lambda * D_;
     if (!sys_.solve(damping, -g_reduced_, dx, schur_)) return false;
     // Decrease of the damped quadratic model, 1/2 h^T (lambda D h - g) over h = (dx, dl) and the full
@@ -234,10 +234,7 @@ class Linearizer {
   // Reduced system without damping (for marginalization and covariances): the Schur complement is
   // added to the blocks, so no step may follow.
   BlockSystem& reduced(Eigen::VectorXd* g) {
-    if (p_.vision().model != VisionModel::kStructureless) {
-      schur(0.0, &g_reduced_);
-      foldSchur();
-    }
+    if (p_.vision().model != VisionModel::kStructureless) schurIntoBlocks(0.0);
     *g = g_reduced_;
     return sys_;
   }
@@ -328,18 +325,18 @@ class Linearizer {
     return true;
   }
 
-  // Adds schur_ to the blocks and empties it (no addend in the factorizations that follow).
-  void foldSchur() {
-    for (int idx = 0; idx < sys_.numBlocks(); ++idx) sys_.pose(idx) += schur_[idx];
-    schur_.clear();
+  // Subtracts the Schur complement from the linearization's own blocks: when it is lambda-free
+  // (structureless) or no step follows (reduced()).
+  void schurIntoBlocks(double lambda) {
+    schur(lambda, &g_reduced_, [this](int idx) { return sys_.pose(idx); });
   }
 
-  // Writes minus the landmarks' Schur complements (eqs. 45-46 for structureless landmarks, where the
-  // projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F) per block
-  // to schur_, kept apart from the linearization's blocks, and the reduced gradient.
-  void schur(double lambda, Eigen::VectorXd* g) {
+  // Subtracts each landmark's Schur complement (eqs. 45-46 for structureless landmarks, where the
+  // projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F) from the
+  // 6x6 pose blocks block(idx) and writes the reduced gradient.
+  template <typename Block>
+  void schur(double lambda, Eigen::VectorXd* g, Block block) {
     *g = g_;
-    schur_.assign(sys_.numBlocks(), Mat6::Zero());
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
       if (!d.active) continue;
@@ -353,7 +350,7 @@ class Linearizer {
         const Mat63 Ta = Hkl_[d.obs0 + a] * A;
         g->segment<6>(15 * obs[a].keyframe).noalias() -= Hkl_[d.obs0 + a] * Agl;
         for (std::size_t b = a; b < m; ++b)
-          schur_[pair_idx_[q++]].noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
+          block(pair_idx_[q++]).noalias() -= Ta * Hkl_[d.obs0 + b].transpose();
       }
     }
   }
@@ -362,7 +359,9 @@ class Linearizer {
   const SolverOptions& o_;
   std::vector<Landmark*> lms_;
   BlockSystem sys_;
-  std::vector<Mat6> schur_;  // per block of sys_: minus the landmarks' Schur complement in its pose part
+  // Landmark model: per block of sys_, minus the landmarks' Schur complement at the step's lambda, kept
+  // apart from the blocks (which other lambdas reuse); empty for structureless landmarks.
+  std::vector<Mat6> schur_;
   Eigen::VectorXd g_, g_reduced_, D_;
   std::vector<LmLin> lm_;
   std::vector<Mat63> Hkl_;
