@@ -153,7 +153,8 @@ void bindGraph(nb::module_& m) {
       .def_rw("max_lambda", &SolverOptions::max_lambda)
       .def_rw("relative_cost_tol", &SolverOptions::relative_cost_tol)
       .def_rw("step_tol", &SolverOptions::step_tol)
-      .def_rw("dense_max_dim", &SolverOptions::dense_max_dim);
+      .def_rw("dense_max_dim", &SolverOptions::dense_max_dim)
+      .def_rw("schur_max_views", &SolverOptions::schur_max_views);
   nb::class_<SolveReport>(m, "SolveReport", "Per-solve report.")
       .def_ro("status", &SolveReport::status)
       .def_ro("iterations", &SolveReport::iterations)

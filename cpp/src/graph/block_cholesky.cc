@@ -75,8 +75,11 @@ BlockCholesky::BlockCholesky(const std::vector<int>& sizes, const std::vector<st
     }
   }
 
-  // Fundamental supernodes: v joins v - 1 when it is v - 1's parent, its only child, and their
-  // structures agree below v.
+  // Relaxed supernodes: v joins the supernode of v - 1 when it is v - 1's parent (then the supernode's
+  // rows below v are v - 1's rows below it, plus some that are explicit zeros for its earlier columns)
+  // and the explicit zeros stay a small share of the panel, a larger one for narrow panels (CHOLMOD's
+  // relaxed amalgamation rule): few wide panels instead of many narrow ones, whose scatter costs
+  // about as much as their dense update (Davis, ch. 9).
   std::vector<int> new_size(N);
   for (int v = 0; v < N; ++v) new_size[v] = size_[perm_[v]];
   new_start_.resize(N);
@@ -84,14 +87,26 @@ BlockCholesky::BlockCholesky(const std::vector<int>& sizes, const std::vector<st
     new_start_[v] = off;
     off += new_size[v];
   }
+  std::vector<long long> below_rows(N, 0);  // scalar rows of column structure v
+  for (int v = 0; v < N; ++v)
+    for (int x : st[v]) below_rows[v] += new_size[x];
   snode_of_.resize(N);
   col_off_.resize(N);
+  long long zeros = 0;  // explicit zeros of the current supernode's panel
   for (int v = 0; v < N; ++v) {
-    const bool join = v > 0 && parent[v - 1] == v && children[v].size() == 1 && st[v - 1].size() == st[v].size() + 1;
+    bool join = false;
+    if (v > 0 && parent[v - 1] == v) {
+      const long long w = sn_.back().width, extra = new_size[v] + below_rows[v] - below_rows[v - 1];
+      const long long z = zeros + w * extra, w_new = w + new_size[v];
+      const double share = static_cast<double>(z) / (static_cast<double>(w_new) * (w_new + below_rows[v]));
+      join = extra == 0 || share <= (w_new <= 16 ? 0.8 : w_new <= 48 ? 0.1 : 0.05);
+      if (join) zeros = z;
+    }
     if (!join) {
       Supernode s;
       s.first = v;
       sn_.push_back(s);
+      zeros = 0;
     }
     Supernode& s = sn_.back();
     s.last = v;

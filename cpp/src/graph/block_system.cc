@@ -7,9 +7,12 @@
 namespace previo {
 
 BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim,
-                         const std::vector<std::pair<int, int>>& pose_pairs)
+                         const std::vector<std::pair<int, int>>& pose_pairs,
+                         const std::vector<std::vector<int>>& points)
     : n_(n), dense_max_dim_(dense_max_dim) {
   if (n <= 0) throw std::invalid_argument("BlockSystem: no keyframes");
+  if (!points.empty() && isDense(n, dense_max_dim))
+    throw std::invalid_argument("BlockSystem: point variables need the sparse path");
   // Blocks (i, j), i <= j, bucketed by column j (counting sort), deduplicated per column with a marker
   // (a full entry wins over a pose-only one), rows sorted within each column.
   std::vector<int> count(n + 1, 0);
@@ -55,12 +58,19 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
   }
   v_.pose.assign(npose, Mat6::Zero());
   v_.full.assign(nfull, Mat15::Zero());
-  if (dim() > dense_max_dim_) {
+  if (!isDense(n, dense_max_dim_)) {
     std::vector<int> sizes;
     std::vector<std::pair<int, int>> nodes;
     for (int k = 0; k < n; ++k) {
       sizes.push_back(6);
       sizes.push_back(9);
+    }
+    for (std::size_t q = 0; q < points.size(); ++q) {
+      sizes.push_back(3);
+      for (int k : points[q]) {
+        if (k < 0 || k >= n) throw std::invalid_argument("BlockSystem: point observed by an unknown keyframe");
+        nodes.emplace_back(2 * k, 2 * n + static_cast<int>(q));
+      }
     }
     for (std::size_t b = 0; b < block_ij_.size(); ++b) {
       const int i = block_ij_[b].first, j = block_ij_[b].second;
@@ -76,6 +86,13 @@ BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, i
         for (int y = 0; y < 2; ++y)
           if (!(poseOnly(b) && (x || y)) && !(i == j && x > y)) slot_[4 * b + 2 * x + y] = chol_->slot(2 * i + x, 2 * j + y);
     }
+    for (std::size_t q = 0; q < points.size(); ++q) {
+      const int node = 2 * n + static_cast<int>(q);
+      point_slot0_.push_back(static_cast<int>(point_slots_.size()));
+      point_slots_.push_back(chol_->slot(node, node));
+      for (int k : points[q]) point_slots_.push_back(chol_->slot(2 * k, node));
+    }
+    point_slot0_.push_back(static_cast<int>(point_slots_.size()));
   }
 }
 
@@ -143,9 +160,10 @@ void BlockSystem::fillDense(Eigen::MatrixXd* H) const {
   }
 }
 
-bool BlockSystem::factorize(const Eigen::VectorXd& damping, const std::vector<Mat6>& pose_addend) {
+bool BlockSystem::factorize(const Eigen::VectorXd& damping, const std::vector<Mat6>& pose_addend,
+                            const std::vector<Point>& points) {
   const bool add = !pose_addend.empty();
-  if (dim() <= dense_max_dim_) {
+  if (isDense(n_, dense_max_dim_)) {
     fillDense(&dense_);
     for (std::size_t b = 0; add && b < block_ij_.size(); ++b) {
       const int i = block_ij_[b].first, j = block_ij_[b].second;
@@ -172,28 +190,50 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping, const std::vector<Ma
     if (sl[2] >= 0) chol_->add(sl[2], B.bottomLeftCorner<9, 6>());
     chol_->add(sl[3], B.bottomRightCorner<9, 9>());
   }
-  chol_->addDiagonal(damping);
+  for (std::size_t q = 0; q < points.size(); ++q) {
+    const int* sl = &point_slots_[point_slot0_[q]];
+    chol_->add(sl[0], points[q].H);
+    for (int a = 0; a < point_slot0_[q + 1] - point_slot0_[q] - 1; ++a) chol_->add(sl[1 + a], points[q].H_pose_point[a]);
+  }
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(chol_->dim());
+  d.head(dim()) = damping;
+  chol_->addDiagonal(d);
   return chol_->factorize();
 }
 
 Eigen::MatrixXd BlockSystem::solveFactored(const Eigen::MatrixXd& rhs) const {
-  if (dim() <= dense_max_dim_) return llt_->solve(rhs);
+  if (isDense(n_, dense_max_dim_)) return llt_->solve(rhs);
   Eigen::MatrixXd x = rhs;
   chol_->solveInPlace(x);
   return x;
 }
 
 bool BlockSystem::solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x,
-                        const std::vector<Mat6>& pose_addend) {
+                        const std::vector<Mat6>& pose_addend, const std::vector<Point>& points,
+                        std::vector<Vec3>* dpoints) {
   if (!pose_addend.empty() && pose_addend.size() != where_.size())
     throw std::invalid_argument("BlockSystem::solve: pose_addend needs one block per block of the pattern");
-  if (!factorize(damping, pose_addend)) return false;
-  *x = solveFactored(rhs);
-  return x->allFinite();
+  const std::size_t np = numPoints();
+  if (points.size() != np || (np > 0 && !dpoints))
+    throw std::invalid_argument("BlockSystem::solve: one Point per point variable, and dpoints, are needed");
+  if (!factorize(damping, pose_addend, points)) return false;
+  if (np == 0) {
+    *x = solveFactored(rhs);
+    return x->allFinite();
+  }
+  Eigen::VectorXd full(chol_->dim());
+  full.head(dim()) = rhs;
+  for (std::size_t q = 0; q < np; ++q) full.segment<3>(dim() + 3 * q) = points[q].rhs;
+  chol_->solveInPlace(full);
+  *x = full.head(dim());
+  dpoints->resize(np);
+  for (std::size_t q = 0; q < np; ++q) (*dpoints)[q] = full.segment<3>(dim() + 3 * q);
+  return full.allFinite();
 }
 
 bool BlockSystem::inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols) {
-  if (!factorize(Eigen::VectorXd::Zero(dim()), {})) return false;
+  if (numPoints() > 0) throw std::logic_error("BlockSystem::inverseColumns: not for a system with point variables");
+  if (!factorize(Eigen::VectorXd::Zero(dim()), {}, {})) return false;
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(dim(), 15 * keyframes.size());
   for (std::size_t k = 0; k < keyframes.size(); ++k) {
     if (keyframes[k] < 0 || keyframes[k] >= n_) throw std::invalid_argument("inverseColumns: unknown keyframe");

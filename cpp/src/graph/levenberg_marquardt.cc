@@ -26,9 +26,11 @@ namespace {
 using Mat63 = Eigen::Matrix<double, 6, 3>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Blocks of the keyframe factors and the prior (full), and of the landmarks (pose-only).
+// Blocks of the keyframe factors and the prior (full), and of the landmarks (pose-only), except for the
+// landmarks that stay point variables (`kept`), whose observing keyframes go to *points instead.
 std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Landmark*>* lms,
-                                              std::vector<std::pair<int, int>>* pose_pairs) {
+                                              std::vector<std::pair<int, int>>* pose_pairs,
+                                              const std::vector<char>& kept, std::vector<std::vector<int>>* points) {
   std::vector<std::pair<int, int>> pairs;
   for (const auto& f : p.factors())
     for (int a : f->keys())
@@ -37,43 +39,65 @@ std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Land
     for (int a : pr->keys)
       for (int b : pr->keys) pairs.emplace_back(a, b);
   for (auto& kv : const_cast<Problem&>(p).mutableLandmarks()) {
-    lms->push_back(&kv.second);
     const auto& obs = kv.second.obs;
-    for (std::size_t a = 0; a < obs.size(); ++a)
-      for (std::size_t b = a + 1; b < obs.size(); ++b) pose_pairs->emplace_back(obs[a].keyframe, obs[b].keyframe);
+    if (kept[lms->size()]) {
+      points->emplace_back();
+      for (const Observation& o : obs) points->back().push_back(o.keyframe);
+    } else {
+      for (std::size_t a = 0; a < obs.size(); ++a)
+        for (std::size_t b = a + 1; b < obs.size(); ++b) pose_pairs->emplace_back(obs[a].keyframe, obs[b].keyframe);
+    }
+    lms->push_back(&kv.second);
   }
   return pairs;
 }
 
-BlockSystem makeSystem(const Problem& p, const SolverOptions& o, std::vector<Landmark*>* lms) {
-  std::vector<std::pair<int, int>> pose_pairs;
-  const std::vector<std::pair<int, int>> pairs = patternPairs(p, lms, &pose_pairs);
-  return BlockSystem(p.numKeyframes(), pairs, o.dense_max_dim, pose_pairs);
+// Which landmarks stay point variables of the factorization: those seen more than schur_max_views
+// times, on the sparse path, when the caller steps (keep_points).
+std::vector<char> keptLandmarks(const Problem& p, const SolverOptions& o, bool keep_points) {
+  std::vector<char> kept;
+  const bool sparse = !BlockSystem::isDense(p.numKeyframes(), o.dense_max_dim);
+  for (const auto& kv : const_cast<Problem&>(p).mutableLandmarks())
+    kept.push_back(keep_points && sparse && static_cast<int>(kv.second.obs.size()) > o.schur_max_views);
+  return kept;
 }
 
-// Linearization of a problem and the damped reduced keyframe systems built from it.
+BlockSystem makeSystem(const Problem& p, const SolverOptions& o, const std::vector<char>& kept,
+                       std::vector<Landmark*>* lms) {
+  std::vector<std::pair<int, int>> pose_pairs;
+  std::vector<std::vector<int>> points;
+  const std::vector<std::pair<int, int>> pairs = patternPairs(p, lms, &pose_pairs, kept, &points);
+  return BlockSystem(p.numKeyframes(), pairs, o.dense_max_dim, pose_pairs, points);
+}
+
+// Linearization of a problem and the damped reduced keyframe systems built from it. keep_points (for
+// stepping only): long-track landmarks stay point variables of the factorization (keptLandmarks).
 class Linearizer {
  public:
-  Linearizer(Problem& p, const SolverOptions& o)
-      : p_(p), o_(o), sys_(makeSystem(p, o, &lms_)) {
+  Linearizer(Problem& p, const SolverOptions& o, bool keep_points = false)
+      : p_(p), o_(o), kept_(keptLandmarks(p, o, keep_points)), sys_(makeSystem(p, o, kept_, &lms_)) {
     const int n = p.numKeyframes();
     g_.resize(15 * n);
     lm_.resize(lms_.size());
     std::size_t nobs = 0, npairs = 0;
+    int npoints = 0;
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const std::size_t m = lms_[li]->obs.size();
       lm_[li].obs0 = nobs;
       lm_[li].pair0 = npairs;
+      if (kept_[li]) lm_[li].point = npoints++;
       nobs += m;
-      npairs += m * (m + 1) / 2;
+      npairs += kept_[li] ? m : m * (m + 1) / 2;  // a point variable needs only its diagonal pose blocks
     }
+    points_.resize(npoints);
     Hkl_.resize(nobs);
     pair_idx_.resize(npairs);
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const auto& obs = lms_[li]->obs;
       std::size_t q = lm_[li].pair0;
       for (std::size_t a = 0; a < obs.size(); ++a)
-        for (std::size_t b = a; b < obs.size(); ++b) pair_idx_[q++] = sys_.index(obs[a].keyframe, obs[b].keyframe);
+        for (std::size_t b = a; b < (kept_[li] ? a + 1 : obs.size()); ++b)
+          pair_idx_[q++] = sys_.index(obs[a].keyframe, obs[b].keyframe);
     }
   }
 
@@ -123,6 +147,8 @@ class Linearizer {
       Landmark& l = *lms_[li];
       LmLin& d = lm_[li];
       d.active = activate(&l);
+      if (!d.active && d.point >= 0)  // an inactive point variable must not couple to its poses
+        std::fill(Hkl_.begin() + d.obs0, Hkl_.begin() + d.obs0 + l.obs.size(), Mat63::Zero());
       if (!d.active) continue;
       ++active_;
       d.Hll.setZero();
@@ -162,25 +188,34 @@ class Linearizer {
       schur_.assign(sys_.numBlocks(), Mat6::Zero());
       schur(lambda, &g_reduced_, [this](int idx) -> Mat6& { return schur_[idx]; });
     }
+    // Point variables: undamped for structureless landmarks, whose point is re-triangulated, not stepped.
+    // An inactive one enters as an identity block without couplings, so its step is zero.
+    for (std::size_t li = 0; li < lms_.size(); ++li) {
+      const LmLin& d = lm_[li];
+      if (d.point < 0) continue;
+      points_[d.point] = d.active ? BlockSystem::Point{structureless ? d.Hll : dampedHll(d, lambda), -d.gl, &Hkl_[d.obs0]}
+                                  : BlockSystem::Point{Mat3::Identity(), Vec3::Zero(), &Hkl_[d.obs0]};
+    }
     const Eigen::VectorXd damping = lambda * D_;
-    if (!sys_.solve(damping, -g_reduced_, dx, schur_)) return false;
+    if (!sys_.solve(damping, -g_reduced_, dx, schur_, points_, &dpoints_)) return false;
     // Decrease of the damped quadratic model, 1/2 h^T (lambda D h - g) over h = (dx, dl) and the full
     // gradient g = (g_x, g_l): landmarks' terms are added below; structureless landmarks are eliminated
-    // exactly, so there the reduced gradient is the gradient.
+    // exactly, so there it is the reduced gradient's (point variables' terms added below).
     *predicted = 0.5 * dx->dot(damping.cwiseProduct(*dx) - (structureless ? g_reduced_ : g_));
     dl->assign(lms_.size(), Vec3::Zero());
-    if (!structureless) {
-      for (std::size_t li = 0; li < lms_.size(); ++li) {
-        const LmLin& d = lm_[li];
-        if (!d.active) continue;
-        const Mat3 Hd = dampedHll(d, lambda);
-        Vec3 rhs = d.gl;
-        for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
-          rhs.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
-        (*dl)[li] = -Hd.ldlt().solve(rhs);
-        const Vec3 Dl = lambda * landmarkDamping(d);
-        *predicted += 0.5 * (*dl)[li].dot(Dl.cwiseProduct((*dl)[li]) - d.gl);
+    for (std::size_t li = 0; li < lms_.size(); ++li) {
+      const LmLin& d = lm_[li];
+      if (!d.active || (structureless && d.point < 0)) continue;
+      Vec3 Hlx_dx = Vec3::Zero();  // H_lx dx
+      for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
+        Hlx_dx.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
+      if (structureless) {  // g_reduced = g_x - H_xl H_ll^-1 g_l
+        *predicted += 0.5 * Hlx_dx.dot(d.Hll.ldlt().solve(d.gl));
+        continue;
       }
+      (*dl)[li] = d.point >= 0 ? dpoints_[d.point] : Vec3(-dampedHll(d, lambda).ldlt().solve(d.gl + Hlx_dx));
+      const Vec3 Dl = lambda * landmarkDamping(d);
+      *predicted += 0.5 * (*dl)[li].dot(Dl.cwiseProduct((*dl)[li]) - d.gl);
     }
     return dx->allFinite();
   }
@@ -234,6 +269,7 @@ class Linearizer {
   // Reduced system without damping (for marginalization and covariances): the Schur complement is
   // added to the blocks, so no step may follow.
   BlockSystem& reduced(Eigen::VectorXd* g) {
+    if (!points_.empty()) throw std::logic_error("Linearizer::reduced: the system has point variables");
     if (p_.vision().model != VisionModel::kStructureless) schurIntoBlocks(0.0);
     *g = g_reduced_;
     return sys_;
@@ -245,6 +281,7 @@ class Linearizer {
  private:
   struct LmLin {
     std::size_t obs0 = 0, pair0 = 0;
+    int point = -1;  // index of its point variable, or -1 (eliminated first)
     bool active = false;
     Mat3 Hll;
     Vec3 gl;
@@ -261,7 +298,7 @@ class Linearizer {
     const Eigen::Matrix<double, Rows, 6> Jp = sw * Jpose;
     const Eigen::Matrix<double, Rows, 3> Jl = sw * Jpoint;
     const Eigen::Matrix<double, Rows, 1> rr = sw * r;
-    sys_.pose(pair_idx_[d.pair0 + pairOffset(l.obs.size(), a, a)]).noalias() +=
+    sys_.pose(pair_idx_[d.pair0 + (d.point >= 0 ? a : pairOffset(l.obs.size(), a, a))]).noalias() +=
         Jp.transpose() * Jp;
     g_.segment<6>(15 * l.obs[a].keyframe).noalias() += Jp.transpose() * rr;
     Hkl_[d.obs0 + a].noalias() = Jp.transpose() * Jl;
@@ -339,7 +376,7 @@ class Linearizer {
     *g = g_;
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
-      if (!d.active) continue;
+      if (!d.active || d.point >= 0) continue;
       const auto& obs = lms_[li]->obs;
       const std::size_t m = obs.size();
       const Eigen::LDLT<Mat3> ldlt(dampedHll(d, lambda));
@@ -357,8 +394,11 @@ class Linearizer {
 
   Problem& p_;
   const SolverOptions& o_;
+  std::vector<char> kept_;  // per landmark (in lms_ order): a point variable
   std::vector<Landmark*> lms_;
   BlockSystem sys_;
+  std::vector<BlockSystem::Point> points_;
+  std::vector<Vec3> dpoints_;
   // Landmark model: per block of sys_, minus the landmarks' Schur complement at the step's lambda, kept
   // apart from the blocks (which other lambdas reuse); empty for structureless landmarks.
   std::vector<Mat6> schur_;
@@ -389,7 +429,7 @@ SolveReport solve(Problem& problem, const SolverOptions& o) {
     return rep;
   };
   if (problem.numKeyframes() == 0) return finish(SolveStatus::kFailed, "no keyframes");
-  Linearizer lin(problem, o);
+  Linearizer lin(problem, o, /*keep_points=*/true);
   double F = lin.linearize();
   rep.linearizations = 1;
   rep.initial_cost = rep.final_cost = F;

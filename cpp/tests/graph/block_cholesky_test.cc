@@ -202,6 +202,96 @@ TEST(BlockCholesky, MixedNodeSizesAndOrderingsAgree) {
   }
 }
 
+TEST(BlockCholesky, RelaxedSupernodesWithExplicitZerosSolveExactly) {
+  // A tridiagonal chain of 3-dim nodes with an arrow to the last node: every column misses the row of
+  // its grandchild, so no two columns form a fundamental supernode; relaxed ones hold explicit zeros.
+  const int N = 80;
+  std::vector<int> sizes(N, 3);
+  std::vector<std::pair<int, int>> pattern;
+  for (int a = 0; a + 1 < N; ++a) pattern.emplace_back(a, a + 1);
+  pattern.emplace_back(0, N - 1);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int dim = 3 * N;
+  Eigen::MatrixXd H = 1e-2 * Eigen::MatrixXd::Identity(dim, dim);
+  for (const auto& ab : pattern) {
+    Eigen::MatrixXd A(8, 6);
+    for (int i = 0; i < A.size(); ++i) A.data()[i] = n(rng);
+    const Eigen::MatrixXd G = A.transpose() * A;
+    const int a = 3 * ab.first, b = 3 * ab.second;
+    H.block(a, a, 3, 3) += G.topLeftCorner(3, 3);
+    H.block(a, b, 3, 3) += G.topRightCorner(3, 3);
+    H.block(b, a, 3, 3) += G.bottomLeftCorner(3, 3);
+    H.block(b, b, 3, 3) += G.bottomRightCorner(3, 3);
+  }
+  BlockCholesky C(sizes, pattern, BlockCholesky::Ordering::kNatural);
+  EXPECT_LT(C.numSupernodes(), N / 4);
+  for (int a = 0; a < N; ++a) C.add(C.slot(a, a), H.block(3 * a, 3 * a, 3, 3));
+  for (const auto& ab : pattern) C.add(C.slot(ab.first, ab.second), H.block(3 * ab.first, 3 * ab.second, 3, 3));
+  ASSERT_TRUE(C.factorize());
+  Eigen::MatrixXd rhs(dim, 2);
+  for (int i = 0; i < rhs.size(); ++i) rhs.data()[i] = n(rng);
+  Eigen::MatrixXd y = rhs;
+  C.solveInPlace(y);
+  EXPECT_LT((y - H.llt().solve(rhs)).norm(), 1e-10 * y.norm());
+}
+
+TEST(BlockSystem, PointVariablesGiveTheSchurComplementStep) {
+  // Keyframe system plus 3-dim point variables coupled to the poses observing them: the keyframe part
+  // of the solution must be the solution of the keyframe system with the points eliminated (and the
+  // point steps their back-substitution), i.e. the solution of the augmented system.
+  std::mt19937 rng(8);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int K = 40, P = 12;
+  const RandomSystem s = randomSystem(K, 2, 3, &rng);
+  std::uniform_int_distribution<int> kf(0, K - 1);
+  std::vector<std::vector<int>> obs(P);
+  for (auto& o : obs)
+    for (int v = 0; v < 6; ++v) o.push_back(kf(rng));  // repeats allowed: two views from one keyframe
+  BlockSystem sys(K, s.pairs, 0, s.pose_pairs, obs);
+  EXPECT_EQ(sys.numPoints(), P);
+  fill(s, K, 1.0, &rng, &sys);
+  const int dim = 15 * K;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(dim + 3 * P, dim + 3 * P);
+  A.topLeftCorner(dim, dim) = sys.dense();
+  std::vector<BlockSystem::Point> pts(P);
+  std::vector<std::vector<Eigen::Matrix<double, 6, 3>>> Hkp(P);
+  for (int q = 0; q < P; ++q) {
+    Eigen::MatrixXd J(2 * obs[q].size() + 1, 3);
+    for (int i = 0; i < J.size(); ++i) J.data()[i] = n(rng);
+    pts[q].H = J.transpose() * J;
+    for (int i = 0; i < 3; ++i) pts[q].rhs[i] = n(rng);
+    for (int k : obs[q]) {
+      Eigen::Matrix<double, 6, 3> C;
+      for (int i = 0; i < C.size(); ++i) C.data()[i] = 0.3 * n(rng);
+      Hkp[q].push_back(C);
+      A.block<6, 3>(15 * k, dim + 3 * q) += C;
+      A.block<3, 6>(dim + 3 * q, 15 * k) += C.transpose();
+    }
+    pts[q].H_pose_point = Hkp[q].data();
+    A.block<3, 3>(dim + 3 * q, dim + 3 * q) = pts[q].H;
+  }
+  const Eigen::VectorXd damp = Eigen::VectorXd::Constant(dim, 0.5);
+  A.topLeftCorner(dim, dim).diagonal() += damp;
+  Eigen::VectorXd rhs(dim), b(dim + 3 * P), x;
+  for (int i = 0; i < dim; ++i) rhs[i] = n(rng);
+  b.head(dim) = rhs;
+  for (int q = 0; q < P; ++q) b.segment<3>(dim + 3 * q) = pts[q].rhs;
+  std::vector<Vec3> dp;
+  ASSERT_TRUE(sys.solve(damp, rhs, &x, {}, pts, &dp));
+  const Eigen::VectorXd ref = A.llt().solve(b);
+  EXPECT_LT((x - ref.head(dim)).norm(), 1e-9 * ref.norm());
+  ASSERT_EQ(dp.size(), static_cast<std::size_t>(P));
+  for (int q = 0; q < P; ++q) EXPECT_LT((dp[q] - ref.segment<3>(dim + 3 * q)).norm(), 1e-9 * ref.norm());
+  // Misuse is an error: points on the dense path, a missing Point, covariances of an augmented system.
+  EXPECT_THROW(BlockSystem(K, s.pairs, 100000, s.pose_pairs, obs), std::invalid_argument);
+  EXPECT_THROW(BlockSystem(K, s.pairs, 0, s.pose_pairs, {{0, K}}), std::invalid_argument);
+  pts.pop_back();
+  EXPECT_THROW(sys.solve(damp, rhs, &x, {}, pts, &dp), std::invalid_argument);
+  Eigen::MatrixXd cols;
+  EXPECT_THROW(sys.inverseColumns({0}, &cols), std::logic_error);
+}
+
 TEST(BlockCholesky, BadInputThrows) {
   EXPECT_THROW(BlockCholesky({}, {}), std::invalid_argument);
   EXPECT_THROW(BlockCholesky({6, 0}, {}), std::invalid_argument);

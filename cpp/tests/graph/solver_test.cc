@@ -136,6 +136,37 @@ TEST(Solver, SparsePosePatternMatchesDenseSolve) {
   for (int k = 0; k < a.numKeyframes(); ++k) EXPECT_LT(a.state(k).local(b.state(k)).norm(), 1e-8) << k;
 }
 
+TEST(Solver, PointVariablesGiveTheSameSolveAsSchurElimination) {
+  // On the sparse path, landmarks seen more than schur_max_views times stay point variables of the
+  // factorization: the same steps as eliminating them first, for both vision models, also with
+  // landmarks that drop out (degenerate: a point at infinity) and keyframes without features.
+  Sim s = simulate(40, 60, 1.0);
+  for (std::size_t k = 30; k < 34; ++k) s.obs[k].clear();
+  for (VisionModel m : {VisionModel::kLandmark, VisionModel::kStructureless}) {
+    Problem a = buildProblem(s, m, 0.02);
+    for (int k = 0; k < a.numKeyframes(); ++k) {
+      const Vec3 ray = s.truth[k].nav.R.transpose() * Vec3(0.1, 0.2, 1.0);
+      a.addObservation(1000, k, Vec2(ray.x() / ray.z(), ray.y() / ray.z()));
+    }
+    Problem b = a;
+    SolverOptions eliminate, keep;
+    eliminate.relative_cost_tol = keep.relative_cost_tol = 1e-12;
+    eliminate.dense_max_dim = keep.dense_max_dim = 0;
+    eliminate.schur_max_views = 1 << 30;
+    keep.schur_max_views = 3;
+    const SolveReport ra = solve(a, eliminate), rb = solve(b, keep);
+    ASSERT_NE(ra.status, SolveStatus::kFailed) << ra.message;
+    EXPECT_EQ(ra.iterations, rb.iterations);
+    EXPECT_EQ(ra.active_landmarks, rb.active_landmarks);
+    EXPECT_EQ(b.landmarks().at(1000).status, LandmarkStatus::kDegenerate);
+    EXPECT_NEAR(ra.final_cost, rb.final_cost, 1e-9 * ra.final_cost);
+    for (int k = 0; k < a.numKeyframes(); ++k) EXPECT_LT(a.state(k).local(b.state(k)).norm(), 1e-8) << k;
+    for (const auto& kv : a.landmarks())
+      if (kv.second.status == LandmarkStatus::kActive)
+        EXPECT_LT((kv.second.point - b.landmarks().at(kv.first).point).norm(), 1e-8) << kv.first;
+  }
+}
+
 TEST(Solver, ImuOnlyChainAndKeyframesWithoutFeatures) {
   const Sim s = simulate(30, 0, 0.0);
   Problem p = buildProblem(s, VisionModel::kStructureless, 0.01, 5, false);

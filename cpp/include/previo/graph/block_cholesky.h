@@ -1,6 +1,6 @@
 // Supernodal sparse Cholesky H = L L^T over small dense blocks ("nodes", e.g. the 6 pose and 9
 // velocity/bias dimensions of a keyframe). The symbolic structure (ordering, elimination tree, column
-// structures, fundamental supernodes, scatter maps) is computed once per pattern; each factorization
+// structures, relaxed supernodes, scatter maps) is computed once per pattern; each factorization
 // then works in preallocated dense column panels: per supernode a dense Cholesky of its diagonal
 // block, a triangular solve of the panel below it and one dense rank update L_B L_B^T, scattered
 // into the panels of its ancestors (right-looking supernodal Cholesky, e.g. Davis, "Direct Methods
@@ -52,8 +52,10 @@ class BlockCholesky {
   bool factorize();
   // X <- H^{-1} X (rows in the scalar ordering), after a successful factorize().
   void solveInPlace(Eigen::Ref<Eigen::MatrixXd> X) const;
-  // Multiply-adds of one factorization (from the symbolic structure), for benchmarks.
+  // Multiply-adds of one factorization (from the symbolic structure, explicit zeros included), and the
+  // number of supernodes, for benchmarks and tests.
   double flops() const { return flops_; }
+  int numSupernodes() const { return static_cast<int>(sn_.size()); }
 
  private:
   struct Supernode {

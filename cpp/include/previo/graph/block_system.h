@@ -1,7 +1,10 @@
 // Symmetric block-sparse normal equations over keyframes (15x15 blocks, upper block triangle stored),
 // with a fixed pattern per solve. Solved by dense Cholesky (LLT) for small windows and otherwise by a
 // supernodal Cholesky over 6 (pose) and 9 (velocity, biases) dimensional nodes (BlockCholesky, AMD
-// ordering and symbolic analysis once per pattern).
+// ordering and symbolic analysis once per pattern). The sparse path can also carry 3-dim point
+// variables coupled to the poses that observe them (long feature tracks: eliminating such a point first
+// would fill its whole co-visibility clique; kept, it is 3 dimensions in the fronts instead of 6 per
+// pose, docs/backend.md).
 #pragma once
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -19,9 +22,21 @@ class BlockSystem {
   // n keyframes; pairs (i, j) of blocks that may be non-zero (any order, duplicates allowed; the
   // diagonal is always included); pose_pairs: blocks that are non-zero only in their top-left 6x6 pose
   // part (vision co-visibility), which the sparse factorization then stores alone.
-  // dense_max_dim: largest 15 n solved densely.
+  // dense_max_dim: largest 15 n solved densely. points: per point variable, the keyframes observing it
+  // (one entry per observation); only on the sparse path (std::invalid_argument otherwise).
   BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim = 450,
-              const std::vector<std::pair<int, int>>& pose_pairs = {});
+              const std::vector<std::pair<int, int>>& pose_pairs = {},
+              const std::vector<std::vector<int>>& points = {});
+  // Whether n keyframes are solved densely under dense_max_dim.
+  static bool isDense(int n, int dense_max_dim) { return 15 * n <= dense_max_dim; }
+
+  // Per point variable of one solve: its (damped) information block, its right-hand side and the
+  // couplings H_(pose k, point) (6x3) of its observations in the constructor's order.
+  struct Point {
+    Mat3 H;
+    Vec3 rhs;
+    const Eigen::Matrix<double, 6, 3>* H_pose_point;
+  };
 
   // Block values: full 15x15 blocks (diagonal, IMU, prior) and pose-only blocks as their 6x6 part.
   struct Values {
@@ -32,7 +47,8 @@ class BlockSystem {
 
   int numKeyframes() const { return n_; }
   int numBlocks() const { return static_cast<int>(where_.size()); }
-  int dim() const { return 15 * n_; }
+  int dim() const { return 15 * n_; }  // keyframe dimensions (point variables not included)
+  int numPoints() const { return point_slot0_.empty() ? 0 : static_cast<int>(point_slot0_.size()) - 1; }
   // Index of block (i, j), i <= j; -1 if not in the pattern.
   int index(int i, int j) const;
   bool poseOnly(int idx) const { return where_[idx] < 0; }
@@ -55,17 +71,20 @@ class BlockSystem {
 
   // Solves (H + P + diag(damping)) x = rhs, where P adds pose_addend[idx] (symmetric for a diagonal
   // block) to the pose part of block idx (none if empty): a Schur complement that changes per solve
-  // while H is kept. Returns false if the matrix is not positive definite.
+  // while H is kept. With point variables, `points` (one per point) joins the system and their steps
+  // go to *dpoints. Returns false if the matrix is not positive definite.
   bool solve(const Eigen::VectorXd& damping, const Eigen::VectorXd& rhs, Eigen::VectorXd* x,
-             const std::vector<Mat6>& pose_addend = {});
+             const std::vector<Mat6>& pose_addend = {}, const std::vector<Point>& points = {},
+             std::vector<Vec3>* dpoints = nullptr);
   // Columns of H^{-1} for the given keyframes (15 each), i.e. marginal covariance blocks when H is the
-  // information matrix. Returns false if H is not positive definite.
+  // information matrix (a system without point variables). Returns false if H is not positive definite.
   bool inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols);
   Eigen::MatrixXd dense() const;
   void fillDense(Eigen::MatrixXd* H) const;
 
  private:
-  bool factorize(const Eigen::VectorXd& damping, const std::vector<Mat6>& pose_addend);
+  bool factorize(const Eigen::VectorXd& damping, const std::vector<Mat6>& pose_addend,
+                 const std::vector<Point>& points);
   Eigen::MatrixXd solveFactored(const Eigen::MatrixXd& rhs) const;
 
   int n_;
@@ -76,6 +95,9 @@ class BlockSystem {
   std::vector<int> col_start_, rows_;  // blocks by column j: rows i of blocks col_start_[j] .. col_start_[j + 1] - 1
   // Sparse path: nodes 2k (pose, 6) and 2k + 1 (velocity and biases, 9) of keyframe k.
   std::vector<int> slot_;        // per block: slots of its node blocks [pose-pose, pose-rest, rest-pose, rest-rest]
+  // Point variables: nodes 2n + p; per point its diagonal slot, then per observation its coupling slot.
+  std::vector<int> point_slot0_;  // per point: first entry in point_slots_; one more at the end
+  std::vector<int> point_slots_;
   std::unique_ptr<BlockCholesky> chol_;
   // Dense path.
   Eigen::MatrixXd dense_;

@@ -1,7 +1,8 @@
 // Levenberg-Marquardt (or Gauss-Newton) on the manifold for a Problem: lift-solve-retract (Forster et
 // al. section II-C) on the keyframe tangent spaces, landmarks eliminated per landmark by the Schur
 // complement (kLandmark) or by the null-space projection after re-triangulation (kStructureless),
-// reduced keyframe system solved by graph/block_system.h. Damping: Marquardt's diagonal scaling with
+// reduced keyframe system solved by graph/block_system.h; on its sparse path long tracks stay point
+// variables of the factorization instead (the same step, schur_max_views). Damping: H + lambda D with
 // Nielsen's update from the gain ratio. Stopping rules and the report: below.
 #pragma once
 #include <string>
@@ -24,6 +25,9 @@ struct SolverOptions {
   double step_tol = 1e-9;           // stop when max |delta| < tol
   double min_diagonal = 1e-6;       // floor of the damping diagonal
   int dense_max_dim = 450;          // reduced systems up to this size solved densely
+  int schur_max_views = 20;         // larger systems: landmarks seen more often stay 3-dim variables of the
+                                    // sparse factorization instead of being eliminated first (the same
+                                    // step with fewer operations, docs/backend.md)
 };
 
 enum class SolveStatus { kConverged, kMaxIterations, kNoDecrease, kFailed };
