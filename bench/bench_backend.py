@@ -166,32 +166,33 @@ def main(argv=None) -> int:
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
         if vision == "smart" and args.no_smart:
             continue
-        ours_t, ours_ate = [], None
-        for _ in range(args.repeats):
+        lms = (batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark", loss="none",
+                             keyframe_every=2)[0].triangulate_landmarks() if vision == "projection" else None)
+        graph, values = ref.build_graph(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, 1 / 458.0,
+                                        vision=vision, landmarks=lms, keyframe_every=2)
+        ours_t, g_t = [], []
+        for _ in range(args.repeats):  # alternated, so that a load change hits both sides alike
             p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model=model,
                                     loss="none", keyframe_every=2)
-            lms = p.triangulate_landmarks() if vision == "projection" else None
             t0 = time.process_time()
             rep = solve(p, BATCH)
             ours_t.append(time.process_time() - t0)
-            ours_ate = ate(_traj(p.states, t_kf), gt).rmse
-        graph, values = ref.build_graph(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, 1 / 458.0,
-                                        vision=vision, landmarks=lms, keyframe_every=2)
-        g_t = []
-        for _ in range(args.repeats if vision == "projection" else 1):
             t0 = time.process_time()
             opt = gtsam.LevenbergMarquardtOptimizer(graph, values, gtsam.LevenbergMarquardtParams())
             out = opt.optimize()
             g_t.append(time.process_time() - t0)
+        ours_ate = ate(_traj(p.states, t_kf), gt).rmse
         g_ate = ate(_traj(ref.states_from_values(out, len(init)), t_kf), gt).rmse
+        ratio = statistics.median(g / o for g, o in zip(g_t, ours_t))
         rows.append((model, vision, statistics.median(ours_t), rep.iterations, ours_ate, statistics.median(g_t),
-                     opt.iterations(), g_ate))
+                     opt.iterations(), g_ate, ratio))
 
-    print("\nbatch solve (CPU seconds, median of repeats; same graph, same initial values)")
+    print(f"\nbatch solve (CPU seconds, medians of {args.repeats} alternated runs; same graph, same initial values;"
+          " speed-up: median of the per-run ratios)")
     print(f"{'previo model':<14} {'gtsam factors':<13} {'previo s':>9} {'its':>4} {'ATE cm':>7} {'gtsam s':>8} {'its':>4} "
           f"{'ATE cm':>7} {'speed-up':>8}")
-    for m, v, t, it, a, gt_, git, ga in rows:
-        print(f"{m:<14} {v:<13} {t:9.3f} {it:4d} {a * 100:7.3f} {gt_:8.3f} {git:4d} {ga * 100:7.3f} {gt_ / t:7.1f}x")
+    for m, v, t, it, a, gt_, git, ga, ratio in rows:
+        print(f"{m:<14} {v:<13} {t:9.3f} {it:4d} {a * 100:7.3f} {gt_:8.3f} {git:4d} {ga * 100:7.3f} {ratio:7.1f}x")
     return 0
 
 
