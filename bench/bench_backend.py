@@ -1,6 +1,7 @@
 """Back-end benchmark: batch solve time, previo vs gtsam 4.3.0 LevenbergMarquardtOptimizer on the same
 graph (same measurements, same initial values), with landmark variables (projection factors) and with
-structureless / smart factors; fixed-lag update time per keyframe. Simulated figure-eight
+structureless / smart factors; fixed-lag update time per keyframe, against gtsam ISAM2 with projection
+and with smart factors on the same keyframe stream. Simulated figure-eight
 (previo.sim "figure-eight"), 60 s, 200 Hz IMU, 10 Hz keyframes (601), ~40 features per keyframe, 1 px.
 
 Batch times are CPU times (time.process_time; the gtsam 4.3.0 wheel is single-threaded, no TBB), so a
@@ -60,10 +61,14 @@ def reobserved(tracks, landmarks, points):
                   None if out.outlier is None else out.outlier[order], out.bearing[order])
 
 
-def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
-    """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the same keyframe stream with projection
-    factors: a landmark enters (with its point from `landmarks` and its earlier observations) at its
-    MIN_OBS_ISAM2-th observation. Returns the update times [s] and the final estimates."""
+def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2, vision="projection"):
+    """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the same keyframe stream. vision="projection":
+    a landmark enters (with its point from `landmarks` and its earlier observations) at its
+    MIN_OBS_ISAM2-th observation. vision="smart": a smart factor enters then with the same
+    observations, and at each later observation it is removed and replaced by one with all observations,
+    in the same update (as Kimera-VIO does; adding to the factor in place and declaring the new key in
+    ISAM2UpdateParams.newAffectedKeys made ISAM2 fail with an indeterminant system on this stream, with
+    every degeneracy mode). Returns the update times [s] and the final estimates."""
     import gtsam
     from previo.backend.keyframes import ImuStream, frames_of
 
@@ -77,8 +82,10 @@ def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
     K = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)
     bps = gtsam.Pose3(gtsam.Rot3(T[:3, :3]), T[:3, 3])
     noise = gtsam.noiseModel.Isotropic.Sigma(2, 1 / 458.0)
+    sp = gtsam.SmartProjectionParams()
+    sp.setDegeneracyMode(gtsam.DegeneracyMode.ZERO_ON_DEGENERACY)
     pp = ref.pim_params(params)
-    seen, added, times = {}, set(), []
+    seen, added, times = {}, {}, []  # added: landmark id -> its smart factor's index in ISAM2 (None: a point)
     for k, (t, ids, uv) in enumerate(frames):
         graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         x = init[k]
@@ -100,21 +107,39 @@ def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2):
             sg = np.r_[[params.accel_random_walk * np.sqrt(dt.sum())] * 3, [params.gyro_random_walk * np.sqrt(dt.sum())] * 3]
             graph.add(gtsam.BetweenFactorConstantBias(B(k - 1), B(k), gtsam.imuBias.ConstantBias(),
                                                       gtsam.noiseModel.Diagonal.Sigmas(sg)))
+        removed, new_smart = [], []
         for lid, z in zip(ids, uv):
             lid = int(lid)
             if lid not in landmarks:
                 continue
             seen.setdefault(lid, []).append((k, z))
-            if lid in added:
+            if lid in added and vision == "projection":
                 graph.add(gtsam.GenericProjectionFactorCal3_S2(z, noise, X(k), L(lid), K, bps))
-            elif len(seen[lid]) >= MIN_OBS_ISAM2:
-                added.add(lid)
+            elif lid in added:  # replaced by a smart factor with all observations (Kimera-VIO's way)
+                removed.append(added[lid])
+                f = gtsam.SmartProjectionPoseFactorCal3_S2(noise, K, bps, sp)
+                for kk, zz in seen[lid]:
+                    f.add(zz, X(kk))
+                new_smart.append((lid, f, graph.size()))
+                graph.add(f)
+            elif len(seen[lid]) >= MIN_OBS_ISAM2 and vision == "projection":
+                added[lid] = None
                 values.insert(L(lid), np.asarray(landmarks[lid]))
                 for kk, zz in seen[lid]:
                     graph.add(gtsam.GenericProjectionFactorCal3_S2(zz, noise, X(kk), L(lid), K, bps))
+            elif len(seen[lid]) >= MIN_OBS_ISAM2:
+                f = gtsam.SmartProjectionPoseFactorCal3_S2(noise, K, bps, sp)
+                for kk, zz in seen[lid]:
+                    f.add(zz, X(kk))
+                new_smart.append((lid, f, graph.size()))
+                graph.add(f)
         t0 = time.perf_counter()
-        isam.update(graph, values)
+        res = isam.update(graph, values, removed)
         times.append(time.perf_counter() - t0)
+        if new_smart:
+            indices = res.getNewFactorsIndices()
+            for lid, f, pos in new_smart:
+                added[lid] = indices[pos]
     est = isam.calculateEstimate()
     return np.array(times), ref.states_from_values(est, len(frames))
 
@@ -155,13 +180,14 @@ def main(argv=None) -> int:
 
     p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark",
                             loss="none", keyframe_every=2)
-    try:
-        it, est = isam2_stream(params, T, imu, d.tracks, init, p.triangulate_landmarks())
-        print(f"gtsam ISAM2 (projection factors): update median {np.median(it) * 1e3:.2f} ms, mean "
-              f"{it.mean() * 1e3:.2f} ms, p95 {np.percentile(it, 95) * 1e3:.2f} ms, ATE {ate(_traj(est, t_kf), gt).rmse * 100:.2f} cm"
-              f" -> previo median {np.median(it) / np.median(ut):.1f}x faster")
-    except RuntimeError as e:  # gtsam's "indeterminant linear system"
-        print(f"gtsam ISAM2 failed: {e}")
+    for vision in ("projection",) if args.no_smart else ("projection", "smart"):
+        try:
+            it, est = isam2_stream(params, T, imu, d.tracks, init, p.triangulate_landmarks(), vision=vision)
+            print(f"gtsam ISAM2 ({vision} factors): update median {np.median(it) * 1e3:.2f} ms, mean "
+                  f"{it.mean() * 1e3:.2f} ms, p95 {np.percentile(it, 95) * 1e3:.2f} ms, ATE {ate(_traj(est, t_kf), gt).rmse * 100:.2f} cm"
+                  f" -> previo median {np.median(it) / np.median(ut):.1f}x faster")
+        except RuntimeError as e:  # gtsam's "indeterminant linear system"
+            print(f"gtsam ISAM2 ({vision} factors) failed: {e}")
 
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
         if vision == "smart" and args.no_smart:
