@@ -25,7 +25,7 @@ struct SolverOptions {
   double step_tol = 1e-9;           // stop when max |delta| < tol
   double min_diagonal = 1e-6;       // floor of the damping diagonal
   int dense_max_dim = 450;          // reduced systems up to this size solved densely
-  int schur_max_views = 20;         // larger systems: landmarks seen more often stay 3-dim variables of the
+  int schur_max_views = 30;         // larger systems: landmarks seen more often stay 3-dim variables of the
                                     // sparse factorization instead of being eliminated first (the same
                                     // step with fewer operations, docs/backend.md)
 };
