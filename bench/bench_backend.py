@@ -200,6 +200,8 @@ def main(argv=None) -> int:
         for _ in range(args.repeats):  # alternated, so that a load change hits both sides alike
             p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model=model,
                                     loss="none", keyframe_every=2)
+            if vision == "projection":
+                p.triangulate_landmarks()  # the initial points gtsam is given (structureless: part of the solve)
             t0 = time.process_time()
             rep = solve(p, BATCH)
             ours_t.append(time.process_time() - t0)
