@@ -57,7 +57,7 @@ std::vector<std::pair<int, int>> patternPairs(const Problem& p, std::vector<Land
 std::vector<char> keptLandmarks(const Problem& p, const SolverOptions& o, bool keep_points) {
   std::vector<char> kept;
   const bool sparse = !BlockSystem::isDense(p.numKeyframes(), o.dense_max_dim);
-  for (const auto& kv : const_cast<Problem&>(p).mutableLandmarks())
+  for (const auto& kv : p.landmarks())
     kept.push_back(keep_points && sparse && static_cast<int>(kv.second.obs.size()) > o.schur_max_views);
   return kept;
 }
@@ -206,14 +206,17 @@ class Linearizer {
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
       if (!d.active || (structureless && d.point < 0)) continue;
-      Vec3 Hlx_dx = Vec3::Zero();  // H_lx dx
-      for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
-        Hlx_dx.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
+      auto Hlx_dx = [&] {  // H_lx dx
+        Vec3 v = Vec3::Zero();
+        for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
+          v.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
+        return v;
+      };
       if (structureless) {  // g_reduced = g_x - H_xl H_ll^-1 g_l
-        *predicted += 0.5 * Hlx_dx.dot(d.Hll.ldlt().solve(d.gl));
+        *predicted += 0.5 * Hlx_dx().dot(d.Hll.ldlt().solve(d.gl));
         continue;
       }
-      (*dl)[li] = d.point >= 0 ? dpoints_[d.point] : Vec3(-dampedHll(d, lambda).ldlt().solve(d.gl + Hlx_dx));
+      (*dl)[li] = d.point >= 0 ? dpoints_[d.point] : Vec3(-dampedHll(d, lambda).ldlt().solve(d.gl + Hlx_dx()));
       const Vec3 Dl = lambda * landmarkDamping(d);
       *predicted += 0.5 * (*dl)[li].dot(Dl.cwiseProduct((*dl)[li]) - d.gl);
     }
