@@ -17,9 +17,10 @@ CPU time of the renderer's files, the raw ones and the real EuRoC V1_01 cam0 fil
 Targets: front-end <= 4 ms per frame, whole pipeline >= 10x real time on one core; OpenVINS documents
 12.8 ms per frame for its monocular pipeline (about 4x real time at 20 Hz).
 
-Accuracy: ATE (SE(3) alignment, evo) of trajectory.txt against the simulator's ground truth for rendered
-sequences of several trajectories and seeds, beside the same scenario run on the simulator's own feature
-tracks (no front-end, every input.keyframe_every-th frame a keyframe).
+Accuracy: ATE (SE(3) alignment, evo) of trajectory.txt (final) and trajectory_causal.txt (online) against
+the simulator's ground truth for rendered sequences of several trajectories and seeds, beside the same
+scenario run on the simulator's own feature tracks (no front-end, every input.keyframe_every-th frame a
+keyframe); a markdown table (docs/pipeline.md).
 """
 
 from __future__ import annotations
@@ -149,29 +150,47 @@ def speed(args) -> None:
     print("PNG decoding, CPU ms per image (cv2.imread): " + ", ".join(f"{n} {v:.2f}" for n, v in dec))
 
 
+def _online_final(frames, smoothed, ref, onset_s: float) -> tuple:
+    """(final rmse, online rmse, online max after onset_s) in cm, SE(3)-aligned (evo) on the whole run."""
+    t = [f.t_ns for f in frames]
+    fin = ate(_gt(t, smoothed), ref)
+    onl = ate(_gt(t, [f.causal for f in frames]), ref)
+    late = onl.errors[onl.t_s >= onset_s]
+    return fin.rmse * 100, onl.rmse * 100, (late.max() if late.size else float("nan")) * 100
+
+
 def accuracy(args) -> None:
+    """Final (trajectory.txt) and online (trajectory_causal.txt) ATE, from rendered images and from the
+    simulator's own tracks; the online maximum after the motion starts (the standstill-start scenarios
+    ramp in from 4 s)."""
     cases = [("standstill-start", 0), ("standstill-start", 1), ("standstill-start", 2), ("euroc-like", 0),
              ("euroc-like", 2), ("figure-eight", 0)]
-    print(f"{'scenario':18s} {'seed':>4s} {'init':>10s} {'posed':>9s} {'ATE images [cm]':>15s} {'ATE tracks [cm]':>15s}")
+    print("| scenario | seed | init | posed | images: final | online | online max after onset | online / final "
+          "| tracks: final | online | online max after onset | online / final |")
+    print("| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-acc-") as tmp:
         for name, seed in cases:
             s = scenario(name, seed, args.seconds)
+            onset = 4.0 if name == "standstill-start" else 0.0
             data = write_rendered_euroc(s, os.path.join(tmp, f"{name}-{seed}"))
             out = os.path.join(tmp, f"{name}-{seed}-run")
             _, summ = run_dataset(data, out)
+            ref = load_trajectory(summ["groundtruth"])
             try:
-                a_img = ate(load_trajectory(os.path.join(out, "trajectory.txt")), load_trajectory(summ["groundtruth"]))
-                img = f"{a_img.rmse * 100:15.2f}"
+                fi, on, mx = (ate(load_trajectory(os.path.join(out, f)), ref) for f in
+                              ("trajectory.txt", "trajectory_causal.txt", "trajectory_causal.txt"))
+                late = mx.errors[mx.t_s >= onset]
+                img = f"{fi.rmse * 100:.2f} | {on.rmse * 100:.2f} | {late.max() * 100:.2f} | {on.rmse / fi.rmse:.2f}"
             except Exception as e:  # noqa: BLE001 - report and continue the table
-                img = f"{'failed: ' + type(e).__name__:>15s}"
+                img = f"failed: {type(e).__name__} | | |"
             ds = simulate(s)
             p = Pipeline(ds.imu, ds.calibration, ds.calibration.imu)
             r = p.run(track_source(ds.tracks, PipelineConfig().input.keyframe_every))
-            est = _gt([f.t_ns for f in r.frames], smoothed_states(r, p.imu, ds.calibration.imu))
-            a_tr = ate(est, ds.ground_truth)
+            tf, to, tm = _online_final(r.frames, smoothed_states(r, p.imu, ds.calibration.imu), ds.ground_truth, onset)
             init = summ["segments"][0]["method"] if summ["segments"] else "none"
             posed = f"{summ['frames']['posed']}/{summ['frames']['processed']}"
-            print(f"{name:18s} {seed:4d} {init:>10s} {posed:>9s} {img} {a_tr.rmse * 100:15.2f}", flush=True)
+            print(f"| {name} | {seed} | {init} | {posed} | {img} | {tf:.2f} | {to:.2f} | {tm:.2f} | {to / tf:.2f} |",
+                  flush=True)
 
 
 def main():

@@ -245,11 +245,18 @@ void bindGraph(nb::module_& m) {
       .def_rw("initial_span_s", &FixedLagOptions::initial_span_s)
       .def_rw("solver", &FixedLagOptions::solver)
       .def_rw("marginalize_landmarks", &FixedLagOptions::marginalize_landmarks)
-      .def_rw("max_speed", &FixedLagOptions::max_speed);
+      .def_rw("max_speed", &FixedLagOptions::max_speed)
+      .def_rw("zero_velocity_sigma", &FixedLagOptions::zero_velocity_sigma);
   nb::class_<FixedLagUpdate>(m, "FixedLagUpdate")
       .def_ro("report", &FixedLagUpdate::report)
       .def_ro("reset", &FixedLagUpdate::reset)
       .def_ro("marginalize_time_s", &FixedLagUpdate::marginalize_time_s);
+  nb::class_<FrameRefinement>(m, "FrameRefinement", "Motion-only refinement of a frame (graph/frame_refinement.h).")
+      .def_ro("x", &FrameRefinement::x)
+      .def_ro("covariance", &FrameRefinement::covariance, "9x9 of [dphi, dp, dv]")
+      .def_ro("used", &FrameRefinement::used)
+      .def_ro("inliers", &FrameRefinement::inliers)
+      .def_ro("iterations", &FrameRefinement::iterations);
   nb::class_<KeyframeEstimate>(m, "KeyframeEstimate")
       .def_ro("id", &KeyframeEstimate::id)
       .def_ro("t", &KeyframeEstimate::t)
@@ -271,18 +278,34 @@ void bindGraph(nb::module_& m) {
       .def(
           "add_keyframe",
           [](FixedLagSmoother& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv,
-             std::optional<WhiteningArray> W) {
+             std::optional<WhiteningArray> W, bool stationary) {
             const auto obs = observationList(ids, uv);
-            return s.addKeyframe(t, pim, obs, whiteningList(W, obs.size()));
+            return s.addKeyframe(t, pim, obs, whiteningList(W, obs.size()), stationary);
           },
-          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(),
-          "Next keyframe; whitening (N, 2, 2): per-observation W (see Problem.add_observation).")
+          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(), "stationary"_a = false,
+          "Next keyframe; whitening (N, 2, 2): per-observation W (see Problem.add_observation); stationary: "
+          "a zero-velocity factor joins it (FixedLagOptions.zero_velocity_sigma).")
+      .def("release_stationary", &FixedLagSmoother::releaseStationary, "t"_a,
+           "Takes the zero-velocity factors off the window keyframes at or after t (a late motion onset) and "
+           "re-solves; returns how many were released.")
+      .def("is_stationary", &FixedLagSmoother::isStationary, "keyframe_id"_a)
       // A copy: a reference into the window would change under the caller at the next keyframe.
       .def_prop_ro("latest", [](const FixedLagSmoother& s) { return s.latest(); })
       .def("window", &FixedLagSmoother::window)
       .def("history", &FixedLagSmoother::history)
       .def("causal_history", &FixedLagSmoother::causalHistory)
       .def("latest_covariance", &FixedLagSmoother::latestCovariance)
+      .def(
+          "refine_frame",
+          [](FixedLagSmoother& s, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv,
+             std::optional<WhiteningArray> W) {
+            const auto obs = observationList(ids, uv);
+            return s.refineFrame(pim, obs, whiteningList(W, obs.size()));
+          },
+          "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(),
+          "Online estimate of a frame after the latest keyframe: IMU prediction `pim` from it, refined against "
+          "the frame's observations of the window's points (docs/backend.md, \"The online estimate\").")
+      .def_prop_ro("points", &FixedLagSmoother::points, "landmark id -> point p_W of the window's active landmarks")
       .def_prop_ro("num_resets", &FixedLagSmoother::numResets);
 }
 

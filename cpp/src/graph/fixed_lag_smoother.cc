@@ -8,7 +8,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "previo/graph/prior_factor.h"
 #include "previo/imu/bias_factor.h"
+#include "previo/vision/projection.h"
 
 namespace previo {
 
@@ -79,12 +81,14 @@ void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15
   points_.clear();
   done_.clear();
   causal_.clear();
+  stationary_.clear();
   next_id_ = 0;
   grown_ = false;
   window_.push_back({next_id_++, t, x0});
   causal_.push_back(window_.back());
   addTrackObservations(window_.back().id, obs, whitening);
   prior_ = LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)};
+  have_latest_cov_ = false;
 }
 
 Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
@@ -100,6 +104,11 @@ Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
   LinearPrior pr = prior_;
   for (int& k : pr.keys) k -= id0;
   p.setLinearPrior(pr);
+  const KeyframeState at_rest;  // v = 0 (only the velocity rows of the factor are used)
+  const int nkeys = only_oldest ? 1 : static_cast<int>(window_.size());
+  for (int k = 0; k < nkeys; ++k)
+    if (stationary_.count(window_[k].id))
+      p.addFactor(std::make_shared<PriorFactor>(PriorFactor::velocity(k, at_rest, opt_.zero_velocity_sigma)));
   for (const auto& kv : tracks_) {
     // Marginalization takes the oldest keyframe's landmarks only when they leave with it.
     if (only_oldest && (!opt_.marginalize_landmarks || kv.second.front().keyframe_id != id0)) continue;
@@ -112,7 +121,7 @@ Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
 
 FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& pim,
                                              const std::vector<std::pair<int, Vec2>>& obs,
-                                             const std::vector<Mat2>& whitening) {
+                                             const std::vector<Mat2>& whitening, bool stationary) {
   if (window_.empty()) throw std::logic_error("FixedLagSmoother::addKeyframe before initialize()");
   if (!(t > window_.back().t))
     throw std::invalid_argument("FixedLagSmoother::addKeyframe: time " + std::to_string(t) +
@@ -127,23 +136,11 @@ FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& p
   edges_.push_back({std::make_shared<ImuFactor>(0, 1, pim),
                     std::make_shared<BiasRandomWalkFactor>(0, 1, pim.deltaT(), pim.params())});
   addTrackObservations(id, obs, whitening);
+  if (stationary) stationary_.insert(id);
 
-  Problem p = buildProblem(false);
-  up.report = solve(p, opt_.solver);
-  bool diverged = up.report.status == SolveStatus::kFailed;
-  for (int k = 0; k < p.numKeyframes() && !diverged; ++k)
-    diverged = !finiteState(p.state(k)) || p.state(k).nav.v.norm() > opt_.max_speed;
-  if (diverged) {
-    up.reset = true;
-    ++resets_;
-    resetWindow(predicted);
-    causal_.push_back(window_.back());
-    return up;
-  }
-  for (int k = 0; k < p.numKeyframes(); ++k) window_[k].x = p.state(k);
-  for (const auto& kv : p.landmarks())
-    if (kv.second.has_point && kv.second.status == LandmarkStatus::kActive) points_[kv.first] = kv.second.point;
+  const bool solved = solveWindow(predicted, &up);
   causal_.push_back(window_.back());
+  if (!solved) return up;
   grown_ = grown_ || window_.back().t - window_.front().t >= opt_.initial_span_s;
   if (grown_ && static_cast<int>(window_.size()) > opt_.window) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -151,6 +148,36 @@ FixedLagUpdate FixedLagSmoother::addKeyframe(double t, const PreintegratedImu& p
     up.marginalize_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return up;
+}
+
+bool FixedLagSmoother::solveWindow(const KeyframeState& fallback, FixedLagUpdate* up) {
+  Problem p = buildProblem(false);
+  up->report = solve(p, opt_.solver);
+  bool diverged = up->report.status == SolveStatus::kFailed;
+  for (int k = 0; k < p.numKeyframes() && !diverged; ++k)
+    diverged = !finiteState(p.state(k)) || p.state(k).nav.v.norm() > opt_.max_speed;
+  if (diverged) {
+    up->reset = true;
+    have_latest_cov_ = false;
+    ++resets_;
+    resetWindow(fallback);
+    return false;
+  }
+  have_latest_cov_ = false;
+  for (int k = 0; k < p.numKeyframes(); ++k) window_[k].x = p.state(k);
+  for (const auto& kv : p.landmarks())
+    if (kv.second.has_point && kv.second.status == LandmarkStatus::kActive) points_[kv.first] = kv.second.point;
+  return true;
+}
+
+int FixedLagSmoother::releaseStationary(double t) {
+  int released = 0;
+  for (const auto& e : window_) released += e.t >= t ? static_cast<int>(stationary_.erase(e.id)) : 0;
+  if (released > 0) {
+    FixedLagUpdate up;
+    solveWindow(window_.back().x, &up);
+  }
+  return released;
 }
 
 // Schur complement of the oldest keyframe in the factors that touch it (docs/backend.md,
@@ -204,6 +231,8 @@ void FixedLagSmoother::marginalizeOldest() {
       ++it;
     }
   }
+  stationary_.erase(id0);
+  have_latest_cov_ = false;
   done_.push_back(window_.front());
   window_.pop_front();
   edges_.pop_front();
@@ -218,6 +247,7 @@ void FixedLagSmoother::resetWindow(const KeyframeState& x) {
   edges_.clear();
   tracks_.clear();
   points_.clear();
+  stationary_.clear();
   Vec15 s;
   s << Vec3::Constant(opt_.reset_sigma_rot), Vec3::Constant(opt_.reset_sigma_pos), Vec3::Constant(opt_.reset_sigma_vel),
       Vec3::Constant(opt_.reset_sigma_acc_bias), Vec3::Constant(opt_.reset_sigma_gyro_bias);
@@ -232,8 +262,55 @@ std::vector<KeyframeEstimate> FixedLagSmoother::history() const {
 
 Mat15 FixedLagSmoother::latestCovariance() {
   if (window_.empty()) throw std::logic_error("FixedLagSmoother::latestCovariance before initialize()");
-  Problem p = buildProblem(false);
-  return marginalCovariance(p, {p.numKeyframes() - 1});
+  if (!have_latest_cov_) {
+    Problem p = buildProblem(false);
+    latest_cov_ = marginalCovariance(p, {p.numKeyframes() - 1});
+    have_latest_cov_ = true;
+  }
+  return latest_cov_;
+}
+
+FrameRefinement FixedLagSmoother::refineFrame(const PreintegratedImu& pim, const std::vector<std::pair<int, Vec2>>& obs,
+                                              const std::vector<Mat2>& whitening) {
+  if (window_.empty()) throw std::logic_error("FixedLagSmoother::refineFrame before initialize()");
+  if (!(pim.deltaT() > 0.0)) throw std::invalid_argument("FixedLagSmoother::refineFrame: empty preintegration");
+  checkObservations(obs, whitening);
+  const KeyframeState& xi = window_.back().x;
+  const KeyframeState predicted(pim.predict(xi.nav, xi.ba, xi.bg), xi.ba, xi.bg);
+  // r(x_i, x_j) ~ J_i d_i + J_j d_j + n, n ~ N(0, Sigma_ij): at r = 0, d_j = -J_j^-1 (J_i d_i + n). The
+  // frame is refined relative to the latest keyframe and the window's map, which move together: with x_i
+  // held, the prior is the IMU noise alone, J_j^-1 Sigma_ij J_j^-T; the keyframe's own uncertainty,
+  // J_j^-1 J_i P_i J_i^T J_j^-T, is added to the result's covariance afterwards.
+  const ImuFactor imu(0, 1, pim);
+  FactorJacobian Ji, Jj;
+  imu.evaluate(xi, predicted, &Ji, &Jj);
+  const Mat9 W_inv = imu.sqrtInformation().inverse();  // Sigma_ij = W^-1 W^-T, in the residual's own order
+  const Mat9 A = Jj.leftCols<9>().inverse();
+  const Mat9 C_imu = A * W_inv * W_inv.transpose() * A.transpose();
+  const Mat9 C_kf = A * Ji * latestCovariance() * Ji.transpose() * A.transpose();
+  // Each observed point's covariance from its window observations at the window's estimates (poses
+  // held): Sigma_p = (sum_k J_p,k^T W_k^T W_k J_p,k / sigma^2)^-1.
+  std::map<int, Mat3> point_cov;
+  const int id0 = window_.front().id;
+  for (const auto& o : obs) {
+    const auto pt = points_.find(o.first);
+    const auto tr = tracks_.find(o.first);
+    if (pt == points_.end() || tr == tracks_.end()) continue;
+    Mat3 H = Mat3::Zero();
+    for (const TrackObservation& v : tr->second) {
+      Projection pr;
+      if (!project(window_[v.keyframe_id - id0].x.nav, vision_.camera, pt->second, v.uv, 0.0, &pr)) continue;
+      const Mat23 J = v.W * pr.J_point / vision_.sigma;
+      H += J.transpose() * J;
+    }
+    const Eigen::LDLT<Mat3> ldlt(H);
+    if (ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 1e-9 * std::max(1.0, ldlt.vectorD().maxCoeff()))
+      point_cov[o.first] = ldlt.solve(Mat3::Identity());
+  }
+  FrameRefinement r =
+      previo::refineFrame(vision_, predicted, 0.5 * (C_imu + C_imu.transpose()), obs, whitening, points_, 5, point_cov);
+  r.covariance += 0.5 * (C_kf + C_kf.transpose());
+  return r;
 }
 
 }  // namespace previo

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "previo/graph/block_system.h"
+#include "previo/graph/frame_refinement.h"
 #include "previo/graph/fixed_lag_smoother.h"
 #include "previo/graph/prior_factor.h"
 
@@ -342,6 +343,91 @@ TEST(FixedLag, DivergenceResetsTheWindow) {
   EXPECT_EQ(f.window().size(), 1u);
   EXPECT_THROW(f.addKeyframe(0.6, s.pims[6], s.obs[7]), std::invalid_argument);  // time not increasing
   EXPECT_NO_THROW(f.addKeyframe(0.7, s.pims[6], s.obs[7]));
+}
+
+
+// At rest (exact IMU at rest, no vision), a first-keyframe prior that believes 0.2 m/s: the IMU alone
+// cannot tell rest from a constant velocity, the zero-velocity factors can; released, the velocity
+// returns to what the prior and the IMU say.
+TEST(FixedLag, StationaryKeyframesHoldTheVelocityAtZeroUntilReleased) {
+  const ImuParams params{1.7e-4, 2.0e-3, 1.9e-5, 3.0e-3};
+  PreintegratedImu rest(params);
+  for (int j = 0; j < 20; ++j) rest.integrate(-params.gravityVector(), Vec3::Zero(), 0.005);
+  KeyframeState x0;
+  x0.nav.v = Vec3(0.2, 0.0, 0.0);
+  Mat15 P = priorCov();
+  P.block<3, 3>(6, 6) = Mat3::Identity();  // 1 m/s
+  for (bool stationary : {false, true}) {
+    FixedLagOptions fo;
+    fo.window = 10;
+    FixedLagSmoother f(VisionOptions(), fo);
+    f.initialize(0.0, x0, P);
+    for (int k = 1; k <= 6; ++k) f.addKeyframe(0.1 * k, rest, {}, {}, stationary);
+    const double v = f.latest().x.nav.v.norm();
+    if (!stationary) {
+      EXPECT_NEAR(v, 0.2, 1e-3);
+      EXPECT_EQ(f.releaseStationary(0.0), 0);
+      continue;
+    }
+    EXPECT_LT(v, 0.005);
+    EXPECT_TRUE(f.isStationary(f.latest().id));
+    EXPECT_EQ(f.releaseStationary(0.35), 3);  // keyframes at 0.4, 0.5, 0.6 s
+    EXPECT_FALSE(f.isStationary(f.latest().id));
+    EXPECT_TRUE(f.isStationary(f.window()[3].id));
+    // Still held at 0.3 s; the released keyframes keep the IMU's "no acceleration" from it.
+    EXPECT_LT(f.latest().x.nav.v.norm(), 0.01);
+    EXPECT_EQ(f.releaseStationary(0.0), 3);
+    EXPECT_NEAR(f.latest().x.nav.v.norm(), 0.2, 1e-3);
+  }
+}
+
+// Exact observations of exact points: from a prediction 5 cm and 2 deg off, with a loose prior, the
+// refinement reaches the true pose; with no observations it returns the prediction and its prior.
+TEST(FrameRefinement, RecoversThePoseFromExactObservationsAndKeepsThePriorWithout) {
+  const Sim s = simulate(3, 60, 0.0);
+  const KeyframeState& truth = s.truth[2];
+  std::map<int, Vec3> points;
+  for (std::size_t l = 0; l < s.points.size(); ++l) points[static_cast<int>(l)] = s.points[l];
+  Vec9 d;
+  d << 0.02, -0.03, 0.01, 0.05, -0.03, 0.02, 0.1, 0.0, -0.1;
+  const KeyframeState pred(truth.nav.retract(d), truth.ba, truth.bg);
+  const Mat9 P = Vec9::Constant(0.01).asDiagonal();
+  VisionOptions vo;
+  const FrameRefinement r = refineFrame(vo, pred, P, s.obs[2], {}, points, 10);
+  EXPECT_EQ(r.used, static_cast<int>(s.obs[2].size()));
+  EXPECT_EQ(r.inliers, r.used);
+  EXPECT_LT((r.x.nav.p - truth.nav.p).norm(), 1e-3);  // the loose prior still pulls a little
+  EXPECT_LT(logSO3(truth.nav.R.transpose() * r.x.nav.R).norm(), 1e-4);
+  EXPECT_LT(r.covariance.topLeftCorner<6, 6>().diagonal().maxCoeff(), 1e-4);
+  const FrameRefinement none = refineFrame(vo, pred, P, {}, {}, points);
+  EXPECT_EQ(none.used, 0);
+  EXPECT_LT(none.x.nav.local(pred.nav).norm(), 1e-12);
+  EXPECT_LT((none.covariance - P).cwiseAbs().maxCoeff(), 1e-12);
+  // A point behind the camera is skipped, never used.
+  std::map<int, Vec3> behind = points;
+  const int l0 = s.obs[2][0].first;
+  behind[l0] = truth.nav.p - 3.0 * (truth.nav.R * Vec3::UnitZ());
+  EXPECT_EQ(refineFrame(vo, pred, P, s.obs[2], {}, behind).used, r.used - 1);
+  EXPECT_THROW(refineFrame(vo, pred, -P, s.obs[2], {}, points), std::invalid_argument);
+}
+
+// A frame after the window's latest keyframe, refined against the window's points, stays on the truth;
+// its covariance holds the latest keyframe's uncertainty (the map moves with it).
+TEST(FixedLag, RefinedFrameTracksTheTruthAgainstTheWindowPoints) {
+  const Sim s = simulate(10, 80, 0.5);
+  FixedLagOptions fo;
+  fo.window = 8;
+  FixedLagSmoother f(VisionOptions(), fo);
+  f.initialize(0.0, s.truth[0], priorCov(), s.obs[0]);
+  for (int k = 1; k < 9; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
+  ASSERT_GT(f.points().size(), 20u);
+  const FrameRefinement r = f.refineFrame(s.pims[8], s.obs[9]);
+  EXPECT_GT(r.used, 20);
+  EXPECT_LT((r.x.nav.p - s.truth[9].nav.p).norm(), 0.01);
+  Eigen::SelfAdjointEigenSolver<Mat9> es(r.covariance);
+  EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
+  EXPECT_LT((r.covariance - r.covariance.transpose()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_GT(r.covariance.block<3, 3>(0, 0).trace(), 0.5 * f.latestCovariance().block<3, 3>(0, 0).trace());
 }
 
 }  // namespace

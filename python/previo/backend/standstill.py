@@ -96,3 +96,27 @@ def _rotation_to_up(u: np.ndarray) -> np.ndarray:
     y_B = np.cross(u, x_B)
     R = np.vstack([x_B, y_B, u])
     return R
+
+
+def interval_at_rest(acc: np.ndarray, gyro: np.ndarray, R_WB: np.ndarray, bias_acc, bias_gyro, gravity: float,
+                     acc_dev_max: float = 0.15, gyro_dev_max: float = 0.01) -> bool:
+    """Whether the IMU samples of an interval look at rest for the estimated attitude and biases: the
+    mean specific force within acc_dev_max [m/s^2] of R_WB^T (0, 0, g) + b_a and the mean rate within
+    gyro_dev_max [rad/s] of b_g (means, as detect_standstill, because a standing MAV vibrates). A constant
+    velocity passes this test too: the caller adds a test on the images (median_disparity)."""
+    acc, gyro = np.asarray(acc, float).reshape(-1, 3), np.asarray(gyro, float).reshape(-1, 3)
+    if acc.shape[0] == 0:
+        return False
+    f_rest = np.asarray(R_WB, float).T @ np.array([0.0, 0.0, gravity]) + np.asarray(bias_acc, float)
+    return bool(np.linalg.norm(acc.mean(axis=0) - f_rest) <= acc_dev_max
+                and np.linalg.norm(gyro.mean(axis=0) - np.asarray(bias_gyro, float)) <= gyro_dev_max)
+
+
+def median_disparity(ids_a: np.ndarray, xn_a: np.ndarray, ids_b: np.ndarray, xn_b: np.ndarray) -> tuple[float, int]:
+    """Median image motion (normalized coordinates) of the landmarks seen in both frames, and their number
+    (nan, 0 when none is shared)."""
+    _, ia, ib = np.intersect1d(np.asarray(ids_a), np.asarray(ids_b), assume_unique=True, return_indices=True)
+    if ia.size == 0:
+        return float("nan"), 0
+    d = np.linalg.norm(np.asarray(xn_a)[ia] - np.asarray(xn_b)[ib], axis=1)
+    return float(np.median(d)), int(ia.size)

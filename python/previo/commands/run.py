@@ -22,8 +22,11 @@ def run(args: argparse.Namespace) -> int:
         fmt = lambda v: "-" if v is None else f"{v:.2f}"
         print(f"{'stage':24s} {'median [ms]':>11s}")
         for name, key in (("image load / frame", "load_ms_per_frame"), ("front-end / frame", "frontend_ms_per_frame"),
-                          ("back-end / keyframe", "backend_ms_per_keyframe"), ("whole / frame", "total_ms_per_frame")):
+                          ("back-end / keyframe", "backend_ms_per_keyframe"),
+                          ("refinement / other frame", "refine_ms_per_frame"), ("whole / frame", "total_ms_per_frame")):
             print(f"{name:24s} {fmt(t[key]):>11s}")
+        print(f"{'online update / frame':24s} {fmt(t['online_update_ms_median']):>11s} (p95 "
+              f"{fmt(t['online_update_ms_p95'])})")
     print(f"run directory: {args.out}")
     if result.stopped:
         print(f"previo run: stopped early: {result.stopped} (estimates up to then are written)", file=sys.stderr)

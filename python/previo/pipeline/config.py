@@ -93,6 +93,16 @@ class TrackingConfig:
     reinit_sigma_rot: float = 0.05
     reinit_sigma_pos: float = 0.5
     reinit_sigma_vel: float = 1.0
+    # Standstill anywhere in the run (docs/pipeline.md, "Standstill and motion onset"): a keyframe whose
+    # IMU interval looks at rest (init.standstill_acc_dev / standstill_gyro_dev on the interval's means,
+    # against the estimate's gravity and biases) and whose tracks moved less than `still_disparity_px`
+    # (median, against the first keyframe of the still stretch) gets a zero-velocity factor
+    # (`zero_velocity_sigma` m/s). When motion is detected, the factors of the keyframes of the last
+    # `onset_lookback_s` are taken off again: a smooth start is detected late.
+    zero_velocity: bool = True
+    still_disparity_px: float = 3.0
+    zero_velocity_sigma: float = 0.01
+    onset_lookback_s: float = 0.6
 
 
 _SECTIONS = {"input": InputConfig, "backend": BackendConfig, "init": InitConfig, "tracking": TrackingConfig}

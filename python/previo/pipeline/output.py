@@ -41,13 +41,25 @@ def _median(values) -> float | None:
     return float(np.median(v)) if v.size else None
 
 
+def _p95(values) -> float | None:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return float(np.percentile(v, 95)) if v.size else None
+
+
 def timing_summary(result: RunResult) -> dict:
-    """Medians [ms] of the front-end per frame, the back-end per keyframe and the whole per frame."""
+    """Medians [ms] of the front-end per frame, the back-end per keyframe and the whole per frame; the
+    online update of each posed frame (its back-end time: a keyframe's window solve, or the refinement of
+    a frame between keyframes) as median and 95th percentile."""
     t = np.array(result.timing, float).reshape(-1, 5)
     kf = {f.t_ns for f in result.frames if f.keyframe}
+    posed = {f.t_ns for f in result.frames}
     is_kf = np.array([int(r[0]) in kf for r in result.timing], bool) if result.timing else np.zeros(0, bool)
+    is_posed = np.array([int(r[0]) in posed for r in result.timing], bool) if result.timing else np.zeros(0, bool)
     return {"load_ms_per_frame": _median(t[:, 1]), "frontend_ms_per_frame": _median(t[:, 2]),
             "backend_ms_per_keyframe": _median(t[is_kf, 3]), "backend_ms_per_frame": _median(t[:, 3]),
+            "refine_ms_per_frame": _median(t[is_posed & ~is_kf, 3]),
+            "online_update_ms_median": _median(t[is_posed, 3]), "online_update_ms_p95": _p95(t[is_posed, 3]),
             "total_ms_per_frame": _median(t[:, 4]), "realtime_factor": result.realtime_factor,
             "realtime_factor_cpu": result.realtime_factor_cpu}
 

@@ -27,7 +27,7 @@ from previo.backend import (
     pixel_whitening,
     vision_options,
 )
-from previo.backend.standstill import detect_standstill, standstill_init
+from previo.backend.standstill import detect_standstill, interval_at_rest, median_disparity, standstill_init
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
@@ -42,11 +42,15 @@ class PipelineStop(RuntimeError):
 @dataclass
 class FrameEstimate:
     t_ns: int
-    status: str  # "tracking" (vision at the last keyframe) or "imu_only" (tracking lost, propagated)
+    # "tracking": a keyframe solved by the smoother, or a frame refined against the window's points;
+    # "imu_only": tracking lost, IMU-propagated from the last keyframe
+    status: str
     keyframe: bool
     segment: int
     anchor: int  # keyframe index within the segment the pose is propagated from
     causal: KeyframeState  # the online estimate at this frame
+    # 9x9 covariance of the online estimate's [dphi, dp, dv] for a refined frame (None otherwise)
+    covariance: np.ndarray | None = None
 
 
 @dataclass
@@ -114,12 +118,14 @@ class Pipeline:
         self.options.window = b.window
         self.options.max_speed = b.max_speed
         self.options.solver.max_iterations = b.max_iterations
+        self.options.zero_velocity_sigma = self.cfg.tracking.zero_velocity_sigma
         self.log = log or (lambda m: None)
         dt = np.diff(imu.t_ns)
         big = np.flatnonzero(dt * 1e-9 > self.cfg.tracking.max_imu_gap_s)
         self._gaps = [(int(imu.t_ns[i]), int(imu.t_ns[i + 1])) for i in big]
         for a, b_ in self._gaps:
             self.log(f"imu: gap of {(b_ - a) * 1e-9:.3f} s after t = {a} ns")
+        self.on_estimate: Callable[[FrameEstimate], None] | None = None
         self._reset_state()
 
     # ----------------------------------------------------------------------------------------------
@@ -133,6 +139,9 @@ class Pipeline:
         self.reference: KeyframeState | None = None  # gauge (position, yaw) for a re-initialization
         self.lost_since: int | None = None
         self.last_kf_t: int | None = None
+        self.last_kf: FrameInput | None = None  # the last keyframe's observations
+        self.still_anchor: FrameInput | None = None  # first keyframe of the current still stretch
+        self.refine_failed = False  # the window's covariance was singular once (logged once per segment)
 
     def bias_gyro(self) -> np.ndarray:
         return np.array(self.smoother.latest.x.bias_gyro) if self.smoother is not None else np.zeros(3)
@@ -142,8 +151,12 @@ class Pipeline:
         self.log(f"t = {(t_ns - (self.t_first or t_ns)) * 1e-9:8.3f} s: {kind}: {message}")
 
     # ----------------------------------------------------------------------------------------------
-    def run(self, source, progress: Callable[[FrameInput, float], None] | None = None) -> RunResult:
-        """Processes every FrameInput of `source`; progress(frame, realtime_factor) after each."""
+    def run(self, source, progress: Callable[[FrameInput, float], None] | None = None,
+            on_estimate: Callable[[FrameEstimate], None] | None = None) -> RunResult:
+        """Processes every FrameInput of `source`; progress(frame, realtime_factor) after each;
+        on_estimate(FrameEstimate) with each frame's online estimate as soon as it is made (what a
+        controller would be fed)."""
+        self.on_estimate = on_estimate
         import cv2
 
         cv2.setRNGSeed(0)  # RANSAC in the front-end: deterministic runs
@@ -232,9 +245,12 @@ class Pipeline:
                        f"(> max_imu_only_s = {self.cfg.tracking.max_imu_only_s} s): re-initializing")
             self._lose(t, propagate=True)
             return self._initialize(fr) if usable else "lost"
-        x = self._propagate(t)
-        self.frames.append(FrameEstimate(t, "imu_only" if self.lost_since is not None else "tracking", False,
-                                         len(self.segments), len(seg.causal) - 1, x))
+        if self.lost_since is None and usable:
+            x, cov = self._refine(fr)
+        else:
+            x, cov = self._propagate(t), None
+        self._emit(FrameEstimate(t, "imu_only" if self.lost_since is not None else "tracking", False,
+                                 len(self.segments), len(seg.causal) - 1, x, cov))
         return "posed"
 
     def _live(self) -> tuple[FixedLagSmoother, Segment, int]:
@@ -252,26 +268,83 @@ class Pipeline:
         R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
         return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)
 
+    def _refine(self, fr: FrameInput) -> tuple[KeyframeState, np.ndarray | None]:
+        """The online estimate of a frame between keyframes: the IMU prediction from the latest keyframe
+        refined against the frame's observations of the window's points (docs/backend.md, "The online
+        estimate"); the plain prediction if the window's covariance is singular."""
+        sm, _, t_kf = self._live()
+        x = sm.latest.x
+        if fr.t_ns == t_kf:
+            return _copy(x), None
+        pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
+        try:
+            r = sm.refine_frame(pim, fr.ids, fr.xn, self._whitening(fr.xn))
+        except RuntimeError as e:
+            if not self.refine_failed:
+                self.event(fr.t_ns, "refine_skipped", f"frames are IMU-propagated until the next keyframe: {e}")
+                self.refine_failed = True
+            return self._propagate(fr.t_ns), None
+        return _copy(r.x), np.array(r.covariance)
+
+    def _emit(self, estimate: FrameEstimate) -> None:
+        self.frames.append(estimate)
+        if self.on_estimate is not None:
+            self.on_estimate(estimate)
+
     def _whitening(self, xn: np.ndarray) -> np.ndarray:
         """Per-observation whitening: the tracker's pixel noise through the lens distortion."""
         return pixel_whitening(self.calibration.camera, self.focal, xn)
 
+    def _stationary(self, fr: FrameInput) -> bool:
+        """Whether the body is at rest at this keyframe: the IMU since the last keyframe looks at rest and
+        the tracks have not moved since the still stretch began (docs/pipeline.md, "Standstill and motion
+        onset")."""
+        trk, ini = self.cfg.tracking, self.cfg.init
+        if not trk.zero_velocity or self.last_kf is None:
+            return False
+        sm, _, t_kf = self._live()
+        x = sm.latest.x
+        acc, gyro, _ = self.imu.samples(t_kf, fr.t_ns)
+        if not interval_at_rest(acc, gyro, x.R, x.bias_acc, x.bias_gyro, self.params.gravity,
+                                ini.standstill_acc_dev, ini.standstill_gyro_dev):
+            return False
+        for ref in (self.still_anchor, self.last_kf):
+            if ref is None:
+                continue
+            d, n = median_disparity(ref.ids, ref.xn, fr.ids, fr.xn)
+            if n >= self.cfg.tracking.min_features:
+                return d * self.focal < trk.still_disparity_px
+        return False
+
     def _add_keyframe(self, fr: FrameInput) -> None:
         sm, seg, t_kf = self._live()
         x = sm.latest.x
+        still = self._stationary(fr)
         pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
         try:
-            up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn, self._whitening(fr.xn))
+            up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn, self._whitening(fr.xn), stationary=still)
+            if not still and self.still_anchor is not None:  # motion onset: the last keyframes may have moved
+                back = self.cfg.tracking.onset_lookback_s
+                released = sm.release_stationary(fr.t_ns * 1e-9 - back)
+                self.event(fr.t_ns, "motion_onset", f"after {(fr.t_ns - self.still_anchor.t_ns) * 1e-9:.2f} s at "
+                           f"rest; zero-velocity factors of {released} keyframe(s) of the last {back} s released")
         except (ValueError, RuntimeError) as e:
             raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
+        if still and self.still_anchor is None:
+            self.still_anchor = self.last_kf
+            self.event(fr.t_ns, "standstill", "at rest (IMU and tracks): zero-velocity factors")
+        elif not still:
+            self.still_anchor = None
         if up.reset:
             seg.resets += 1
             self.event(fr.t_ns, "smoother_reset", f"divergence reset of the window ({up.report.message or up.report.status})")
         self.last_kf_t = fr.t_ns
+        self.last_kf = fr
         xn = _copy(sm.latest.x)
         seg.keyframe_t_ns.append(fr.t_ns)
         seg.causal.append(xn)
-        self.frames.append(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), len(seg.causal) - 1, xn))
+        self.refine_failed = False
+        self._emit(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), len(seg.causal) - 1, xn))
 
     # ----------------------------------------------------------------------------------------------
     def _lose(self, t: int, propagate: bool) -> None:
@@ -369,10 +442,12 @@ class Pipeline:
         self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float), fr.ids, fr.xn, self._whitening(fr.xn))
         self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])
         self.last_kf_t = fr.t_ns
+        self.last_kf = fr
+        self.still_anchor = fr if method.endswith("standstill") and self.cfg.tracking.zero_velocity else None
         self.buffer = []
         self.reference = None
         self.lost_since = None
-        self.frames.append(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), 0, x0))
+        self._emit(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), 0, x0))
         self.event(fr.t_ns, "initialized", f"{method}: {detail}")
 
 

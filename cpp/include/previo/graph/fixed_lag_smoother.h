@@ -8,10 +8,12 @@
 #pragma once
 #include <deque>
 #include <map>
+#include <set>
 #include <memory>
 #include <utility>
 #include <vector>
 
+#include "previo/graph/frame_refinement.h"
 #include "previo/graph/levenberg_marquardt.h"
 #include "previo/imu/bias_factor.h"
 #include "previo/imu/imu_factor.h"
@@ -35,6 +37,9 @@ struct FixedLagOptions {
   // Prior kept on the latest keyframe after a reset.
   double reset_sigma_rot = 0.01, reset_sigma_pos = 0.01, reset_sigma_vel = 0.5;
   double reset_sigma_acc_bias = 0.1, reset_sigma_gyro_bias = 0.01;
+  // Velocity sigma [m/s] of the zero-velocity factor on a keyframe added as stationary (docs/backend.md,
+  // "Standstill and motion onset").
+  double zero_velocity_sigma = 0.01;
   FixedLagOptions() {
     solver.max_iterations = 8;
     solver.relative_cost_tol = 1e-4;
@@ -65,10 +70,17 @@ class FixedLagSmoother {
                   const std::vector<Mat2>& whitening = {});
   // Next keyframe: IMU preintegrated since the previous keyframe (any bias linearization point) and its
   // observations (landmark id, undistorted normalized uv). The initial guess is the IMU prediction.
+  // `stationary`: the data say the body is at rest at this keyframe: a zero-velocity factor joins it
+  // (with the IMU factor from a stationary predecessor, no motion between them).
   // Throws std::logic_error before initialize() and std::invalid_argument on bad input.
   FixedLagUpdate addKeyframe(double t, const PreintegratedImu& pim,
                              const std::vector<std::pair<int, Vec2>>& observations,
-                             const std::vector<Mat2>& whitening = {});
+                             const std::vector<Mat2>& whitening = {}, bool stationary = false);
+  // Takes the zero-velocity factors off the window's keyframes at or after time t (a motion onset
+  // detected late: those keyframes were already moving) and re-solves the window; returns how many
+  // were released. Factors already marginalized into the prior stay.
+  int releaseStationary(double t);
+  bool isStationary(int keyframe_id) const { return stationary_.count(keyframe_id) > 0; }
 
   const KeyframeEstimate& latest() const { return window_.back(); }
   std::vector<KeyframeEstimate> window() const { return {window_.begin(), window_.end()}; }
@@ -77,8 +89,17 @@ class FixedLagSmoother {
   std::vector<KeyframeEstimate> history() const;
   // The estimate of each keyframe right after the update that added it (causal).
   const std::vector<KeyframeEstimate>& causalHistory() const { return causal_; }
-  // Marginal covariance (15x15) of the latest keyframe in the current window.
+  // Marginal covariance (15x15) of the latest keyframe in the current window (cached until the window
+  // changes). Throws std::runtime_error when the window's information matrix is singular.
   Mat15 latestCovariance();
+  // The online estimate of a frame after the latest keyframe (docs/backend.md, "The online estimate"):
+  // the IMU prediction `pim` from the latest keyframe refined against the frame's observations of the
+  // window's triangulated points (graph/frame_refinement.h), relative to the keyframe and the map; its
+  // covariance adds the latest keyframe's marginal carried through the IMU factor's linearization.
+  FrameRefinement refineFrame(const PreintegratedImu& pim, const std::vector<std::pair<int, Vec2>>& observations,
+                              const std::vector<Mat2>& whitening = {});
+  // Points of the window's active landmarks, world frame, at the last solve.
+  const std::map<int, Vec3>& points() const { return points_; }
   int numResets() const { return resets_; }
 
  private:
@@ -87,6 +108,9 @@ class FixedLagSmoother {
     std::shared_ptr<BiasRandomWalkFactor> bias;
   };
   Problem buildProblem(bool only_oldest) const;
+  // Solves the window from its current estimates; on divergence resets the window to `fallback` (the
+  // latest keyframe only) and returns false.
+  bool solveWindow(const KeyframeState& fallback, FixedLagUpdate* up);
   void marginalizeOldest();
   void resetWindow(const KeyframeState& x);
 
@@ -104,11 +128,14 @@ class FixedLagSmoother {
                             const std::vector<Mat2>& whitening);
   std::map<int, std::vector<TrackObservation>> tracks_;
   std::map<int, Vec3> points_;
+  std::set<int> stationary_;  // window keyframe ids with a zero-velocity factor
   // Prior over keyframe ids (keys are ids, not window positions).
   LinearPrior prior_;
   std::vector<KeyframeEstimate> done_, causal_;
   int next_id_ = 0;
   int resets_ = 0;
+  bool have_latest_cov_ = false;  // latest_cov_ is the latest keyframe's marginal at the current window
+  Mat15 latest_cov_;
   bool grown_ = false;  // the initial span is over
 };
 
