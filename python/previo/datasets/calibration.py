@@ -21,7 +21,7 @@ from previo.datasets.camera import (
     CameraModel,
 )
 from previo.datasets.csvio import read_text
-from previo.datasets.errors import DatasetError
+from previo.datasets.errors import DatasetError, short_repr
 
 
 @dataclass
@@ -98,13 +98,13 @@ def _field(data: dict, path, name: str, n: int | None = None):
     val = data[name]
     if n is not None:
         if not isinstance(val, (list, tuple)) or len(val) != n:
-            raise DatasetError(path, f"expected a list of {n} numbers, got {val!r}", field=name)
+            raise DatasetError(path, f"expected a list of {n} numbers, got {short_repr(val)}", field=name)
         try:
             val = [float(x) for x in val]
         except (TypeError, ValueError):
-            raise DatasetError(path, f"expected numbers, got {val!r}", field=name) from None
+            raise DatasetError(path, f"expected numbers, got {short_repr(val)}", field=name) from None
         if not np.all(np.isfinite(val)):
-            raise DatasetError(path, f"non-finite value in {val!r}", field=name)
+            raise DatasetError(path, f"non-finite value in {short_repr(val)}", field=name)
     return val
 
 
@@ -112,14 +112,29 @@ def _matrix(data: dict, path, name: str) -> np.ndarray:
     m = _field(data, path, name)
     if not isinstance(m, dict) or "data" not in m:
         raise DatasetError(path, "expected a mapping with rows, cols, data", field=name)
-    rows, cols = int(m.get("rows", 4)), int(m.get("cols", 4))
-    T = np.array(_field(m, path, "data", rows * cols)).reshape(rows, cols)
-    if T.shape == (4, 4):
-        R = T[:3, :3]
-        if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
-            raise DatasetError(path, "not a rigid transform (rotation block not orthonormal or last row not 0 0 0 1)",
-                               field=name)
+    shape = (m.get("rows", 4), m.get("cols", 4))
+    if shape != (4, 4):
+        raise DatasetError(path, f"expected a 4x4 transform, got rows, cols = {short_repr(shape)}", field=name)
+    T = np.array(_field(m, path, "data", 16)).reshape(4, 4)
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+        raise DatasetError(path, "not a rigid transform (rotation block not orthonormal or last row not 0 0 0 1)",
+                           field=name)
     return T
+
+
+def _rate(data: dict, path, name: str = "rate_hz") -> float | None:
+    """An optional sensor rate [Hz]: a finite positive number."""
+    v = data.get(name)
+    if v is None:
+        return None
+    try:
+        rate = float(v)
+    except (TypeError, ValueError):
+        rate = float("nan")
+    if isinstance(v, bool) or not (np.isfinite(rate) and rate > 0):
+        raise DatasetError(path, f"expected a positive rate in Hz, got {short_repr(v)}", field=name)
+    return rate
 
 
 def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
@@ -141,8 +156,7 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
         if isinstance(e, DatasetError):
             raise
         raise DatasetError(path, str(e), field="camera_model/distortion_model") from None
-    rate = d.get("rate_hz")
-    return cam, _matrix(d, path, "T_BS"), (float(rate) if rate is not None else None)
+    return cam, _matrix(d, path, "T_BS"), _rate(d, path)
 
 
 KALIBR_DISTORTION = {"radtan": "radial-tangential", "equidistant": "equidistant", "none": "none"}
@@ -162,7 +176,7 @@ def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndar
     except (TypeError, ValueError):
         T = np.zeros(0)
     if T.shape != (4, 4):
-        raise DatasetError(path, f"expected 4 rows of 4 numbers, got {rows!r}", field=f"{camera}.T_cam_imu")
+        raise DatasetError(path, f"expected 4 rows of 4 numbers, got {short_repr(rows)}", field=f"{camera}.T_cam_imu")
     R = T[:3, :3]
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise DatasetError(path, "not a rigid transform", field=f"{camera}.T_cam_imu")
@@ -197,15 +211,14 @@ def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, f
         try:
             v = float(v)
         except (TypeError, ValueError):
-            raise DatasetError(path, f"expected a number, got {v!r}", field=name) from None
+            raise DatasetError(path, f"expected a number, got {short_repr(v)}", field=name) from None
         if not np.isfinite(v) or v < 0:
-            raise DatasetError(path, f"must be a finite non-negative density, got {v!r}", field=name)
+            raise DatasetError(path, f"must be a finite non-negative density, got {short_repr(v)}", field=name)
         vals[name] = v
     params = ImuParams(vals["gyroscope_noise_density"], vals["accelerometer_noise_density"],
                        vals["gyroscope_random_walk"], vals["accelerometer_random_walk"], gravity)
     T = _matrix(d, path, "T_BS") if "T_BS" in d else np.eye(4)
-    rate = d.get("rate_hz")
-    return params, T, (float(rate) if rate is not None else None)
+    return params, T, _rate(d, path)
 
 
 def _matrix_yaml(T: np.ndarray) -> str:

@@ -30,6 +30,8 @@ class CameraModel:
         self.intrinsics = tuple(float(x) for x in self.intrinsics)
         if len(self.intrinsics) != 4:
             raise ValueError(f"camera intrinsics must be [fx, fy, cx, cy], got {self.intrinsics}")
+        if not (np.isfinite(self.intrinsics).all() and self.intrinsics[0] > 0 and self.intrinsics[1] > 0):
+            raise ValueError(f"camera intrinsics [fx, fy, cx, cy] must be finite with fx, fy > 0, got {self.intrinsics}")
         if self.model != "pinhole":
             raise ValueError(f"camera model '{self.model}' is not supported (pinhole only)")
         if self.distortion_model not in DISTORTION_MODELS:
@@ -41,8 +43,13 @@ class CameraModel:
         n = DISTORTION_MODELS[self.distortion_model]
         if len(self.distortion) != n:
             raise ValueError(f"{self.distortion_model} distortion needs {n} coefficients, got {len(self.distortion)}")
+        if not np.isfinite(self.distortion).all():
+            raise ValueError(f"distortion coefficients must be finite, got {self.distortion}")
         if self.resolution is not None:
-            self.resolution = (int(self.resolution[0]), int(self.resolution[1]))
+            w, h = self.resolution
+            if not all(0 < float(x) <= 100_000 and float(x).is_integer() for x in (w, h)):
+                raise ValueError(f"camera resolution must be two positive integers (width, height), got {self.resolution}")
+            self.resolution = (int(w), int(h))
 
     @property
     def K(self) -> np.ndarray:

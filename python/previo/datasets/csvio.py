@@ -142,7 +142,8 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
     columns int_cols of values as integers); NaN becomes an empty cell if blank_nan."""
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     t_ns = np.asarray(t_ns, dtype=np.int64)
-    values = np.asarray(values, dtype=float).reshape(len(t_ns), -1)
+    values = np.asarray(values, dtype=float)
+    values = values.reshape(len(t_ns), values.shape[-1] if values.ndim == 2 else -1)  # -1: ambiguous with 0 rows
     rows = range(0, len(t_ns), CHUNK_ROWS)
     big = len(t_ns) * (values.shape[1] + 1) * 18 > PROGRESS_BYTES  # ~18 characters a cell
     with open(path, "w", encoding="utf-8") as f:

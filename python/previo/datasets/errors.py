@@ -4,6 +4,7 @@ when there is one, so that `previo info` and the tests can point at the bad byte
 from __future__ import annotations
 
 import os
+import reprlib
 
 
 class DatasetError(ValueError):
@@ -20,3 +21,14 @@ class DatasetError(ValueError):
 
 class DatasetWarning(UserWarning):
     """A documented repair was applied (e.g. an exact duplicate IMU row was dropped)."""
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother = 3, 60, 60
+
+
+def short_repr(value, limit: int = 80) -> str:
+    """repr(value) cut to about `limit` characters, in time bounded by the cut (reprlib: nested lists to
+    depth 3, a few items each), so a YAML alias bomb or a huge value cannot blow up an error message."""
+    text = _REPR.repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
+
+from previo.datasets.errors import short_repr
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 @dataclass
@@ -50,33 +57,34 @@ class FrontendConfig:
     gap_factor: float = 1.5
 
     def __post_init__(self):
-        positive_int = ("max_features", "grid_cols", "grid_rows", "min_distance", "klt_window", "klt_iterations",
-                        "min_ransac_points", "fast_threshold")
-        for name in positive_int:
+        # Integer ranges (inclusive): beyond them a setting has no meaning or makes the front-end allocate
+        # or loop without bound (a 10000 x 10000 grid took minutes and GBs).
+        int_ranges = {"max_features": (1, 100_000), "grid_cols": (1, 100), "grid_rows": (1, 100),
+                      "min_distance": (1, 1000), "klt_window": (1, 101), "klt_iterations": (1, 1000),
+                      "min_ransac_points": (1, 100_000), "fast_threshold": (1, 255), "klt_levels": (0, 10),
+                      "gyro_levels": (0, 10), "fb_levels": (0, 10), "stereo_levels": (0, 10), "border_px": (0, 1000),
+                      "redetect_min_missing": (0, 100_000)}
+        for name, (lo, hi) in int_ranges.items():
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
-                raise ValueError(f"FrontendConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("klt_levels", "gyro_levels", "fb_levels", "stereo_levels", "border_px", "redetect_min_missing"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise ValueError(f"FrontendConfig.{name} must be an integer >= 0, got {v!r}")
+            if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+                raise ValueError(f"FrontendConfig.{name} must be an integer in [{lo}, {hi}], got {short_repr(v)}")
         if self.klt_window % 2 == 0:
             raise ValueError(f"FrontendConfig.klt_window must be odd, got {self.klt_window}")
         for name in ("gftt_quality", "klt_epsilon", "fb_threshold_px", "ransac_threshold_px", "kf_max_interval_s",
                      "max_gap_s", "gap_factor", "stereo_depth_guess_m", "stereo_epipolar_px"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and v > 0):
-                raise ValueError(f"FrontendConfig.{name} must be > 0, got {v!r}")
+            if not (_number(v) and 0 < v < math.inf):
+                raise ValueError(f"FrontendConfig.{name} must be finite and > 0, got {short_repr(v)}")
         for name in ("low_parallax_px", "kf_min_parallax_px", "black_std"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and v >= 0):
-                raise ValueError(f"FrontendConfig.{name} must be >= 0, got {v!r}")
+            if not (_number(v) and 0 <= v < math.inf):
+                raise ValueError(f"FrontendConfig.{name} must be finite and >= 0, got {short_repr(v)}")
         for name in ("ransac_confidence", "kf_min_tracked_ratio"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 < v < 1):
-                raise ValueError(f"FrontendConfig.{name} must be in (0, 1), got {v!r}")
+            if not (_number(v) and 0 < v < 1):
+                raise ValueError(f"FrontendConfig.{name} must be in (0, 1), got {short_repr(v)}")
         if self.detector not in ("fast", "gftt"):
-            raise ValueError(f"FrontendConfig.detector must be 'fast' or 'gftt', got {self.detector!r}")
+            raise ValueError(f"FrontendConfig.detector must be 'fast' or 'gftt', got {short_repr(self.detector)}")
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "front-end config") -> FrontendConfig:
@@ -85,7 +93,10 @@ class FrontendConfig:
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"{source}: unknown front-end setting(s) {unknown}; known: {sorted(known)}")
-        return cls(**d)
+        try:
+            return cls(**d)
+        except ValueError as e:
+            raise ValueError(f"{source}: {e}") from None
 
     def to_dict(self) -> dict:
         return asdict(self)

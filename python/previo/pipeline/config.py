@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from previo.datasets.errors import short_repr
 from previo.frontend.config import FrontendConfig
 
 
@@ -100,6 +101,21 @@ _CHOICES = {("input", "source"): ("auto", "images", "tracks"), ("backend", "mode
             ("backend", "loss"): ("cauchy", "huber", "none")}
 
 
+# Accepted ranges (inclusive; every number must also be finite). A value outside makes no sense or makes
+# the run hang or allocate without bound (docs/pipeline.md, Configuration); keys not listed must be > 0.
+_RANGES = {
+    ("input", "keyframe_every"): (1, 1000), ("input", "start_s"): (0.0, 1e7), ("input", "end_s"): (0.0, 1e7),
+    ("backend", "window"): (2, 1000), ("backend", "pixel_sigma"): (1e-3, 100.0),
+    ("backend", "loss_threshold"): (1e-3, 1e3), ("backend", "max_iterations"): (1, 1000),
+    ("backend", "min_parallax_deg"): (0.0, 90.0), ("backend", "max_speed"): (1e-3, 1e4),
+    ("init", "standstill_window_s"): (1e-3, 60.0), ("init", "in_motion_min_frames"): (3, 1000),
+    ("init", "in_motion_max_frames"): (3, 1000), ("init", "in_motion_span_s"): (0.0, 3600.0),
+    ("tracking", "min_features"): (1, 100_000), ("tracking", "max_imu_only_s"): (1e-3, 3600.0),
+    ("tracking", "max_imu_gap_s"): (1e-3, 3600.0),
+}
+_SIGMA_MAX = 1e6  # prior standard deviations and standstill deviations: (0, 1e6]
+
+
 @dataclass
 class PipelineConfig:
     frontend: FrontendConfig = field(default_factory=FrontendConfig)
@@ -129,7 +145,7 @@ class PipelineConfig:
             if value is None:
                 continue
             if not isinstance(value, dict):
-                raise ValueError(f"{source}: section '{name}' must be a mapping, got {value!r}")  # noqa: TRY004
+                raise ValueError(f"{source}: section '{name}' must be a mapping, got {short_repr(value)}")  # noqa: TRY004
             if name == "frontend":
                 parts[name] = FrontendConfig.from_dict(value, f"{source}: frontend")
             else:
@@ -147,12 +163,15 @@ def _section(name: str, values: dict, source: str):
     for key, v in values.items():
         want = type(getattr(defaults, key))
         ok = isinstance(v, want) and not (want is not bool and isinstance(v, bool))
-        if want is float and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-            values = {**values, key: v}
-            ok = True
+        if want is float and isinstance(v, (int, str)) and not isinstance(v, bool):
+            try:  # an int, or YAML 1.1's string for an exponent without a dot ("1e-3")
+                v = float(v)
+                values = {**values, key: v}
+                ok = True
+            except ValueError:
+                pass
         if not ok:
-            raise ValueError(f"{source}: {name}.{key} must be of type {want.__name__}, got {v!r}")
+            raise ValueError(f"{source}: {name}.{key} must be of type {want.__name__}, got {short_repr(v)}")
     sec = klass(**values)
     _check_section(name, sec, source)
     return sec
@@ -164,14 +183,15 @@ def _check_section(name: str, sec, source: str) -> None:
         key = f"{source}: {name}.{f.name}"
         if (name, f.name) in _CHOICES:
             if v not in _CHOICES[(name, f.name)]:
-                raise ValueError(f"{key} must be one of {list(_CHOICES[(name, f.name)])}, got {v!r}")
+                raise ValueError(f"{key} must be one of {list(_CHOICES[(name, f.name)])}, got {short_repr(v)}")
         elif isinstance(v, bool):
             continue
-        elif f.name in ("start_s", "end_s", "in_motion_span_s"):
-            if not v >= 0:
-                raise ValueError(f"{key} must be >= 0, got {v!r}")
-        elif isinstance(v, (int, float)) and not v > 0:
-            raise ValueError(f"{key} must be > 0, got {v!r}")
+        elif isinstance(v, (int, float)):
+            lo, hi = _RANGES.get((name, f.name), (0.0, _SIGMA_MAX))
+            ok = lo <= v <= hi if (name, f.name) in _RANGES else lo < v <= hi
+            if not ok:
+                bounds = f"in [{lo:g}, {hi:g}]" if (name, f.name) in _RANGES else f"in (0, {hi:g}]"
+                raise ValueError(f"{key} must be {bounds}, got {short_repr(v)}")
     if name == "init" and sec.in_motion_min_frames > sec.in_motion_max_frames:
         raise ValueError(f"{source}: init.in_motion_min_frames ({sec.in_motion_min_frames}) exceeds "
                          f"in_motion_max_frames ({sec.in_motion_max_frames})")

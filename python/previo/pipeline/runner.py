@@ -32,6 +32,7 @@ from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
+from previo.pipeline.signals import stop_on_signals
 from previo.pipeline.sources import FrameInput
 
 
@@ -143,7 +144,12 @@ class Pipeline:
 
     # ----------------------------------------------------------------------------------------------
     def run(self, source, progress: Callable[[FrameInput, float], None] | None = None) -> RunResult:
-        """Processes every FrameInput of `source`; progress(frame, realtime_factor) after each."""
+        """Processes every FrameInput of `source`; progress(frame, realtime_factor) after each. SIGINT and
+        SIGTERM stop it between two frames (previo.pipeline.signals)."""
+        with stop_on_signals() as self._stop:
+            return self._run(source, progress)
+
+    def _run(self, source, progress) -> RunResult:
         import cv2
 
         cv2.setRNGSeed(0)  # RANSAC in the front-end: deterministic runs
@@ -156,6 +162,10 @@ class Pipeline:
         t_last = None
         it = iter(source)
         while True:
+            if self._stop.reason is not None:
+                stopped = self._stop.reason
+                self.event(t_last or 0, "stopped", stopped)
+                break
             try:
                 fr = next(it)
             except StopIteration:
