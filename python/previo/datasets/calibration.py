@@ -196,6 +196,9 @@ def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndar
     return cam, np.linalg.inv(T)
 
 
+IMU_NOISE_MAX = 100.0  # noise densities and random walks above this are no IMU's (ADIS16448: 1.7e-4 .. 3e-3)
+
+
 def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, float | None]:
     """(ImuParams, T_BS 4x4, rate_hz) of a EuRoC imu sensor.yaml or a Kalibr imu.yaml (keys under `imu0:`,
     rate as `update_rate`)."""
@@ -212,8 +215,9 @@ def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, f
             v = float(v)
         except (TypeError, ValueError):
             raise DatasetError(path, f"expected a number, got {short_repr(v)}", field=name) from None
-        if not np.isfinite(v) or v < 0:
-            raise DatasetError(path, f"must be a finite non-negative density, got {short_repr(v)}", field=name)
+        if not 0 < v <= IMU_NOISE_MAX:  # zero makes the preintegrated covariance singular
+            raise DatasetError(path, f"must be in (0, {IMU_NOISE_MAX:g}] (SI units per sqrt(Hz)), got {short_repr(v)}",
+                               field=name)
         vals[name] = v
     params = ImuParams(vals["gyroscope_noise_density"], vals["accelerometer_noise_density"],
                        vals["gyroscope_random_walk"], vals["accelerometer_random_walk"], gravity)

@@ -33,6 +33,7 @@ from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.signals import stop_on_signals
+from previo.pipeline.validate import check_imu_gap_setting
 from previo.pipeline.sources import FrameInput
 
 
@@ -117,6 +118,7 @@ class Pipeline:
         self.options.solver.max_iterations = b.max_iterations
         self.log = log or (lambda m: None)
         dt = np.diff(imu.t_ns)
+        check_imu_gap_setting(dt, self.cfg.tracking.max_imu_gap_s)
         big = np.flatnonzero(dt * 1e-9 > self.cfg.tracking.max_imu_gap_s)
         self._gaps = [(int(imu.t_ns[i]), int(imu.t_ns[i + 1])) for i in big]
         for a, b_ in self._gaps:
@@ -298,6 +300,8 @@ class Pipeline:
             return
         sm, seg, _ = self._live()
         hist = sm.history()
+        if len(hist) == len(seg.causal) + 1:  # the run stopped inside an update (its keyframe is not posed)
+            hist = hist[:-1]
         seg.smoothed = [_copy(h.x) for h in hist]
         seg.resets = max(seg.resets, sm.num_resets)
         if len(hist) != len(seg.causal):

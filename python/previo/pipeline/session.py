@@ -51,6 +51,8 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
         if bar is not None:
             bar.close()
             bar = None
+    if not result.frames and result.stopped is None:
+        result.stopped = _no_pose_cause(result, run, cfg)
     smoothed = smoothed_states(result, pipe.imu, run.imu_params)
     if result.stopped:
         log(f"stopped: {result.stopped}; the estimates so far are written")
@@ -58,3 +60,15 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
             "imu_noise": run.imu_source, "groundtruth": os.path.abspath(run.groundtruth) if run.groundtruth else None}
     summary = write_run(out_dir, result, smoothed, cfg, info, lines)
     return result, summary
+
+
+def _no_pose_cause(result: RunResult, run: RunInput, cfg: PipelineConfig) -> str:
+    """Why a run that ended by itself posed no frame (run.json `stopped`)."""
+    n = result.counts["processed"]
+    if n:
+        return f"no frame posed: the estimator did not initialize in {n} frames (log.txt has the attempts)"
+    ds = run.dataset
+    t = ds.frames.t_ns if ds.frames is not None else ds.tracks.frame_t_ns if ds.tracks is not None else []
+    span = f"spans {(t[-1] - t[0]) * 1e-9:.3f} s" if len(t) else "has no frames"
+    return (f"no frame to process: input.start_s = {cfg.input.start_s:g} s, input.end_s = {cfg.input.end_s:g} s; "
+            f"the camera stream {span}")
