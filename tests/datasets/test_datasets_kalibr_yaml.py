@@ -68,7 +68,7 @@ def test_kalibr_imu_yaml(tmp_path):
     assert rate == 200.0
     np.testing.assert_array_equal(T, np.eye(4))
     p.write_text(IMU.replace("0.0028", "-1"))
-    with pytest.raises(DatasetError, match="non-negative") as e:
+    with pytest.raises(DatasetError, match=r"must be in \(0, 100\]") as e:
         read_imu_yaml(p)
     assert e.value.field == "accelerometer_noise_density"
 

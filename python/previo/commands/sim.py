@@ -12,6 +12,8 @@ from previo.sim import SCENARIOS, scenario, simulate
 
 
 def run(args: argparse.Namespace) -> int:
+    if os.path.exists(args.out) and not os.path.isdir(args.out):  # checked before the simulation runs
+        raise ValueError(f"--out {args.out} is a file, not a folder")
     start = time.perf_counter()
     s = scenario(args.scenario, seed=args.seed, duration=args.duration)
     data = simulate(s, imu_noise=not args.no_imu_noise, camera_noise=not args.no_camera_noise,

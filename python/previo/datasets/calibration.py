@@ -142,7 +142,8 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
     d = read_yaml(path)
     model = _field(d, path, "camera_model")
     dist_model = d.get("distortion_model", "none")
-    dist_model = {"radtan": "radial-tangential"}.get(dist_model, dist_model)  # Kalibr's name
+    if dist_model == "radtan":  # Kalibr's name
+        dist_model = "radial-tangential"
     coeffs = d.get("distortion_coefficients", [])
     try:
         cam = CameraModel(
@@ -181,8 +182,8 @@ def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndar
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise DatasetError(path, "not a rigid transform", field=f"{camera}.T_cam_imu")
     dist = _field(c, path, "distortion_model")
-    if dist not in KALIBR_DISTORTION:
-        raise DatasetError(path, f"distortion model '{dist}' not supported ({', '.join(KALIBR_DISTORTION)})",
+    if not isinstance(dist, str) or dist not in KALIBR_DISTORTION:
+        raise DatasetError(path, f"distortion model {short_repr(dist)} not supported ({', '.join(KALIBR_DISTORTION)})",
                            field=f"{camera}.distortion_model")
     coeffs = c.get("distortion_coeffs", [])
     try:

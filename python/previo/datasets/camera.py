@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from previo.datasets.errors import short_repr
+
 DISTORTION_MODELS = {"none": 0, "radial-tangential": 4, "equidistant": 4}
 
 
@@ -32,10 +34,10 @@ class CameraModel:
             raise ValueError(f"camera intrinsics must be [fx, fy, cx, cy], got {self.intrinsics}")
         if not (np.isfinite(self.intrinsics).all() and self.intrinsics[0] > 0 and self.intrinsics[1] > 0):
             raise ValueError(f"camera intrinsics [fx, fy, cx, cy] must be finite with fx, fy > 0, got {self.intrinsics}")
-        if self.model != "pinhole":
-            raise ValueError(f"camera model '{self.model}' is not supported (pinhole only)")
-        if self.distortion_model not in DISTORTION_MODELS:
-            raise ValueError(f"distortion model '{self.distortion_model}' is not supported "
+        if not isinstance(self.model, str) or self.model != "pinhole":
+            raise ValueError(f"camera model {short_repr(self.model)} is not supported (pinhole only)")
+        if not isinstance(self.distortion_model, str) or self.distortion_model not in DISTORTION_MODELS:
+            raise ValueError(f"distortion model {short_repr(self.distortion_model)} is not supported "
                              f"({', '.join(DISTORTION_MODELS)})")
         if self.distortion_model == "none" and not self.distortion:
             self.distortion = ()

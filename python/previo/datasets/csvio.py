@@ -12,39 +12,55 @@ import warnings
 import numpy as np
 from tqdm import tqdm
 
-from previo.datasets.errors import DatasetError
+from previo.datasets.errors import DatasetError, short_repr
 
 CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour-long streams
 PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stderr) while read or written
 
 
-def read_text(path) -> str:
-    """The whole file as text; DatasetError naming the file if it does not exist."""
+def open_text(path, newline=None):
+    """The file opened as UTF-8 text; DatasetError naming it if it is missing, a directory or unreadable."""
     try:
-        with open(path, encoding="utf-8") as f:
-            return f.read()
+        return open(path, encoding="utf-8", newline=newline)  # noqa: SIM115 - the caller closes it
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
+    except IsADirectoryError:
+        raise DatasetError(path, "is a directory, not a file") from None
+    except PermissionError:
+        raise DatasetError(path, "permission denied") from None
+
+
+def not_text(path, line: int | None = None) -> DatasetError:
+    """The error for a file that is not UTF-8 text (random bytes, a binary file given by mistake)."""
+    return DatasetError(path, "not UTF-8 text (a binary or corrupted file?)", line=line)
+
+
+def read_text(path) -> str:
+    """The whole file as text; DatasetError naming the file if it cannot be read as text."""
+    with open_text(path) as f:
+        try:
+            return f.read()
+        except UnicodeDecodeError:
+            raise not_text(path) from None
 
 
 def _data_chunks(path):
     """Yields (line numbers, stripped lines, characters read) of the non-empty, non-comment lines,
     CHUNK_ROWS at a time."""
-    try:
-        f = open(path, encoding="utf-8")  # noqa: SIM115 - closed by the with below
-    except FileNotFoundError:
-        raise DatasetError(path, "file not found") from None
-    with f:
-        numbers, lines, size = [], [], 0
-        for i, ln in enumerate(f, start=1):
-            size += len(ln)
-            s = ln.strip()
-            if s and not s.startswith("#"):
-                numbers.append(i)
-                lines.append(s)
-                if len(lines) == CHUNK_ROWS:
-                    yield numbers, lines, size
-                    numbers, lines, size = [], [], 0
+    with open_text(path) as f:
+        numbers, lines, size, i = [], [], 0, 0
+        try:
+            for i, ln in enumerate(f, start=1):
+                size += len(ln)
+                s = ln.strip()
+                if s and not s.startswith("#"):
+                    numbers.append(i)
+                    lines.append(s)
+                    if len(lines) == CHUNK_ROWS:
+                        yield numbers, lines, size
+                        numbers, lines, size = [], [], 0
+        except UnicodeDecodeError:
+            raise not_text(path, i + 1) from None
         if lines:
             yield numbers, lines, size
 
@@ -93,7 +109,11 @@ def _parse_rows(path, fields, numbers, lines, optional_from):
     except (ValueError, OverflowError):
         for num, s in zip(numbers, stamps):
             if not _is_int(s):
-                raise DatasetError(path, f"timestamp must be an integer [ns], got '{s}'", line=num, field=fields[0]) from None
+                raise DatasetError(path, f"timestamp must be an integer [ns], got '{short_repr(s)[1:-1]}'", line=num,
+                                   field=fields[0]) from None
+            if not -(2**63) <= int(s) < 2**63:
+                raise DatasetError(path, f"timestamp '{short_repr(s)[1:-1]}' is out of the int64 ns range", line=num,
+                                   field=fields[0]) from None
         raise
     # fast path: one numpy parse of all value cells, empty cells as nan; any problem -> the checks below
     body = "," + ",".join(p[1] for p in parts) + ","
@@ -123,7 +143,7 @@ def _parse_rows(path, fields, numbers, lines, optional_from):
                 try:
                     float(s)
                 except ValueError:
-                    raise DatasetError(path, f"not a number: '{s}'", line=num, field=fields[j + 1]) from None
+                    raise DatasetError(path, f"not a number: {short_repr(s)}", line=num, field=fields[j + 1]) from None
         bad = ~np.isfinite(vals[:, j]) & ~(optional & (col == "nan"))
         if bad.any():
             i = int(np.argmax(bad))

@@ -16,8 +16,9 @@ import numpy as np
 
 from previo.datasets.calibration import Calibration
 from previo.datasets.camera import CameraModel
+from previo.datasets.csvio import not_text, open_text
 from previo.datasets.dataset import Dataset
-from previo.datasets.errors import DatasetError
+from previo.datasets.errors import DatasetError, short_repr
 from previo.datasets.groundtruth import _seconds_to_ns
 from previo.datasets.imu import ImuData, check_imu
 from previo.datasets.rotations import quat_to_rot
@@ -29,55 +30,61 @@ _IMU_COLS = ["gx", "gy", "gz", "ax", "ay", "az"]
 def load_track_file(path) -> Dataset:
     """IMU, tracks (normalized coordinates only) and calibration (intrinsics, T_BC; no distortion, since
     the coordinates are undistorted; resolution unknown; no IMU noise) of an EqVIO track file."""
-    try:
-        f = open(path, newline="", encoding="utf-8")  # noqa: SIM115 - closed by the with below
-    except FileNotFoundError:
-        raise DatasetError(path, "file not found") from None
-    with f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None or header[0] != "row_type":
-            raise DatasetError(path, "not an EqVIO track file (first line must start with 'row_type')", line=1)
-        col = {name: i for i, name in enumerate(header)}
-        need = ["t_abs", "frame_idx", "landmark_id", "u_norm", "v_norm", "key", "value"] + _IMU_COLS
-        for name in need:
-            if name not in col:
-                raise DatasetError(path, "missing column", line=1, field=name)
-        meta, imu_t, imu_v, imu_lines, vis = {}, [], [], [], []
-        for num, row in enumerate(reader, start=2):
-            if not row:
-                continue
-            if len(row) != len(header):
-                raise DatasetError(path, f"expected {len(header)} columns, found {len(row)}"
-                                   + (" (truncated line)" if len(row) < len(header) else ""), line=num,
-                                   field=header[len(row)] if len(row) < len(header) else None)
-            kind = row[0]
-            try:
-                if kind == "meta":
-                    meta[row[col["key"]]] = row[col["value"]]
-                elif kind == "imu":
-                    field = "t_abs"
-                    imu_t.append(_seconds_to_ns(row[col["t_abs"]]))
-                    vals = []
-                    for field in _IMU_COLS:
-                        vals.append(float(row[col[field]]))
-                    imu_v.append(vals)
-                    imu_lines.append(num)
-                elif kind == "vision_feature":
-                    field = "t_abs"
-                    t = _seconds_to_ns(row[col["t_abs"]])
-                    vals = []
-                    for field in ("frame_idx", "landmark_id"):
-                        vals.append(int(row[col[field]]))
-                    for field in ("u_norm", "v_norm"):
-                        vals.append(float(row[col[field]]))
-                    vis.append((t, *vals, num))
-                else:
-                    raise DatasetError(path, f"unknown row type '{kind}'", line=num, field="row_type")
-            except ValueError as e:
-                if isinstance(e, DatasetError):
-                    raise
-                raise DatasetError(path, f"not a number: '{row[col[field]]}'", line=num, field=field) from None
+    try:  # decoding errors surface while iterating
+        with open_text(path, newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if not header or header[0] != "row_type":
+                raise DatasetError(path, "not an EqVIO track file (first line must start with 'row_type')", line=1)
+            col = {name: i for i, name in enumerate(header)}
+            need = ["t_abs", "frame_idx", "landmark_id", "u_norm", "v_norm", "key", "value"] + _IMU_COLS
+            for name in need:
+                if name not in col:
+                    raise DatasetError(path, "missing column", line=1, field=name)
+            meta, imu_t, imu_v, imu_lines, vis = {}, [], [], [], []
+            for num, row in enumerate(reader, start=2):
+                if not row:
+                    continue
+                if len(row) != len(header):
+                    raise DatasetError(path, f"expected {len(header)} columns, found {len(row)}"
+                                       + (" (truncated line)" if len(row) < len(header) else ""), line=num,
+                                       field=header[len(row)] if len(row) < len(header) else None)
+                kind = row[0]
+                try:
+                    if kind == "meta":
+                        meta[row[col["key"]]] = row[col["value"]]
+                    elif kind == "imu":
+                        field = "t_abs"
+                        imu_t.append(_seconds_to_ns(row[col["t_abs"]]))
+                        vals = []
+                        for field in _IMU_COLS:
+                            vals.append(float(row[col[field]]))
+                        imu_v.append(vals)
+                        imu_lines.append(num)
+                    elif kind == "vision_feature":
+                        field = "t_abs"
+                        t = _seconds_to_ns(row[col["t_abs"]])
+                        vals = []
+                        for field in ("frame_idx", "landmark_id"):
+                            vals.append(int(row[col[field]]))
+                            if not 0 <= vals[-1] < 2**63:
+                                raise OverflowError("not an index in [0, 2^63)")
+                        for field in ("u_norm", "v_norm"):
+                            vals.append(float(row[col[field]]))
+                        vis.append((t, *vals, num))
+                    else:
+                        raise DatasetError(path, f"unknown row type {short_repr(kind)}", line=num, field="row_type")
+                except ValueError as e:
+                    if isinstance(e, DatasetError):
+                        raise
+                    raise DatasetError(path, f"not a number: '{short_repr(row[col[field]])[1:-1]}'", line=num,
+                                       field=field) from None
+                except OverflowError as e:
+                    raise DatasetError(path, f"'{short_repr(row[col[field]])[1:-1]}' is {e}", line=num, field=field) from None
+    except UnicodeDecodeError:
+        raise not_text(path, reader.line_num + 1) from None
+    except csv.Error as e:  # e.g. a NUL byte
+        raise DatasetError(path, f"not a CSV line: {e}", line=reader.line_num) from None
     imu_arr = np.array(imu_v).reshape(-1, 6)
     bad = ~np.isfinite(imu_arr)
     if bad.any():
@@ -107,15 +114,18 @@ def _tracks(path, vis) -> Tracks:
     if frame.min() < 0:
         i = int(np.argmin(frame))
         raise DatasetError(path, "negative frame index", line=lines[i], field="frame_idx")
-    n = int(frame.max()) + 1
-    frame_t = np.full(n, -1, np.int64)
-    frame_t[frame] = t
-    mism = frame_t[frame] != t
+    # Frames 0..n-1, each with rows: checked on the distinct indices, never allocating by an index's value
+    # (a frame_idx of 2e8 is one row, not 2e8 frames).
+    present, first, inverse = np.unique(frame, return_index=True, return_inverse=True)
+    gap = np.flatnonzero(present != np.arange(len(present)))
+    if gap.size:
+        k = int(gap[0])
+        raise DatasetError(path, f"frames {k}..{int(present[k]) - 1} have no feature rows", field="frame_idx")
+    frame_t = t[first]
+    mism = frame_t[inverse] != t
     if mism.any():
         i = int(np.argmax(mism))
         raise DatasetError(path, f"frame {frame[i]} has two timestamps", line=lines[i], field="t_abs")
-    if (frame_t < 0).any():
-        raise DatasetError(path, f"frames {np.nonzero(frame_t < 0)[0][:5].tolist()} have no feature rows", field="frame_idx")
     d = np.diff(frame_t)
     if (d <= 0).any():
         k = int(np.argmax(d <= 0)) + 1
@@ -136,8 +146,17 @@ def _calibration(path, meta: dict) -> Calibration:
             vals[k] = float(meta[k])
         except ValueError:
             raise DatasetError(path, f"meta value is not a number: '{meta[k]}'", field=k) from None
+        if not np.isfinite(vals[k]):
+            raise DatasetError(path, f"meta value is not finite: '{meta[k]}'", field=k)
+    q = np.array([vals[k] for k in tkeys[3:]])
+    if abs(np.linalg.norm(q) - 1) > 1e-3:  # a zero or garbled quaternion would make NaN extrinsics
+        raise DatasetError(path, f"quaternion (w, x, y, z) = {q.tolist()} has norm {np.linalg.norm(q):.6g}, not 1",
+                           field="T_ci_qw..T_ci_qz")
     T = np.eye(4)
-    T[:3, :3] = quat_to_rot(np.array([vals[k] for k in tkeys[3:]]))
+    T[:3, :3] = quat_to_rot(q / np.linalg.norm(q))
     T[:3, 3] = [vals[k] for k in tkeys[:3]]
-    cam = CameraModel(tuple(vals[k] for k in keys))
+    try:
+        cam = CameraModel(tuple(vals[k] for k in keys))
+    except ValueError as e:
+        raise DatasetError(path, str(e), field="camera_fx..camera_cy") from None
     return Calibration(cam, T, None, None, None)

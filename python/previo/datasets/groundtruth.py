@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo.datasets.csvio import read_table, read_text, write_table
-from previo.datasets.errors import DatasetError
+from previo.datasets.errors import DatasetError, short_repr
 from previo.datasets.rotations import quat_to_rot, slerp
 
 EUROC_GT_FIELDS = ["timestamp", "p_x", "p_y", "p_z", "q_w", "q_x", "q_y", "q_z", "v_x", "v_y", "v_z",
@@ -104,11 +104,24 @@ def _check_increasing(t, lines, path):
         raise DatasetError(path, f"{kind} timestamp {t[i]} (previous {t[i - 1]})", line=int(lines[i]), field="timestamp")
 
 
+STAMP_RANGE = "out of range (a stamp must fit int64 nanoseconds: |t| < 9.2e9 s)"
+
+
 def _seconds_to_ns(s: str) -> int:
-    """Exact decimal seconds -> int ns (float64 cannot hold epoch times to the nanosecond)."""
-    s = s.strip()
+    """Exact decimal seconds -> int ns (float64 cannot hold epoch times to the nanosecond). ValueError for
+    text that is no number, OverflowError(STAMP_RANGE) for one beyond int64 ns."""
+    ns = _decimal_seconds_to_ns(s.strip())
+    if not -(2**63) <= ns < 2**63:
+        raise OverflowError(STAMP_RANGE)
+    return ns
+
+
+def _decimal_seconds_to_ns(s: str) -> int:
     if "e" in s.lower():
-        return round(float(s) * 1e9)
+        v = float(s) * 1e9
+        if not np.isfinite(v):
+            raise OverflowError(STAMP_RANGE) if np.isinf(v) else ValueError(s)
+        return round(v)
     neg = s.startswith("-")
     s = s.lstrip("+-")
     whole, _, frac = s.partition(".")
@@ -147,15 +160,19 @@ def read_tum(path) -> GroundTruth:
         try:
             stamps.append(_seconds_to_ns(parts[0]))
         except ValueError:
-            raise DatasetError(path, f"not a time in seconds: '{parts[0]}'", line=num, field="timestamp") from None
+            raise DatasetError(path, f"not a time in seconds: '{short_repr(parts[0])[1:-1]}'", line=num,
+                               field="timestamp") from None
+        except OverflowError as e:
+            raise DatasetError(path, f"time '{short_repr(parts[0])[1:-1]}' s is {e}", line=num,
+                               field="timestamp") from None
         row: list[float] = []
         for j, c in enumerate(parts[1:]):
             try:
                 val = float(c)
             except ValueError:
-                raise DatasetError(path, f"not a number: '{c}'", line=num, field=TUM_FIELDS[j + 1]) from None
+                raise DatasetError(path, f"not a number: {short_repr(c)}", line=num, field=TUM_FIELDS[j + 1]) from None
             if not np.isfinite(val):
-                raise DatasetError(path, f"value is not finite: '{c}'", line=num, field=TUM_FIELDS[j + 1])
+                raise DatasetError(path, f"value is not finite: {short_repr(c)}", line=num, field=TUM_FIELDS[j + 1])
             row.append(val)
         vals.append(row)
         lines.append(num)

@@ -80,6 +80,9 @@ def check_imu(imu: ImuData, path, lines=None) -> ImuData:
     with different values, a stamp going backwards, gyro values beyond 35 rad/s (deg/s) or a median
     |acc| of 0.5-2 (units of g) raise DatasetError naming the line and field."""
     lines = np.arange(1, len(imu) + 1) if lines is None else np.asarray(lines)
+    if len(imu) < 2:
+        raise DatasetError(path, f"{len(imu)} IMU sample(s): a stream needs at least 2 (the rate and every "
+                           "preintegration come from intervals)", line=int(lines[0]) if len(imu) else None)
     t = imu.t_ns
     d = np.diff(t)
     dup = np.nonzero(d == 0)[0]

@@ -30,6 +30,17 @@ def _typestore(ros1: bool):
     return get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
 
 
+def _corrupt_bag_errors() -> tuple:
+    """What rosbags and its deserializer raise on corrupted bytes (a bad chunk, a truncated message)."""
+    import struct
+
+    from rosbags.rosbag1 import ReaderError as Ros1Error
+    from rosbags.rosbag2 import ReaderError as Ros2Error
+    from rosbags.serde import SerdeError
+
+    return (Ros1Error, Ros2Error, SerdeError, struct.error, ValueError, IndexError, KeyError, UnicodeDecodeError)
+
+
 def _stamp_ns(msg, log_ns: int) -> int:
     st = msg.header.stamp
     ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
@@ -84,6 +95,10 @@ def load_rosbag(path, imu_topic: str = IMU_TOPIC, image_topic: str | None = IMAG
                 raise DatasetError(path, f"{image_topic} message {i}: stamp {stamps[i]} not after {stamps[i - 1]}",
                                    field="header.stamp")
             frames = Frames(stamps, loader=_ImageLoader(path, ros1, image_topic, logs))
+    except DatasetError:
+        raise
+    except _corrupt_bag_errors() as e:
+        raise DatasetError(path, f"corrupted bag: {type(e).__name__}: {e}") from None
     finally:
         reader.close()
     return Dataset(path.stem, imu, None, frames, path=os.fspath(path))
@@ -98,11 +113,16 @@ class _ImageLoader:
     def __call__(self, i: int) -> np.ndarray:
         from rosbags.highlevel import AnyReader
 
-        with AnyReader([self.path], default_typestore=_typestore(self.ros1)) as reader:
-            conns = [c for c in reader.connections if c.topic == self.topic]
-            t = self.log_ns[i]
-            for conn, _, raw in reader.messages(connections=conns, start=t, stop=t + 1):
-                return _decode(reader.deserialize(raw, conn.msgtype), self.path)
+        try:
+            with AnyReader([self.path], default_typestore=_typestore(self.ros1)) as reader:
+                conns = [c for c in reader.connections if c.topic == self.topic]
+                t = self.log_ns[i]
+                for conn, _, raw in reader.messages(connections=conns, start=t, stop=t + 1):
+                    return _decode(reader.deserialize(raw, conn.msgtype), self.path)
+        except DatasetError:
+            raise
+        except _corrupt_bag_errors() as e:
+            raise DatasetError(self.path, f"{self.topic}: image of frame {i}: corrupted bag: {type(e).__name__}: {e}") from None
         raise DatasetError(self.path, f"{self.topic}: image of frame {i} not found")
 
 

@@ -190,14 +190,13 @@ def read_tracks(path, frame_t_ns=None) -> Tracks:
         starts = np.r_[True, np.diff(frame) != 0]
         if len(np.unique(frame[starts])) != starts.sum():
             raise DatasetError(path, "rows of one frame must be contiguous", field="frame")
-        frame_t_ns = np.zeros(int(frame.max()) + 1 if frame.size else 0, np.int64)
-        frame_t_ns[frame[starts]] = t[starts]
-        known = np.zeros(frame_t_ns.shape[0], bool)
-        known[frame[starts]] = True
-        if not known.all():
-            missing = np.nonzero(~known)[0]
-            raise DatasetError(path, f"frames {missing[:5].tolist()} have no rows: pass frame_t_ns "
+        present = frame[starts]  # increasing and distinct: frames 0..n-1 all present iff present[k] == k
+        gap = np.flatnonzero(present != np.arange(len(present)))
+        if gap.size:  # (checked without allocating by the index's value: a frame index of 3e8 is one row)
+            k = int(gap[0])
+            raise DatasetError(path, f"frames {k}..{int(present[k]) - 1} have no rows: pass frame_t_ns "
                                "(cam0/data.csv) to read this file", field="frame")
+        frame_t_ns = t[starts]
     frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
     if frame.size and frame.max() >= frame_t_ns.shape[0]:
         i = int(np.argmax(frame >= frame_t_ns.shape[0]))
@@ -207,10 +206,10 @@ def read_tracks(path, frame_t_ns=None) -> Tracks:
         i = int(np.argmax(mism))
         raise DatasetError(path, f"timestamp {t[i]} differs from frame {frame[i]}'s stamp {frame_t_ns[frame[i]]}",
                            line=int(lines[i]), field="timestamp")
-    key = frame * (int(tid.max()) + 1 if tid.size else 1) + tid.astype(np.int64)
-    _, first, counts = np.unique(key, return_index=True, return_counts=True)
-    if np.any(counts > 1):
-        i = int(first[np.argmax(counts > 1)])
+    order = np.lexsort((tid, frame))
+    dup = (np.diff(frame[order]) == 0) & (np.diff(tid[order]) == 0)
+    if dup.any():
+        i = int(order[np.argmax(dup) + 1])
         raise DatasetError(path, f"track {int(tid[i])} observed twice in frame {frame[i]}", line=int(lines[i]), field="track_id")
     out = x[:, 9]
     outlier = None if np.isnan(out).any() else out.astype(bool)

@@ -207,6 +207,10 @@ def load_config(path=None) -> PipelineConfig:
             data = yaml.safe_load(f)
     except FileNotFoundError:
         raise FileNotFoundError(f"config file {path} not found") from None
+    except IsADirectoryError:
+        raise ValueError(f"config file {path} is a directory, not a YAML file") from None
+    except (UnicodeDecodeError, PermissionError) as e:
+        raise ValueError(f"config file {path} cannot be read as text: {type(e).__name__}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
