@@ -211,3 +211,19 @@ def test_index_fields_do_not_allocate_by_value(shared_data, tmp_path):
     with pytest.raises(DatasetError, match="have no rows") as e:
         read_tracks(tr)
     assert _peak_mb(lambda: read_tracks(tr)) < 50  # 3e8 frames would be 2.4 GB
+
+
+def test_eqvio_zero_quaternion_and_zero_focal_length(shared_data, tmp_path):
+    """A zero T_ci quaternion made NaN extrinsics (7.8 m ATE instead of 1 cm); camera_fx 0 a ZeroDivisionError."""
+    src = (shared_data / TRACKS).read_text().splitlines()
+    for key, field in (("T_ci_qw", "T_ci_qw..T_ci_qz"), ("camera_fx", "camera_fx..camera_cy")):
+        lines = [ln if not ln.endswith("," + key + "," + ln.split(",")[-1]) or not ln.startswith("meta")
+                 else ln.rsplit(",", 1)[0] + ",0" for ln in src]
+        assert lines != src
+        if key == "T_ci_qw":  # all four components zero
+            lines = [ln.rsplit(",", 1)[0] + ",0" if ln.startswith("meta") and ",T_ci_q" in ln else ln for ln in lines]
+        p = tmp_path / "eq.csv"
+        p.write_text("\n".join(lines) + "\n")
+        with pytest.raises(DatasetError, match="norm 0, not 1" if key == "T_ci_qw" else "fx, fy > 0") as e:
+            load_track_file(p)
+        assert e.value.field == field and e.value.path == str(p)

@@ -32,6 +32,7 @@ from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
+from previo.pipeline.imu_screen import screen_imu
 from previo.pipeline.signals import stop_on_signals
 from previo.pipeline.validate import check_imu_gap_setting
 from previo.pipeline.sources import FrameInput
@@ -104,6 +105,7 @@ class Pipeline:
     def __init__(self, imu: ImuData, calibration, imu_params, config: PipelineConfig | None = None,
                  log: Callable[[str], None] | None = None):
         self.cfg = config or PipelineConfig()
+        imu, self._imu_events = screen_imu(imu, log)
         self.imu_data = imu
         self.imu = ImuStream(imu.t_ns, imu.acc, imu.gyro)
         self.params = imu_params
@@ -156,6 +158,7 @@ class Pipeline:
 
         cv2.setRNGSeed(0)  # RANSAC in the front-end: deterministic runs
         self._reset_state()
+        self.events.extend(self._imu_events)
         counts = {"processed": 0, "posed": 0, "uninitialized": 0, "lost": 0, "no_imu": 0, "skipped": 0}
         timing = []
         stopped = None
