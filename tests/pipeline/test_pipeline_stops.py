@@ -105,3 +105,30 @@ def test_never_initialized_says_so(shared_data, tmp_path):
     _, s = run_dataset(shared_data / TRACKS, tmp_path / "run", str(cfg))
     assert s["stopped"] == "no frame posed: the estimator did not initialize in 601 frames (log.txt has the attempts)"
     _valid_run_dir(tmp_path / "run")
+
+
+def test_reader_warnings_reach_the_log_and_run_json(shared_data, tmp_path, capsys):
+    import shutil
+
+    src = tmp_path / "ds"
+    shutil.copytree(shared_data / "euroc/V1_01_easy", src)
+    imu = src / "mav0/imu0/data.csv"
+    lines = imu.read_text().splitlines()
+    imu.write_text("\n".join(lines[:100] + [lines[99]] + lines[100:]) + "\n")  # one exact duplicate row
+    assert main(["run", str(src), "--out", str(tmp_path / "run")]) == 0
+    info = json.loads((tmp_path / "run/run.json").read_text())
+    assert len(info["warnings"]) == 1 and "dropped 1 exact duplicate IMU row(s), first at line 101" in info["warnings"][0]
+    assert "warning: " + info["warnings"][0] in (tmp_path / "run/log.txt").read_text()
+    assert "warning: " + info["warnings"][0] in capsys.readouterr().out  # echoed with the log, once
+
+
+def test_quiet_silences_the_read_and_write_progress_bars(shared_data, tmp_path, capsys, monkeypatch):
+    import previo.datasets.csvio as csvio
+
+    monkeypatch.setattr(csvio, "PROGRESS_BYTES", 0)  # every file counts as large
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("input: {end_s: 1.0}\n")
+    assert main(["run", str(shared_data / "euroc/V1_01_easy"), "--out", str(tmp_path / "run"), "--config", str(cfg),
+                 "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert "reading" not in captured.err and "writing" not in captured.err, captured.err

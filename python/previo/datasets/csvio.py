@@ -8,11 +8,26 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from contextlib import contextmanager
 
 import numpy as np
 from tqdm import tqdm
 
 from previo.datasets.errors import DatasetError, short_repr
+
+_BARS = {"on": True}  # progress_bars() turns the read / write progress bars off (`previo run --quiet`)
+
+
+@contextmanager
+def progress_bars(on: bool):
+    """Within the block, the progress bars of read_table / write_table are shown only if `on`."""
+    before = _BARS["on"]
+    _BARS["on"] = on
+    try:
+        yield
+    finally:
+        _BARS["on"] = before
+
 
 CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour-long streams
 PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stderr) while read or written
@@ -75,7 +90,7 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     ts, vs, ns = [], [], []
     total = os.path.getsize(path) if os.path.exists(path) else 0
     bar = tqdm(total=total, unit="B", unit_scale=True, desc=f"reading {os.path.basename(os.fspath(path))}",
-               disable=total < PROGRESS_BYTES, leave=False)
+               disable=total < PROGRESS_BYTES or not _BARS["on"], leave=False)
     for k, (numbers, lines, size) in enumerate(_data_chunks(path)):
         bar.update(size)
         if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
@@ -168,7 +183,7 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
     big = len(t_ns) * (values.shape[1] + 1) * 18 > PROGRESS_BYTES  # ~18 characters a cell
     with open(path, "w", encoding="utf-8") as f:
         f.write("#" + header + "\n")
-        for r0 in tqdm(rows, desc=f"writing {os.path.basename(os.fspath(path))}", unit="chunk", disable=not big,
+        for r0 in tqdm(rows, desc=f"writing {os.path.basename(os.fspath(path))}", unit="chunk", disable=not (big and _BARS["on"]),
                        leave=False):
             f.writelines(_format_rows(t_ns[r0:r0 + CHUNK_ROWS], values[r0:r0 + CHUNK_ROWS], blank_nan, int_cols))
 

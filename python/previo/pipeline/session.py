@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import warnings
 
+from previo.datasets.csvio import progress_bars
 from previo.pipeline.config import PipelineConfig, load_config
 from previo.pipeline.inputs import RunInput, frame_source, num_frames, open_dataset
 from previo.pipeline.output import write_run
@@ -15,7 +17,10 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     """Runs the pipeline on `dataset` (a path, or an already opened RunInput) and writes out_dir.
     echo(line): also receives every log line (the command prints them). Returns (result, run.json dict)."""
     cfg = config if isinstance(config, PipelineConfig) else load_config(config)
-    run = dataset if isinstance(dataset, RunInput) else open_dataset(dataset, imu_yaml, calib, groundtruth)
+    with warnings.catch_warnings(record=True) as caught, progress_bars(progress):
+        warnings.simplefilter("always")  # the readers' repairs (e.g. a duplicate IMU row dropped) go to the log
+        run = dataset if isinstance(dataset, RunInput) else open_dataset(dataset, imu_yaml, calib, groundtruth)
+    load_warnings = list(dict.fromkeys(str(w.message) for w in caught))
     lines: list[str] = []
 
     bar = None
@@ -32,6 +37,8 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     log(f"imu noise: {run.imu_source}: gyro {run.imu_params.gyro_noise_density:.4g}, accel "
         f"{run.imu_params.accel_noise_density:.4g}, gyro walk {run.imu_params.gyro_random_walk:.4g}, accel walk "
         f"{run.imu_params.accel_random_walk:.4g}, g = {run.imu_params.gravity:g}")
+    for w in load_warnings:
+        log(f"warning: {w}")
     pipe = Pipeline(ds.imu, ds.calibration, run.imu_params, cfg, log)
     source_name, source = frame_source(run, cfg, pipe.bias_gyro)
     log(f"input: {source_name}" + (" through the front-end" if source_name == "images" else
@@ -57,8 +64,10 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     if result.stopped:
         log(f"stopped: {result.stopped}; the estimates so far are written")
     info = {"dataset": os.fspath(ds.path or ds.name), "kind": run.kind, "input": source_name,
-            "imu_noise": run.imu_source, "groundtruth": os.path.abspath(run.groundtruth) if run.groundtruth else None}
-    summary = write_run(out_dir, result, smoothed, cfg, info, lines)
+            "imu_noise": run.imu_source, "groundtruth": os.path.abspath(run.groundtruth) if run.groundtruth else None,
+            "warnings": load_warnings}
+    with progress_bars(progress):
+        summary = write_run(out_dir, result, smoothed, cfg, info, lines)
     return result, summary
 
 
