@@ -44,3 +44,21 @@ def test_one_bad_sample_is_flagged_and_replaced(shared_data, tmp_path, sensor, v
     # the clean run's ATE is 1.04 cm (tests/pipeline/test_pipeline_accuracy.py); with the sample kept it
     # was 2.2 m (acc) and 14 cm (gyro)
     assert _ate_cm(tmp_path / "run", tmp_path, str(shared_data / "groundtruth/V1_01_easy.csv")) < 1.3
+
+
+def test_short_imu_dropouts_are_bridged_not_reset(shared_data, tmp_path):
+    """60 ms IMU dropouts every 2 s: bridged by interpolation (15 imu_bridged events, no re-initialization).
+    Measured on this file: ATE RMSE 6.3 cm bridged, 42.8 cm with 15 re-initializations when each dropout
+    re-initialized (max_imu_gap_s 0.05, the former default), 85 s instead of 17 s."""
+    from previo.eval import ate, load_trajectory
+
+    run = open_dataset(shared_data / "eqvio/V1_01_easy_first30s_tracks.csv")
+    imu = run.dataset.imu
+    rel = (imu.t_ns - imu.t_ns[0]) * 1e-9
+    keep = ~((rel % 2.0 > 1.0) & (rel % 2.0 < 1.06))
+    run.dataset.imu = ImuData(imu.t_ns[keep], imu.gyro[keep], imu.acc[keep])
+    _, s = run_dataset(run, tmp_path)
+    assert s["reinitializations"] == 0 and s["frames"]["posed"] == 601
+    assert sum(e["kind"] == "imu_bridged" for e in s["events"]) == 15
+    e = ate(load_trajectory(tmp_path / "trajectory.txt"), load_trajectory(shared_data / "groundtruth/V1_01_easy.csv"))
+    assert e.rmse < 0.08

@@ -85,11 +85,12 @@ class InitConfig:
 @dataclass
 class TrackingConfig:
     # A keyframe with fewer observations than `min_features` is "lost": the state is propagated with the
-    # IMU only; after `max_imu_only_s` of loss (or an IMU gap longer than `max_imu_gap_s`) the smoother is
+    # IMU only; after `max_imu_only_s` of loss (or an IMU gap longer than `max_imu_gap_s`; shorter dropouts
+    # are bridged by interpolation, pipeline/imu_screen.py) the smoother is
     # re-initialized at the next usable keyframe.
     min_features: int = 8
     max_imu_only_s: float = 1.0
-    max_imu_gap_s: float = 0.05
+    max_imu_gap_s: float = 0.1
     # Prior of a re-initialization (standard deviations; rotation in rad, position in m).
     reinit_sigma_rot: float = 0.05
     reinit_sigma_pos: float = 0.5

@@ -1,4 +1,7 @@
-"""Implausible IMU samples (docs/pipeline.md, IMU outliers): a single accelerometer or gyro sample far from
+"""The IMU stream before a run (docs/pipeline.md, IMU outliers and dropouts): implausible samples replaced,
+short dropouts bridged. `prepare_imu` does both.
+
+Implausible samples: a single accelerometer or gyro sample far from
 its neighbours (a bit error, a spike of the driver) would enter every preintegration across it and take
 the estimate with it (one 300 m/s^2 sample: 2.2 m of error). Each axis is compared with the median of the
 samples around it; a sample beyond the bound whose two neighbours agree with each other (an isolated spike,
@@ -56,3 +59,37 @@ def screen_imu(imu: ImuData, log: Callable[[str], None] | None = None) -> tuple[
         log(f"imu: {len(events)} implausible sample(s) replaced, first at t = {events[0]['t_ns']} ns: "
             f"{events[0]['message']}")
     return ImuData(imu.t_ns, gyro, acc), events
+
+
+def bridge_short_gaps(imu: ImuData, max_gap_s: float, log: Callable[[str], None] | None = None
+                      ) -> tuple[ImuData, list[dict]]:
+    """Dropouts up to max_gap_s (tracking.max_imu_gap_s) filled with samples at the stream's median interval,
+    linearly interpolated between the samples around the gap, with an `imu_bridged` event each; longer
+    gaps are left for the pipeline to re-initialize over."""
+    if len(imu) < 3:
+        return imu, []
+    d = np.diff(imu.t_ns)
+    step = int(np.median(d))
+    gaps = np.flatnonzero((d > 1.5 * step) & (d * 1e-9 <= max_gap_s))
+    if not gaps.size:
+        return imu, []
+    fill = [np.arange(imu.t_ns[i] + step, imu.t_ns[i + 1] - step // 2, step, dtype=np.int64) for i in gaps]
+    t = np.concatenate([imu.t_ns, *fill])
+    t.sort(kind="stable")
+    acc = np.stack([np.interp(t, imu.t_ns, imu.acc[:, j]) for j in range(3)], axis=1)
+    gyro = np.stack([np.interp(t, imu.t_ns, imu.gyro[:, j]) for j in range(3)], axis=1)
+    events = [{"t_ns": int(imu.t_ns[i]), "kind": "imu_bridged",
+               "message": f"IMU dropout of {d[i] * 1e-9:.3f} s (<= max_imu_gap_s = {max_gap_s:g} s) bridged with "
+                          f"{len(f)} interpolated samples"} for i, f in zip(gaps, fill)]
+    if log is not None:
+        log(f"imu: {len(events)} dropout(s) up to {max_gap_s:g} s bridged by interpolation, the longest "
+            f"{d[gaps].max() * 1e-9:.3f} s")
+    return ImuData(t, gyro, acc), events
+
+
+def prepare_imu(imu: ImuData, max_gap_s: float, log: Callable[[str], None] | None = None
+                ) -> tuple[ImuData, list[dict]]:
+    """screen_imu, then bridge_short_gaps; the events of both in time order."""
+    imu, outliers = screen_imu(imu, log)
+    imu, bridged = bridge_short_gaps(imu, max_gap_s, log)
+    return imu, sorted(outliers + bridged, key=lambda e: e["t_ns"])

@@ -32,7 +32,7 @@ from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
-from previo.pipeline.imu_screen import screen_imu
+from previo.pipeline.imu_screen import prepare_imu
 from previo.pipeline.signals import stop_on_signals
 from previo.pipeline.validate import check_imu_gap_setting
 from previo.pipeline.sources import FrameInput
@@ -105,7 +105,7 @@ class Pipeline:
     def __init__(self, imu: ImuData, calibration, imu_params, config: PipelineConfig | None = None,
                  log: Callable[[str], None] | None = None):
         self.cfg = config or PipelineConfig()
-        imu, self._imu_events = screen_imu(imu, log)
+        imu, self._imu_events = prepare_imu(imu, self.cfg.tracking.max_imu_gap_s, log)
         self.imu_data = imu
         self.imu = ImuStream(imu.t_ns, imu.acc, imu.gyro)
         self.params = imu_params
