@@ -33,6 +33,7 @@ from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.imu_screen import prepare_imu
+from previo.pipeline.reinit import CarriedReference, carry_reference
 from previo.pipeline.signals import stop_on_signals
 from previo.pipeline.validate import check_imu_gap_setting
 from previo.pipeline.sources import FrameInput
@@ -136,6 +137,7 @@ class Pipeline:
         self.events: list[dict] = []
         self.buffer: list[FrameInput] = []
         self.reference: KeyframeState | None = None  # gauge (position, yaw) for a re-initialization
+        self.reference_t: int = 0  # its time
         self.lost_since: int | None = None
         self.last_kf_t: int | None = None
 
@@ -292,8 +294,9 @@ class Pipeline:
     def _lose(self, t: int, propagate: bool) -> None:
         """Closes the segment; the last estimate (propagated to t when possible) becomes the gauge reference."""
         ref = _copy(self._live()[0].latest.x)
+        self.reference_t = self._live()[2]
         if propagate:
-            ref = self._propagate(t)
+            ref, self.reference_t = self._propagate(t), t
         self._close_segment()
         self.reference = ref
         self.lost_since = None
@@ -327,16 +330,19 @@ class Pipeline:
         except ValueError:
             t_end = None
         if t_end is not None and (t_end - fr.t_ns) * 1e-9 >= ini.standstill_window_s:
-            pos = self.reference.p if self.reference is not None else np.zeros(3)
+            carried = self._carried(fr.t_ns)
+            pos = carried.state.p if carried is not None else np.zeros(3)
             sig_yaw = ini.sigma_yaw if not re else self.cfg.tracking.reinit_sigma_rot
-            sig_pos = ini.sigma_pos if not re else self.cfg.tracking.reinit_sigma_pos
+            sig_pos = ini.sigma_pos if carried is None else carried.sigma_pos
             r = standstill_init(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel], t_end, self.params.gravity, pos,
                                 sigma_yaw=sig_yaw, sigma_pos=sig_pos, sigma_vel=ini.sigma_vel,
                                 sigma_acc_bias=ini.sigma_acc_bias)
             x0 = r.state
-            if self.reference is not None:
-                A = _yaw_alignment(self.reference.R, x0.R)
+            if carried is not None:
+                A = _yaw_alignment(carried.state.R, x0.R)
                 x0 = KeyframeState(A @ x0.R, x0.p, x0.v, x0.bias_acc, x0.bias_gyro)
+            if carried is not None:
+                self.event(fr.t_ns, "reinit_reference", carried.message)
             self._start(fr, x0, r.covariance, f"{re}standstill",
                         f"still for {(t_end - fr.t_ns) * 1e-9:.2f} s ({r.samples} IMU samples), "
                         f"b_g = {np.round(x0.bias_gyro, 5).tolist()}")
@@ -356,8 +362,9 @@ class Pipeline:
             return "uninitialized"
         first, rest = self.buffer[0], self.buffer[1:]
         sig_yaw, sig_pos = ini.sigma_yaw, ini.sigma_pos
-        if self.reference is not None:
-            sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, self.cfg.tracking.reinit_sigma_pos
+        carried = self._carried(first.t_ns)
+        if carried is not None:
+            sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, carried.sigma_pos
         try:  # the visual-inertial MAP over the window; the smoother starts from it with the same prior
             ref = refine_window(self.imu_data, _tracks_of(self.buffer), self.calibration, res, self.params,
                                 sigma_tilt=ini.sigma_tilt_in_motion, sigma_vel=ini.sigma_vel_in_motion,
@@ -368,16 +375,25 @@ class Pipeline:
                 self.buffer.pop(0)
             return "uninitialized"
         x0, P0 = ref.states[0], ref.prior_covariance
-        if self.reference is not None:  # yaw and position of the reference; v <- v + dv is in world axes
-            A = _yaw_alignment(self.reference.R, np.asarray(x0.R))
-            x0 = KeyframeState(A @ x0.R, A @ x0.p + self.reference.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
+        if carried is not None:  # yaw and position of the reference; v <- v + dv is in world axes
+            A = _yaw_alignment(carried.state.R, np.asarray(x0.R))
+            x0 = KeyframeState(A @ x0.R, A @ x0.p + carried.state.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
             T = np.eye(15)
             T[6:9, 6:9] = A
             P0 = T @ P0 @ T.T
+        if carried is not None:
+            self.event(first.t_ns, "reinit_reference", carried.message)
         self._start(first, x0, P0, f"{re}in-motion", res.reason, span_s=ini.in_motion_span_s)
         for f in rest:  # replay the window's frames through the smoother (their information enters once)
             self._step(f)
         return "posed"
+
+    def _carried(self, t: int) -> CarriedReference | None:
+        """The reference carried to t for a re-initialization starting there (None for a first start)."""
+        if self.reference is None:
+            return None
+        return carry_reference(self.reference, self.reference_t, t, self.imu, self.params, self._gaps,
+                               self.cfg.tracking.reinit_sigma_pos)
 
     def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str,
                span_s: float = 0.0) -> None:
