@@ -33,6 +33,7 @@ from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.imu_screen import prepare_imu
+from previo.pipeline.monitor import ConsistencyMonitor
 from previo.pipeline.reinit import CarriedReference, carry_reference
 from previo.pipeline.signals import stop_on_signals
 from previo.pipeline.validate import check_imu_gap_setting
@@ -281,6 +282,8 @@ class Pipeline:
             up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn, self._whitening(fr.xn))
         except (ValueError, RuntimeError) as e:
             raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
+        if (warning := self.monitor.update(fr.t_ns, up.report.final_cost, len(fr.ids))) is not None:
+            self.event(fr.t_ns, "inconsistent", warning)
         if up.reset:
             seg.resets += 1
             self.event(fr.t_ns, "smoother_reset", f"divergence reset of the window ({up.report.message or up.report.status})")
@@ -399,6 +402,7 @@ class Pipeline:
                span_s: float = 0.0) -> None:
         self.options.initial_span_s = span_s
         self.smoother = FixedLagSmoother(self.vision, self.options)
+        self.monitor = ConsistencyMonitor(self.options.window)
         self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float), fr.ids, fr.xn, self._whitening(fr.xn))
         self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])
         self.last_kf_t = fr.t_ns
