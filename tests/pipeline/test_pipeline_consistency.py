@@ -33,3 +33,19 @@ def test_misfit_is_reported(shared_data, tmp_path, fault):
     events = _inconsistent(s)
     assert len(events) >= 1 and "no longer fits its measurements" in events[0]["message"]
     assert "inconsistent: " in (tmp_path / "log.txt").read_text()
+
+
+@pytest.mark.parametrize("offset_ms", [0, 50, -30])
+def test_time_offset_is_detected(shared_data, tmp_path, offset_ms):
+    """The gyro's rotation rate against the tracks' (previo.pipeline.time_offset) finds a shift of the IMU
+    stamps; measured: 0, +50, -30 ms found exactly on this file, a 7 ms shift found as 16 ms (flat peak)."""
+    run = open_dataset(shared_data / TRACKS)
+    imu = run.dataset.imu
+    run.dataset.imu = ImuData(imu.t_ns + offset_ms * 1_000_000, imu.gyro, imu.acc)
+    cfg = PipelineConfig()
+    cfg.input.end_s = 1.0 if offset_ms == 0 else cfg.input.end_s  # the check reads the whole track file
+    _, s = run_dataset(run, tmp_path, cfg)
+    log = (tmp_path / "log.txt").read_text()
+    assert f"camera frames match the IMU at {offset_ms:+d} ms" in log
+    events = [e for e in s["events"] if e["kind"] == "time_offset"]
+    assert len(events) == (offset_ms != 0)

@@ -10,6 +10,7 @@ from previo.pipeline.config import PipelineConfig, load_config
 from previo.pipeline.inputs import RunInput, frame_source, num_frames, open_dataset
 from previo.pipeline.output import write_run
 from previo.pipeline.runner import Pipeline, RunResult, smoothed_states
+from previo.pipeline.time_offset import check_time_offset
 
 
 def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, imu_yaml=None, calib=None,
@@ -58,6 +59,8 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
         if bar is not None:
             bar.close()
             bar = None
+    if source_name == "tracks" and ds.tracks is not None:
+        check_time_offset(ds.imu, ds.tracks, result, log)
     if not result.frames and result.stopped is None:
         result.stopped = _no_pose_cause(result, run, cfg)
     smoothed = smoothed_states(result, pipe.imu, run.imu_params)
