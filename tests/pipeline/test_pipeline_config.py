@@ -76,3 +76,19 @@ def test_bad_config_names_file_and_key(tmp_path, text, message):
 def test_missing_config_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="nope.yaml"):
         load_config(tmp_path / "nope.yaml")
+
+
+@pytest.mark.parametrize("key", ["backend:\n  pixel_sigma", "frontend:\n  max_features"])
+def test_yaml_alias_bomb_in_a_setting_is_cheap(tmp_path, key):
+    """9^30 list elements by reference: the message prints a bounded prefix (was minutes and GBs)."""
+    import time
+
+    levels = ["&a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]  # anchors inside the value: no unknown key is met first
+    levels += [f"&a{k} [" + ", ".join([f"*a{k - 1}"] * 9) + "]" for k in range(1, 30)]
+    p = tmp_path / "bomb.yaml"
+    p.write_text(f"{key}: [" + ", ".join(levels) + "]\n")
+    start = time.perf_counter()
+    with pytest.raises(ValueError) as e:
+        load_config(p)
+    assert time.perf_counter() - start < 5.0  # generous on a loaded machine; measured ~10 ms
+    assert len(str(e.value)) < 400 and str(p) in str(e.value)
