@@ -344,7 +344,6 @@ class Pipeline:
             if carried is not None:
                 A = _yaw_alignment(carried.state.R, x0.R)
                 x0 = KeyframeState(A @ x0.R, x0.p, x0.v, x0.bias_acc, x0.bias_gyro)
-            if carried is not None:
                 self.event(fr.t_ns, "reinit_reference", carried.message)
             self._start(fr, x0, r.covariance, f"{re}standstill",
                         f"still for {(t_end - fr.t_ns) * 1e-9:.2f} s ({r.samples} IMU samples), "
@@ -384,7 +383,6 @@ class Pipeline:
             T = np.eye(15)
             T[6:9, 6:9] = A
             P0 = T @ P0 @ T.T
-        if carried is not None:
             self.event(first.t_ns, "reinit_reference", carried.message)
         self._start(first, x0, P0, f"{re}in-motion", res.reason, span_s=ini.in_motion_span_s)
         for f in rest:  # replay the window's frames through the smoother (their information enters once)
