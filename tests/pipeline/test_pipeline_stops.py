@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -25,9 +26,10 @@ def _valid_run_dir(out) -> dict:
     """run.json of a complete run directory whose trajectory, frames.csv and counts agree."""
     for name in RUN_FILES:
         assert os.path.exists(os.path.join(out, name)), name
-    info = json.loads(open(os.path.join(out, "run.json"), encoding="utf-8").read())
-    traj = [line.split() for line in open(os.path.join(out, "trajectory.txt")) if not line.startswith("#")]
-    frames = open(os.path.join(out, "frames.csv")).read().splitlines()[1:]
+    read = lambda name: pathlib.Path(out, name).read_text(encoding="utf-8")
+    info = json.loads(read("run.json"))
+    traj = [line.split() for line in read("trajectory.txt").splitlines() if not line.startswith("#")]
+    frames = read("frames.csv").splitlines()[1:]
     assert len(traj) == len(frames) == info["frames"]["posed"]
     assert np.isfinite(np.array(traj, float)).all()
     return info
@@ -81,19 +83,19 @@ def test_zero_imu_noise_through_the_api_stops_with_the_cause(shared_data, tmp_pa
     """Readers reject a zero noise density; given directly to the API, the back-end's error stops the run."""
     run = open_dataset(shared_data / TRACKS)
     run.imu_params = ImuParams(0.0, 0.0, 0.0, 0.0)
-    result, s = run_dataset(run, tmp_path)
+    _, s = run_dataset(run, tmp_path)
     assert s["status"] == "stopped" and "back-end failed" in s["stopped"]
     _valid_run_dir(tmp_path)
 
 
 def test_error_during_initialization(shared_data, tmp_path, monkeypatch):
-    import previo.pipeline.runner as runner
+    from previo.pipeline import runner
 
     def broken(*args, **kwargs):
         raise np.linalg.LinAlgError("simulated failure in the initializer")
 
     monkeypatch.setattr(runner, "standstill_init", broken)
-    result, s = run_dataset(shared_data / TRACKS, tmp_path)
+    _, s = run_dataset(shared_data / TRACKS, tmp_path)
     assert "LinAlgError: simulated failure in the initializer" in s["stopped"]
     assert "Traceback" in (tmp_path / "log.txt").read_text()
     assert _valid_run_dir(tmp_path)["frames"]["posed"] == 0
@@ -123,7 +125,7 @@ def test_reader_warnings_reach_the_log_and_run_json(shared_data, tmp_path, capsy
 
 
 def test_quiet_silences_the_read_and_write_progress_bars(shared_data, tmp_path, capsys, monkeypatch):
-    import previo.datasets.csvio as csvio
+    from previo.datasets import csvio
 
     monkeypatch.setattr(csvio, "PROGRESS_BYTES", 0)  # every file counts as large
     cfg = tmp_path / "c.yaml"

@@ -36,7 +36,7 @@ PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stder
 def open_text(path, newline=None):
     """The file opened as UTF-8 text; DatasetError naming it if it is missing, a directory or unreadable."""
     try:
-        return open(path, encoding="utf-8", newline=newline)  # noqa: SIM115 - the caller closes it
+        return open(path, encoding="utf-8", newline=newline)  # the caller closes it
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
     except IsADirectoryError:

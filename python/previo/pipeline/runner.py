@@ -36,8 +36,8 @@ from previo.pipeline.imu_screen import prepare_imu
 from previo.pipeline.monitor import ConsistencyMonitor
 from previo.pipeline.reinit import CarriedReference, carry_reference
 from previo.pipeline.signals import stop_on_signals
-from previo.pipeline.validate import check_imu_gap_setting
 from previo.pipeline.sources import FrameInput
+from previo.pipeline.validate import check_imu_gap_setting
 
 
 class PipelineStop(RuntimeError):

@@ -42,7 +42,7 @@ def visual_rates(tracks, min_common: int = 8) -> tuple[np.ndarray, np.ndarray, n
     prev = tracks[0] if n else None
     for k in range(1, n):
         cur = tracks[k]
-        common, i0, i1 = np.intersect1d(prev.ids, cur.ids, return_indices=True)
+        _, i0, i1 = np.intersect1d(prev.ids, cur.ids, return_indices=True)
         ok = np.isfinite(prev.xn[i0]).all(axis=1) & np.isfinite(cur.xn[i1]).all(axis=1)
         if ok.sum() >= min_common:
             angle = _rotation_angle(_bearings(prev.xn[i0][ok]), _bearings(cur.xn[i1][ok]))
