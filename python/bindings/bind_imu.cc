@@ -38,8 +38,6 @@ void bindImu(nb::module_& m) {
                         "magnitude; world z up, g_W = (0, 0, -gravity).")
       .def(nb::init<double, double, double, double, double>(), "gyro_noise_density"_a,
            "accel_noise_density"_a, "gyro_random_walk"_a, "accel_random_walk"_a, "gravity"_a = 9.81)
-      .def_static("from_yaml", &ImuParams::fromYaml, "path"_a,
-                  "Reads a Kalibr / EuRoC imu sensor.yaml (gyroscope_noise_density, ...).")
       .def_ro("gyro_noise_density", &ImuParams::gyro_noise_density, "sigma_g [rad/s/sqrt(Hz)]")
       .def_ro("accel_noise_density", &ImuParams::accel_noise_density, "sigma_a [m/s^2/sqrt(Hz)]")
       .def_ro("gyro_random_walk", &ImuParams::gyro_random_walk, "sigma_bg [rad/s^2/sqrt(Hz)]")
@@ -63,8 +61,8 @@ void bindImu(nb::module_& m) {
           },
           "params"_a, "bias_acc"_a = nb::none(), "bias_gyro"_a = nb::none())
       .def("integrate", &PreintegratedImu::integrate, "acc"_a, "gyro"_a, "dt"_a,
-           "Integrates one sample held for dt seconds. Raises ValueError on dt <= 0 or non-finite "
-           "input, leaving the object unchanged.")
+           "Integrates one sample held for dt seconds. Raises ValueError outside dt in [1e-9, 3600] s, "
+           "|acc| <= 1e6 m/s^2, |gyro| <= 1e4 rad/s, leaving the object unchanged.")
       .def(
           "integrate_batch",
           [](PreintegratedImu& pim, const Array& acc, const Array& gyro, double dt) {

@@ -13,9 +13,36 @@ import numpy as np
 import numpy.typing as npt
 
 from previo import _core
-from previo._core import ImuParams
 
 __all__ = ["ImuParams", "PreintegratedImu", "held_samples", "preintegrate_interval"]
+
+
+class ImuParams(_core.ImuParams):
+    """IMU noise model: continuous-time densities (Kalibr/EuRoC units, each in [0, 100]) and the gravity
+    magnitude (0, 100]; world z up, g_W = (0, 0, -gravity)."""
+
+    @staticmethod
+    def from_yaml(path: Any) -> ImuParams:
+        """A Kalibr imu.yaml (keys under `imu0:` or at the top) or a EuRoC imu0/sensor.yaml, through the one
+        reader, previo.datasets.read_imu_yaml (`gravity` / `gravity_magnitude` read when present)."""
+        from previo.datasets.calibration import read_imu_yaml
+
+        return read_imu_yaml(path)[0]
+
+
+def _dt(dt: Any) -> float:
+    """dt as a float; a bool, a string or anything that is not a real number is a TypeError (True would be
+    taken as 1 s, '0.005' parsed)."""
+    if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, (int, float, np.integer, np.floating)):
+        raise TypeError(f"dt must be a number of seconds, got {type(dt).__name__}")
+    return float(dt)
+
+
+def _dt_array(dt: Any) -> npt.NDArray[np.float64]:
+    a = np.asarray(dt)
+    if a.dtype.kind not in "iuf":
+        raise TypeError(f"dt must be numbers of seconds, got an array of {a.dtype}")
+    return np.asarray(a, dtype=np.float64) if a.ndim == 0 else np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _vec3(x: Any, name: str) -> npt.NDArray[np.float64]:
@@ -48,20 +75,21 @@ class PreintegratedImu(_core.PreintegratedImu):
 
     def integrate(self, acc: Any, gyro: Any, dt: float) -> None:
         """One sample (body-frame specific force, angular rate) held for dt seconds."""
+        dt = _dt(dt)
         try:  # fast path: float64 numpy 3-vectors go straight to C++
             super().integrate(acc, gyro, dt)
         except TypeError:
-            super().integrate(_vec3(acc, "acc"), _vec3(gyro, "gyro"), float(dt))
+            super().integrate(_vec3(acc, "acc"), _vec3(gyro, "gyro"), dt)
 
     def integrate_batch(self, acc: Any, gyro: Any, dt: Any) -> None:
         """N samples: acc, gyro (N, 3); dt a scalar or (N,). All rows are checked before any is
         integrated: a bad row raises ValueError naming it and leaves the object unchanged."""
         a, g = _rows(acc, "acc"), _rows(gyro, "gyro")
-        d = np.asarray(dt, dtype=np.float64)
+        d = _dt_array(dt)
         if d.ndim == 0:
-            super().integrate_batch(a, g, float(d))
+            super().integrate_batch(a, g, _dt(dt) if not isinstance(dt, np.ndarray) else float(d))
         else:
-            super().integrate_batch(a, g, np.ascontiguousarray(d))
+            super().integrate_batch(a, g, d)
 
     def reset(self, bias_acc: Any = None, bias_gyro: Any = None) -> None:
         """Empties the deltas; a bias given here becomes the new linearization point (None keeps it)."""

@@ -34,7 +34,7 @@ def test_params_from_euroc_yaml(shared_data):
 
 
 def test_params_from_yaml_errors(tmp_path):
-    with pytest.raises(ValueError, match="cannot open"):
+    with pytest.raises(ValueError, match="missing.yaml.*file not found"):
         previo.ImuParams.from_yaml(str(tmp_path / "missing.yaml"))
     f = tmp_path / "imu.yaml"
     f.write_text("%YAML:1.0\ngyroscope_noise_density: 1e-4\naccelerometer_noise_density: 1e-3\n"
@@ -42,8 +42,89 @@ def test_params_from_yaml_errors(tmp_path):
     with pytest.raises(ValueError, match="accelerometer_random_walk"):
         previo.ImuParams.from_yaml(str(f))
     f.write_text(f.read_text() + "accelerometer_random_walk: -3\n")
-    with pytest.raises(ValueError, match="imu.yaml.*accel_random_walk"):
+    with pytest.raises(ValueError, match="imu.yaml.*accelerometer_random_walk"):
         previo.ImuParams.from_yaml(str(f))
+
+
+KALIBR_NESTED = """imu0:
+  T_i_b: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+  accelerometer_noise_density: '2.0e-3'
+  accelerometer_random_walk: 3.0e-3
+  gyroscope_noise_density: "1.6968e-04"
+  gyroscope_random_walk: 1.9393e-05
+  rostopic: /imu0
+  update_rate: 200.0
+gravity: 9.79
+"""
+
+
+def test_one_imu_yaml_reader(tmp_path):
+    """ImuParams.from_yaml and previo.datasets.read_imu_yaml are one reader: Kalibr's nested imu0:, quoted
+    numbers and gravity are read the same by both."""
+    from previo.datasets import read_imu_yaml
+
+    f = tmp_path / "imu.yaml"
+    f.write_text(KALIBR_NESTED)
+    a, b = previo.ImuParams.from_yaml(f), read_imu_yaml(f)[0]
+    for p in (a, b):
+        assert (p.gyro_noise_density, p.accel_noise_density, p.gyro_random_walk, p.accel_random_walk,
+                p.gravity) == (1.6968e-04, 2.0e-3, 1.9393e-05, 3.0e-3, 9.79)
+    f.write_text(KALIBR_NESTED.replace("gravity: 9.79", "gravity: fast"))
+    with pytest.raises(ValueError, match="field 'gravity'"):
+        previo.ImuParams.from_yaml(f)
+
+
+def test_extreme_finite_input_is_rejected_not_integrated():
+    """Finite but absurd input (dt = 1e200, acc = 1e300) left inf/NaN deltas; now it is an error and the
+    object is unchanged (ranges in cpp/include/previo/imu/preintegrated_imu.h)."""
+    pim = previo.PreintegratedImu(PARAMS)
+    pim.integrate([0, 0, 9.81], [0, 0, 0], 0.005)
+    before = (pim.delta_t, pim.delta_p.copy(), pim.covariance.copy())
+    for acc, gyro, dt, what in [([0, 0, 9.81], [0, 0, 0], 1e200, "dt must be in"),
+                                ([0, 0, 9.81], [0, 0, 0], 1e-300, "dt must be in"),
+                                ([1e300, 0, 0], [0, 0, 0], 0.005, "accelerometer"),
+                                ([0, 0, 9.81], [0, 30000.0, 0], 0.005, "gyroscope")]:
+        with pytest.raises(ValueError, match=what):
+            pim.integrate(acc, gyro, dt)
+        with pytest.raises(ValueError, match=what):
+            pim.integrate_batch([acc], [gyro], [dt])
+    assert pim.delta_t == before[0] and np.isfinite(pim.covariance).all()
+    np.testing.assert_array_equal(pim.delta_p, before[1])
+    with pytest.raises(ValueError, match="in \\[0, 100\\]"):
+        previo.ImuParams(1e200, 1e-3, 1e-5, 1e-4)
+    with pytest.raises(ValueError, match="gravity"):
+        previo.ImuParams(1e-4, 1e-3, 1e-5, 1e-4, gravity=1e300)
+
+
+def test_predict_and_corrected_check_their_arguments():
+    pim = previo.PreintegratedImu(PARAMS)
+    pim.integrate([0, 0, 9.81], [0, 0, 0.1], 0.005)
+    z = np.zeros(3)
+    nan = np.full(3, np.nan)
+    with pytest.raises(ValueError, match="bias"):
+        pim.corrected(nan, z)
+    with pytest.raises(ValueError, match="bias"):
+        pim.predict(np.eye(3), z, z, z, nan)
+    for R in (2 * np.eye(3), np.diag([1.0, 1.0, -1.0]), np.full((3, 3), np.nan)):
+        with pytest.raises(ValueError, match="not a rotation"):
+            pim.predict(R, z, z, z, z)
+    with pytest.raises(ValueError, match="non-finite p or v"):
+        pim.predict(np.eye(3), nan, z, z, z)
+    with pytest.raises(ValueError, match="bias"):
+        previo.PreintegratedImu(PARAMS, bias_acc=[np.inf, 0, 0])
+
+
+@pytest.mark.parametrize("dt", ["0.005", True, b"1", None, [0.005]])
+def test_dt_must_be_a_number(dt):
+    pim = previo.PreintegratedImu(PARAMS)
+    with pytest.raises(TypeError, match="dt must be"):
+        pim.integrate([0, 0, 9.81], [0, 0, 0], dt)
+    if not isinstance(dt, list):
+        with pytest.raises(TypeError, match="dt must be"):
+            pim.integrate_batch(np.zeros((2, 3)), np.zeros((2, 3)), dt)
+    with pytest.raises(TypeError, match="dt must be"):
+        pim.integrate_batch(np.zeros((2, 3)), np.zeros((2, 3)), np.array(["0.005", "0.005"]))
+    assert pim.delta_t == 0.0
 
 
 def test_batch_equals_samples_and_scalar_dt():

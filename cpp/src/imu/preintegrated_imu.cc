@@ -7,14 +7,23 @@
 namespace previo {
 
 namespace {
+using P = PreintegratedImu;
+
 bool finite3(const Vec3& x) { return std::isfinite(x.x()) && std::isfinite(x.y()) && std::isfinite(x.z()); }
+// Every component finite and within +-bound (NaN fails the comparison).
+bool within(const Vec3& x, double bound) { return (x.array().abs() <= bound).all(); }
 
 // Empty if the sample is valid, else what is wrong with it.
 const char* sampleError(const Vec3& acc, const Vec3& gyro, double dt) {
-  if (!(dt > 0.0) || !std::isfinite(dt)) return "dt must be finite and > 0";
-  if (!finite3(acc)) return "non-finite accelerometer sample";
-  if (!finite3(gyro)) return "non-finite gyroscope sample";
+  if (!(dt >= P::kMinDt && dt <= P::kMaxDt)) return "dt must be in [1e-9, 3600] s";
+  if (!within(acc, P::kMaxAcc)) return "accelerometer sample not finite or beyond 1e6 m/s^2";
+  if (!within(gyro, P::kMaxGyro)) return "gyroscope sample not finite or beyond 1e4 rad/s";
   return nullptr;
+}
+
+void checkBias(const Vec3& bias_acc, const Vec3& bias_gyro) {
+  if (!within(bias_acc, P::kMaxAcc) || !within(bias_gyro, P::kMaxGyro))
+    throw std::invalid_argument("PreintegratedImu: bias not finite or beyond 1e6 m/s^2 / 1e4 rad/s");
 }
 
 [[noreturn]] void throwSampleError(const char* what, double dt, const std::string& where) {
@@ -28,8 +37,7 @@ PreintegratedImu::PreintegratedImu(const ImuParams& params, const Vec3& bias_acc
 }
 
 void PreintegratedImu::reset(const Vec3& bias_acc, const Vec3& bias_gyro) {
-  if (!finite3(bias_acc) || !finite3(bias_gyro))
-    throw std::invalid_argument("PreintegratedImu: non-finite bias");
+  checkBias(bias_acc, bias_gyro);
   bias_acc_ = bias_acc;
   bias_gyro_ = bias_gyro;
   dR_.setIdentity();
@@ -136,6 +144,7 @@ Mat96 PreintegratedImu::biasJacobian() const {
 }
 
 ImuDeltas PreintegratedImu::corrected(const Vec3& bias_acc, const Vec3& bias_gyro) const {
+  checkBias(bias_acc, bias_gyro);
   const Vec3 dba = bias_acc - bias_acc_;
   const Vec3 dbg = bias_gyro - bias_gyro_;
   // Delta R Exp(dR/dbg dbg) = Exp(dtheta/dbg dbg) Delta R.
@@ -143,6 +152,10 @@ ImuDeltas PreintegratedImu::corrected(const Vec3& bias_acc, const Vec3& bias_gyr
 }
 
 NavState PreintegratedImu::predict(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro) const {
+  if (!xi.R.allFinite() || !((xi.R.transpose() * xi.R - Mat3::Identity()).array().abs() <= 1e-6).all() ||
+      !(xi.R.determinant() > 0.0))
+    throw std::invalid_argument("PreintegratedImu.predict: R is not a rotation (orthonormal to 1e-6, det +1)");
+  if (!finite3(xi.p) || !finite3(xi.v)) throw std::invalid_argument("PreintegratedImu.predict: non-finite p or v");
   const ImuDeltas d = corrected(bias_acc, bias_gyro);
   const Vec3 g = params_.gravityVector();
   return NavState(xi.R * d.R, xi.p + xi.v * dt_ + 0.5 * dt_ * dt_ * g + xi.R * d.p, xi.v + g * dt_ + xi.R * d.v);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 #include <stdexcept>
 #include <vector>
@@ -68,6 +69,34 @@ TEST(PreintegratedImu, BadInputThrowsAndLeavesObjectUnchanged) {
   EXPECT_EQ(pim.covariance(), cov);
   EXPECT_THROW(ImuParams(-1.0, 1.0, 1.0, 1.0), std::invalid_argument);
   EXPECT_THROW(ImuParams(1.0, 1.0, 1.0, 1.0, 0.0), std::invalid_argument);
+}
+
+// Finite but absurd input (dt = 1e200, acc = 1e300, a 1e-300 s step) used to leave inf/NaN deltas: it is
+// rejected with the object unchanged; predict and corrected check the bias and the rotation.
+TEST(PreintegratedImu, RejectsExtremeFiniteInputAndNonRotations) {
+  PreintegratedImu pim(ImuParams(1e-4, 1e-3, 1e-5, 1e-4));
+  pim.integrate(Vec3(0, 0, 9.81), Vec3(0, 0, 0.1), 0.005);
+  const Vec3 dp = pim.deltaP();
+  const Mat9 cov = pim.covariance();
+  EXPECT_THROW(pim.integrate(Vec3(0, 0, 9.81), Vec3::Zero(), 1e200), std::invalid_argument);
+  EXPECT_THROW(pim.integrate(Vec3(0, 0, 9.81), Vec3::Zero(), 1e-300), std::invalid_argument);
+  EXPECT_THROW(pim.integrate(Vec3(1e300, 0, 0), Vec3::Zero(), 0.005), std::invalid_argument);
+  EXPECT_THROW(pim.integrate(Vec3(0, 0, 9.81), Vec3(0, 0, 3e4), 0.005), std::invalid_argument);
+  EXPECT_EQ(pim.deltaP(), dp);
+  EXPECT_EQ(pim.covariance(), cov);
+  EXPECT_TRUE(pim.covariance().allFinite());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(pim.corrected(Vec3(nan, 0, 0), Vec3::Zero()), std::invalid_argument);
+  EXPECT_THROW(pim.predict(NavState(Mat3::Identity(), Vec3::Zero(), Vec3::Zero()), Vec3::Zero(), Vec3(0, nan, 0)),
+               std::invalid_argument);
+  EXPECT_THROW(pim.predict(NavState(2.0 * Mat3::Identity(), Vec3::Zero(), Vec3::Zero()), Vec3::Zero(), Vec3::Zero()),
+               std::invalid_argument);
+  EXPECT_THROW(pim.predict(NavState(Vec3(1, 1, -1).asDiagonal(), Vec3::Zero(), Vec3::Zero()), Vec3::Zero(),
+                           Vec3::Zero()),
+               std::invalid_argument);
+  EXPECT_NO_THROW(pim.predict(NavState(Mat3::Identity(), Vec3::Zero(), Vec3::Zero()), Vec3::Zero(), Vec3::Zero()));
+  EXPECT_THROW(ImuParams(1e200, 1e-3, 1e-5, 1e-4), std::invalid_argument);
+  EXPECT_THROW(ImuParams(1e-4, 1e-3, 1e-5, 1e-4, 1e300), std::invalid_argument);
 }
 
 // The bias Jacobians are the true derivatives of the deltas: central differences of re-integration.

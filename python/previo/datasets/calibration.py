@@ -202,10 +202,13 @@ IMU_NOISE_MAX = 100.0  # noise densities and random walks above this are no IMU'
 
 def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, float | None]:
     """(ImuParams, T_BS 4x4, rate_hz) of a EuRoC imu sensor.yaml or a Kalibr imu.yaml (keys under `imu0:`,
-    rate as `update_rate`)."""
+    rate as `update_rate`). Numbers may be quoted. The file's `gravity` or `gravity_magnitude` [m/s^2],
+    when present, overrides the `gravity` argument. The one reader of IMU noise files: ImuParams.from_yaml
+    calls it."""
     d = read_yaml(path)
+    top = d
     if "gyroscope_noise_density" not in d and isinstance(d.get("imu0"), dict):
-        d = d["imu0"]
+        d = {**{k: v for k, v in top.items() if k in ("gravity", "gravity_magnitude")}, **d["imu0"]}
         if "update_rate" in d:
             d.setdefault("rate_hz", d["update_rate"])
     vals = {}
@@ -213,13 +216,23 @@ def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, f
                  "accelerometer_random_walk"):
         v = _field(d, path, name)
         try:
-            v = float(v)
+            if isinstance(v, bool):
+                raise TypeError
+            v = float(v)  # a number, or a quoted one
         except (TypeError, ValueError):
             raise DatasetError(path, f"expected a number, got {short_repr(v)}", field=name) from None
         if not 0 < v <= IMU_NOISE_MAX:  # zero makes the preintegrated covariance singular
             raise DatasetError(path, f"must be in (0, {IMU_NOISE_MAX:g}] (SI units per sqrt(Hz)), got {short_repr(v)}",
                                field=name)
         vals[name] = v
+    for name in ("gravity", "gravity_magnitude"):
+        if name in d:
+            try:
+                gravity = float(d[name])
+            except (TypeError, ValueError):
+                gravity = float("nan")
+            if isinstance(d[name], bool) or not 0 < gravity <= 100:
+                raise DatasetError(path, f"expected |g| in (0, 100] m/s^2, got {short_repr(d[name])}", field=name)
     params = ImuParams(vals["gyroscope_noise_density"], vals["accelerometer_noise_density"],
                        vals["gyroscope_random_walk"], vals["accelerometer_random_walk"], gravity)
     T = _matrix(d, path, "T_BS") if "T_BS" in d else np.eye(4)

@@ -1,8 +1,6 @@
 // IMU noise model and gravity (DESIGN.md conventions): continuous-time densities in SI units as in
 // Kalibr / EuRoC imu sensor.yaml; world z up, g_W = (0, 0, -gravity).
 #pragma once
-#include <string>
-
 #include "previo/geometry/types.h"
 
 namespace previo {
@@ -14,16 +12,15 @@ struct ImuParams {
   double accel_random_walk;    // sigma_ba  [m/s^3/sqrt(Hz)]
   double gravity = 9.81;       // |g| [m/s^2]
 
-  // Throws std::invalid_argument naming the field if a value is negative, NaN or inf
-  // (or gravity <= 0).
+  // Throws std::invalid_argument naming the field unless every density is finite in [0, kMaxDensity]
+  // and gravity in (0, kMaxGravity]: beyond them no IMU exists and the preintegrated covariance
+  // overflows. The one reader of imu sensor.yaml files is Python's (previo.datasets.read_imu_yaml).
+  static constexpr double kMaxDensity = 100.0;
+  static constexpr double kMaxGravity = 100.0;
   ImuParams(double gyro_noise_density, double accel_noise_density, double gyro_random_walk,
             double accel_random_walk, double gravity = 9.81);
 
   Vec3 gravityVector() const { return Vec3(0.0, 0.0, -gravity); }
-
-  // Reads the four noise keys of a Kalibr / EuRoC imu sensor.yaml (and `gravity` or
-  // `gravity_magnitude` if present). Errors name the file, line and key.
-  static ImuParams fromYaml(const std::string& path);
 };
 
 }  // namespace previo

@@ -25,8 +25,14 @@ class PreintegratedImu {
   explicit PreintegratedImu(const ImuParams& params, const Vec3& bias_acc = Vec3::Zero(),
                             const Vec3& bias_gyro = Vec3::Zero());
 
-  // One sample held over dt seconds (eq. 24's zero-order hold). Throws std::invalid_argument on
-  // dt <= 0 or non-finite input and leaves the object unchanged.
+  // Accepted input: dt in [kMinDt, kMaxDt] s (one nanosecond, the stamp resolution, to an hour) and
+  // every component of acc within kMaxAcc m/s^2, of gyro and of the gyro bias within kMaxGyro rad/s, of
+  // the accelerometer bias within kMaxAcc: far beyond any sensor's range, and small enough that the
+  // deltas and the covariance stay finite. Anything else throws std::invalid_argument.
+  static constexpr double kMinDt = 1e-9, kMaxDt = 3600.0, kMaxAcc = 1e6, kMaxGyro = 1e4;
+
+  // One sample held over dt seconds (eq. 24's zero-order hold). Throws std::invalid_argument on input
+  // outside the ranges above and leaves the object unchanged.
   void integrate(const Vec3& acc, const Vec3& gyro, double dt);
 
   // n samples, row-major (n x 3) acc and gyro; dt has n entries, or one if dt_count == 1. All input is
@@ -54,10 +60,11 @@ class PreintegratedImu {
   // 9x6, rows [rot, pos, vel], columns [b_a, b_g].
   Mat96 biasJacobian() const;
 
-  // Deltas at bias (b_a, b_g) by the first-order update of eq. (36).
+  // Deltas at bias (b_a, b_g) by the first-order update of eq. (36); biases within the ranges above.
   ImuDeltas corrected(const Vec3& bias_acc, const Vec3& bias_gyro) const;
 
-  // x_j from x_i (eq. 33 solved for x_j) with the bias-corrected deltas.
+  // x_j from x_i (eq. 33 solved for x_j) with the bias-corrected deltas. xi.R must be a rotation
+  // (orthonormal to 1e-6, det +1), xi.p and xi.v finite, the biases within the ranges above.
   NavState predict(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro) const;
 
  private:
