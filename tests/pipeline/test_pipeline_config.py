@@ -49,7 +49,16 @@ def test_yaml_sections_override_and_round_trip(tmp_path):
     ("solver:\n  x: 1\n", "unknown section(s) ['solver']"),
     ("backend:\n  window: 7.5\n", "backend.window must be of type int"),
     ("backend:\n  loss: l2\n", "backend.loss must be one of"),
-    ("tracking:\n  max_imu_only_s: -1\n", "tracking.max_imu_only_s must be > 0"),
+    ("tracking:\n  max_imu_only_s: -1\n", "tracking.max_imu_only_s must be in [0.001, 3600], got -1.0"),
+    # impossible or unbounded values (each made a run "complete" with metres of error or hang)
+    ("backend:\n  pixel_sigma: .inf\n", "backend.pixel_sigma must be in [0.001, 100], got inf"),
+    ("backend:\n  pixel_sigma: 1e-300\n", "backend.pixel_sigma must be in [0.001, 100]"),
+    ("backend:\n  loss_threshold: .inf\n", "backend.loss_threshold must be in [0.001, 1000]"),
+    ("backend:\n  window: 1\n", "backend.window must be in [2, 1000], got 1"),
+    ("input:\n  keyframe_every: 1000000000\n", "input.keyframe_every must be in [1, 1000]"),
+    ("tracking:\n  max_imu_gap_s: 1.0e-9\n", "tracking.max_imu_gap_s must be in [0.001, 3600]"),
+    ("init:\n  sigma_pos: .nan\n", "init.sigma_pos must be in (0, 1e+06], got nan"),
+    ("frontend:\n  grid_cols: 10000\n", "FrontendConfig.grid_cols must be an integer in [1, 100], got 10000"),
     ("init:\n  in_motion: 1\n", "init.in_motion must be of type bool"),
     ("init:\n  in_motion_min_frames: 30\n", "in_motion_min_frames (30) exceeds"),
     ("frontend:\n  max_featurs: 3\n", "unknown front-end setting"),
@@ -67,3 +76,19 @@ def test_bad_config_names_file_and_key(tmp_path, text, message):
 def test_missing_config_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="nope.yaml"):
         load_config(tmp_path / "nope.yaml")
+
+
+@pytest.mark.parametrize("key", ["backend:\n  pixel_sigma", "frontend:\n  max_features"])
+def test_yaml_alias_bomb_in_a_setting_is_cheap(tmp_path, key):
+    """9^30 list elements by reference: the message prints a bounded prefix (was minutes and GBs)."""
+    import time
+
+    levels = ["&a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]  # anchors inside the value: no unknown key is met first
+    levels += [f"&a{k} [" + ", ".join([f"*a{k - 1}"] * 9) + "]" for k in range(1, 30)]
+    p = tmp_path / "bomb.yaml"
+    p.write_text(f"{key}: [" + ", ".join(levels) + "]\n")
+    start = time.perf_counter()
+    with pytest.raises(ValueError) as e:
+        load_config(p)
+    assert time.perf_counter() - start < 5.0  # generous on a loaded machine; measured ~10 ms
+    assert len(str(e.value)) < 400 and str(p) in str(e.value)

@@ -21,7 +21,7 @@ from previo.datasets.camera import (
     CameraModel,
 )
 from previo.datasets.csvio import read_text
-from previo.datasets.errors import DatasetError
+from previo.datasets.errors import DatasetError, short_repr
 
 
 @dataclass
@@ -98,13 +98,13 @@ def _field(data: dict, path, name: str, n: int | None = None):
     val = data[name]
     if n is not None:
         if not isinstance(val, (list, tuple)) or len(val) != n:
-            raise DatasetError(path, f"expected a list of {n} numbers, got {val!r}", field=name)
+            raise DatasetError(path, f"expected a list of {n} numbers, got {short_repr(val)}", field=name)
         try:
             val = [float(x) for x in val]
         except (TypeError, ValueError):
-            raise DatasetError(path, f"expected numbers, got {val!r}", field=name) from None
+            raise DatasetError(path, f"expected numbers, got {short_repr(val)}", field=name) from None
         if not np.all(np.isfinite(val)):
-            raise DatasetError(path, f"non-finite value in {val!r}", field=name)
+            raise DatasetError(path, f"non-finite value in {short_repr(val)}", field=name)
     return val
 
 
@@ -112,14 +112,29 @@ def _matrix(data: dict, path, name: str) -> np.ndarray:
     m = _field(data, path, name)
     if not isinstance(m, dict) or "data" not in m:
         raise DatasetError(path, "expected a mapping with rows, cols, data", field=name)
-    rows, cols = int(m.get("rows", 4)), int(m.get("cols", 4))
-    T = np.array(_field(m, path, "data", rows * cols)).reshape(rows, cols)
-    if T.shape == (4, 4):
-        R = T[:3, :3]
-        if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
-            raise DatasetError(path, "not a rigid transform (rotation block not orthonormal or last row not 0 0 0 1)",
-                               field=name)
+    shape = (m.get("rows", 4), m.get("cols", 4))
+    if shape != (4, 4):
+        raise DatasetError(path, f"expected a 4x4 transform, got rows, cols = {short_repr(shape)}", field=name)
+    T = np.array(_field(m, path, "data", 16)).reshape(4, 4)
+    R = T[:3, :3]
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+        raise DatasetError(path, "not a rigid transform (rotation block not orthonormal or last row not 0 0 0 1)",
+                           field=name)
     return T
+
+
+def _rate(data: dict, path, name: str = "rate_hz") -> float | None:
+    """An optional sensor rate [Hz]: a finite positive number."""
+    v = data.get(name)
+    if v is None:
+        return None
+    try:
+        rate = float(v)
+    except (TypeError, ValueError):
+        rate = float("nan")
+    if isinstance(v, bool) or not (np.isfinite(rate) and rate > 0):
+        raise DatasetError(path, f"expected a positive rate in Hz, got {short_repr(v)}", field=name)
+    return rate
 
 
 def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
@@ -127,7 +142,8 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
     d = read_yaml(path)
     model = _field(d, path, "camera_model")
     dist_model = d.get("distortion_model", "none")
-    dist_model = {"radtan": "radial-tangential"}.get(dist_model, dist_model)  # Kalibr's name
+    if dist_model == "radtan":  # Kalibr's name
+        dist_model = "radial-tangential"
     coeffs = d.get("distortion_coefficients", [])
     try:
         cam = CameraModel(
@@ -141,8 +157,7 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
         if isinstance(e, DatasetError):
             raise
         raise DatasetError(path, str(e), field="camera_model/distortion_model") from None
-    rate = d.get("rate_hz")
-    return cam, _matrix(d, path, "T_BS"), (float(rate) if rate is not None else None)
+    return cam, _matrix(d, path, "T_BS"), _rate(d, path)
 
 
 KALIBR_DISTORTION = {"radtan": "radial-tangential", "equidistant": "equidistant", "none": "none"}
@@ -162,13 +177,13 @@ def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndar
     except (TypeError, ValueError):
         T = np.zeros(0)
     if T.shape != (4, 4):
-        raise DatasetError(path, f"expected 4 rows of 4 numbers, got {rows!r}", field=f"{camera}.T_cam_imu")
+        raise DatasetError(path, f"expected 4 rows of 4 numbers, got {short_repr(rows)}", field=f"{camera}.T_cam_imu")
     R = T[:3, :3]
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise DatasetError(path, "not a rigid transform", field=f"{camera}.T_cam_imu")
     dist = _field(c, path, "distortion_model")
-    if dist not in KALIBR_DISTORTION:
-        raise DatasetError(path, f"distortion model '{dist}' not supported ({', '.join(KALIBR_DISTORTION)})",
+    if not isinstance(dist, str) or dist not in KALIBR_DISTORTION:
+        raise DatasetError(path, f"distortion model {short_repr(dist)} not supported ({', '.join(KALIBR_DISTORTION)})",
                            field=f"{camera}.distortion_model")
     coeffs = c.get("distortion_coeffs", [])
     try:
@@ -182,12 +197,18 @@ def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndar
     return cam, np.linalg.inv(T)
 
 
+IMU_NOISE_MAX = 100.0  # noise densities and random walks above this are no IMU's (ADIS16448: 1.7e-4 .. 3e-3)
+
+
 def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, float | None]:
     """(ImuParams, T_BS 4x4, rate_hz) of a EuRoC imu sensor.yaml or a Kalibr imu.yaml (keys under `imu0:`,
-    rate as `update_rate`)."""
+    rate as `update_rate`). Numbers may be quoted. The file's `gravity` or `gravity_magnitude` [m/s^2],
+    when present, overrides the `gravity` argument. The one reader of IMU noise files: ImuParams.from_yaml
+    calls it."""
     d = read_yaml(path)
+    top = d
     if "gyroscope_noise_density" not in d and isinstance(d.get("imu0"), dict):
-        d = d["imu0"]
+        d = {**{k: v for k, v in top.items() if k in ("gravity", "gravity_magnitude")}, **d["imu0"]}
         if "update_rate" in d:
             d.setdefault("rate_hz", d["update_rate"])
     vals = {}
@@ -195,17 +216,27 @@ def read_imu_yaml(path, gravity: float = 9.81) -> tuple[ImuParams, np.ndarray, f
                  "accelerometer_random_walk"):
         v = _field(d, path, name)
         try:
-            v = float(v)
+            if isinstance(v, bool):
+                raise TypeError
+            v = float(v)  # a number, or a quoted one
         except (TypeError, ValueError):
-            raise DatasetError(path, f"expected a number, got {v!r}", field=name) from None
-        if not np.isfinite(v) or v < 0:
-            raise DatasetError(path, f"must be a finite non-negative density, got {v!r}", field=name)
+            raise DatasetError(path, f"expected a number, got {short_repr(v)}", field=name) from None
+        if not 0 < v <= IMU_NOISE_MAX:  # zero makes the preintegrated covariance singular
+            raise DatasetError(path, f"must be in (0, {IMU_NOISE_MAX:g}] (SI units per sqrt(Hz)), got {short_repr(v)}",
+                               field=name)
         vals[name] = v
+    for name in ("gravity", "gravity_magnitude"):
+        if name in d:
+            try:
+                gravity = float(d[name])
+            except (TypeError, ValueError):
+                gravity = float("nan")
+            if isinstance(d[name], bool) or not 0 < gravity <= 100:
+                raise DatasetError(path, f"expected |g| in (0, 100] m/s^2, got {short_repr(d[name])}", field=name)
     params = ImuParams(vals["gyroscope_noise_density"], vals["accelerometer_noise_density"],
                        vals["gyroscope_random_walk"], vals["accelerometer_random_walk"], gravity)
     T = _matrix(d, path, "T_BS") if "T_BS" in d else np.eye(4)
-    rate = d.get("rate_hz")
-    return params, T, (float(rate) if rate is not None else None)
+    return params, T, _rate(d, path)
 
 
 def _matrix_yaml(T: np.ndarray) -> str:

@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from previo.datasets.errors import short_repr
 from previo.frontend.config import FrontendConfig
 
 
@@ -84,11 +85,12 @@ class InitConfig:
 @dataclass
 class TrackingConfig:
     # A keyframe with fewer observations than `min_features` is "lost": the state is propagated with the
-    # IMU only; after `max_imu_only_s` of loss (or an IMU gap longer than `max_imu_gap_s`) the smoother is
+    # IMU only; after `max_imu_only_s` of loss (or an IMU gap longer than `max_imu_gap_s`; shorter dropouts
+    # are bridged by interpolation, pipeline/imu_screen.py) the smoother is
     # re-initialized at the next usable keyframe.
     min_features: int = 8
     max_imu_only_s: float = 1.0
-    max_imu_gap_s: float = 0.05
+    max_imu_gap_s: float = 0.1
     # Prior of a re-initialization (standard deviations; rotation in rad, position in m).
     reinit_sigma_rot: float = 0.05
     reinit_sigma_pos: float = 0.5
@@ -108,6 +110,21 @@ class TrackingConfig:
 _SECTIONS = {"input": InputConfig, "backend": BackendConfig, "init": InitConfig, "tracking": TrackingConfig}
 _CHOICES = {("input", "source"): ("auto", "images", "tracks"), ("backend", "model"): ("structureless", "landmark"),
             ("backend", "loss"): ("cauchy", "huber", "none")}
+
+
+# Accepted ranges (inclusive; every number must also be finite). A value outside makes no sense or makes
+# the run hang or allocate without bound (docs/pipeline.md, Configuration); keys not listed must be > 0.
+_RANGES = {
+    ("input", "keyframe_every"): (1, 1000), ("input", "start_s"): (0.0, 1e7), ("input", "end_s"): (0.0, 1e7),
+    ("backend", "window"): (2, 1000), ("backend", "pixel_sigma"): (1e-3, 100.0),
+    ("backend", "loss_threshold"): (1e-3, 1e3), ("backend", "max_iterations"): (1, 1000),
+    ("backend", "min_parallax_deg"): (0.0, 90.0), ("backend", "max_speed"): (1e-3, 1e4),
+    ("init", "standstill_window_s"): (1e-3, 60.0), ("init", "in_motion_min_frames"): (3, 1000),
+    ("init", "in_motion_max_frames"): (3, 1000), ("init", "in_motion_span_s"): (0.0, 3600.0),
+    ("tracking", "min_features"): (1, 100_000), ("tracking", "max_imu_only_s"): (1e-3, 3600.0),
+    ("tracking", "max_imu_gap_s"): (1e-3, 3600.0),
+}
+_SIGMA_MAX = 1e6  # prior standard deviations and standstill deviations: (0, 1e6]
 
 
 @dataclass
@@ -139,7 +156,7 @@ class PipelineConfig:
             if value is None:
                 continue
             if not isinstance(value, dict):
-                raise ValueError(f"{source}: section '{name}' must be a mapping, got {value!r}")  # noqa: TRY004
+                raise ValueError(f"{source}: section '{name}' must be a mapping, got {short_repr(value)}")  # noqa: TRY004
             if name == "frontend":
                 parts[name] = FrontendConfig.from_dict(value, f"{source}: frontend")
             else:
@@ -157,12 +174,15 @@ def _section(name: str, values: dict, source: str):
     for key, v in values.items():
         want = type(getattr(defaults, key))
         ok = isinstance(v, want) and not (want is not bool and isinstance(v, bool))
-        if want is float and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-            values = {**values, key: v}
-            ok = True
+        if want is float and isinstance(v, (int, str)) and not isinstance(v, bool):
+            try:  # an int, or YAML 1.1's string for an exponent without a dot ("1e-3")
+                v = float(v)
+                values = {**values, key: v}
+                ok = True
+            except ValueError:
+                pass
         if not ok:
-            raise ValueError(f"{source}: {name}.{key} must be of type {want.__name__}, got {v!r}")
+            raise ValueError(f"{source}: {name}.{key} must be of type {want.__name__}, got {short_repr(v)}")
     sec = klass(**values)
     _check_section(name, sec, source)
     return sec
@@ -174,14 +194,15 @@ def _check_section(name: str, sec, source: str) -> None:
         key = f"{source}: {name}.{f.name}"
         if (name, f.name) in _CHOICES:
             if v not in _CHOICES[(name, f.name)]:
-                raise ValueError(f"{key} must be one of {list(_CHOICES[(name, f.name)])}, got {v!r}")
+                raise ValueError(f"{key} must be one of {list(_CHOICES[(name, f.name)])}, got {short_repr(v)}")
         elif isinstance(v, bool):
             continue
-        elif f.name in ("start_s", "end_s", "in_motion_span_s"):
-            if not v >= 0:
-                raise ValueError(f"{key} must be >= 0, got {v!r}")
-        elif isinstance(v, (int, float)) and not v > 0:
-            raise ValueError(f"{key} must be > 0, got {v!r}")
+        elif isinstance(v, (int, float)):
+            lo, hi = _RANGES.get((name, f.name), (0.0, _SIGMA_MAX))
+            ok = lo <= v <= hi if (name, f.name) in _RANGES else lo < v <= hi
+            if not ok:
+                bounds = f"in [{lo:g}, {hi:g}]" if (name, f.name) in _RANGES else f"in (0, {hi:g}]"
+                raise ValueError(f"{key} must be {bounds}, got {short_repr(v)}")
     if name == "init" and sec.in_motion_min_frames > sec.in_motion_max_frames:
         raise ValueError(f"{source}: init.in_motion_min_frames ({sec.in_motion_min_frames}) exceeds "
                          f"in_motion_max_frames ({sec.in_motion_max_frames})")
@@ -197,6 +218,10 @@ def load_config(path=None) -> PipelineConfig:
             data = yaml.safe_load(f)
     except FileNotFoundError:
         raise FileNotFoundError(f"config file {path} not found") from None
+    except IsADirectoryError:
+        raise ValueError(f"config file {path} is a directory, not a YAML file") from None
+    except (UnicodeDecodeError, PermissionError) as e:
+        raise ValueError(f"config file {path} cannot be read as text: {type(e).__name__}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""

@@ -32,7 +32,12 @@ from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
 from previo.pipeline.config import PipelineConfig
+from previo.pipeline.imu_screen import prepare_imu
+from previo.pipeline.monitor import ConsistencyMonitor
+from previo.pipeline.reinit import CarriedReference, carry_reference
+from previo.pipeline.signals import stop_on_signals
 from previo.pipeline.sources import FrameInput
+from previo.pipeline.validate import check_imu_gap_setting
 
 
 class PipelineStop(RuntimeError):
@@ -106,6 +111,7 @@ class Pipeline:
     def __init__(self, imu: ImuData, calibration, imu_params, config: PipelineConfig | None = None,
                  log: Callable[[str], None] | None = None):
         self.cfg = config or PipelineConfig()
+        imu, self._imu_events = prepare_imu(imu, self.cfg.tracking.max_imu_gap_s, log)
         self.imu_data = imu
         self.imu = ImuStream(imu.t_ns, imu.acc, imu.gyro)
         self.params = imu_params
@@ -121,6 +127,7 @@ class Pipeline:
         self.options.zero_velocity_sigma = self.cfg.tracking.zero_velocity_sigma
         self.log = log or (lambda m: None)
         dt = np.diff(imu.t_ns)
+        check_imu_gap_setting(dt, self.cfg.tracking.max_imu_gap_s)
         big = np.flatnonzero(dt * 1e-9 > self.cfg.tracking.max_imu_gap_s)
         self._gaps = [(int(imu.t_ns[i]), int(imu.t_ns[i + 1])) for i in big]
         for a, b_ in self._gaps:
@@ -137,6 +144,7 @@ class Pipeline:
         self.events: list[dict] = []
         self.buffer: list[FrameInput] = []
         self.reference: KeyframeState | None = None  # gauge (position, yaw) for a re-initialization
+        self.reference_t: int = 0  # its time
         self.lost_since: int | None = None
         self.last_kf_t: int | None = None
         self.last_kf: FrameInput | None = None  # the last keyframe's observations
@@ -155,12 +163,18 @@ class Pipeline:
             on_estimate: Callable[[FrameEstimate], None] | None = None) -> RunResult:
         """Processes every FrameInput of `source`; progress(frame, realtime_factor) after each;
         on_estimate(FrameEstimate) with each frame's online estimate as soon as it is made (what a
-        controller would be fed)."""
+        controller would be fed). SIGINT and SIGTERM stop it between two frames
+        (previo.pipeline.signals)."""
         self.on_estimate = on_estimate
+        with stop_on_signals() as self._stop:
+            return self._run(source, progress)
+
+    def _run(self, source, progress) -> RunResult:
         import cv2
 
         cv2.setRNGSeed(0)  # RANSAC in the front-end: deterministic runs
         self._reset_state()
+        self.events.extend(self._imu_events)
         counts = {"processed": 0, "posed": 0, "uninitialized": 0, "lost": 0, "no_imu": 0, "skipped": 0}
         timing = []
         stopped = None
@@ -169,6 +183,10 @@ class Pipeline:
         t_last = None
         it = iter(source)
         while True:
+            if self._stop.reason is not None:
+                stopped = self._stop.reason
+                self.event(t_last or 0, "stopped", stopped)
+                break
             try:
                 fr = next(it)
             except StopIteration:
@@ -335,6 +353,8 @@ class Pipeline:
             self.event(fr.t_ns, "standstill", "at rest (IMU and tracks): zero-velocity factors")
         elif not still:
             self.still_anchor = None
+        if (warning := self.monitor.update(fr.t_ns, up.report.final_cost, len(fr.ids))) is not None:
+            self.event(fr.t_ns, "inconsistent", warning)
         if up.reset:
             seg.resets += 1
             self.event(fr.t_ns, "smoother_reset", f"divergence reset of the window ({up.report.message or up.report.status})")
@@ -350,8 +370,9 @@ class Pipeline:
     def _lose(self, t: int, propagate: bool) -> None:
         """Closes the segment; the last estimate (propagated to t when possible) becomes the gauge reference."""
         ref = _copy(self._live()[0].latest.x)
+        self.reference_t = self._live()[2]
         if propagate:
-            ref = self._propagate(t)
+            ref, self.reference_t = self._propagate(t), t
         self._close_segment()
         self.reference = ref
         self.lost_since = None
@@ -361,6 +382,8 @@ class Pipeline:
             return
         sm, seg, _ = self._live()
         hist = sm.history()
+        if len(hist) == len(seg.causal) + 1:  # the run stopped inside an update (its keyframe is not posed)
+            hist = hist[:-1]
         seg.smoothed = [_copy(h.x) for h in hist]
         seg.resets = max(seg.resets, sm.num_resets)
         if len(hist) != len(seg.causal):
@@ -383,16 +406,18 @@ class Pipeline:
         except ValueError:
             t_end = None
         if t_end is not None and (t_end - fr.t_ns) * 1e-9 >= ini.standstill_window_s:
-            pos = self.reference.p if self.reference is not None else np.zeros(3)
+            carried = self._carried(fr.t_ns)
+            pos = carried.state.p if carried is not None else np.zeros(3)
             sig_yaw = ini.sigma_yaw if not re else self.cfg.tracking.reinit_sigma_rot
-            sig_pos = ini.sigma_pos if not re else self.cfg.tracking.reinit_sigma_pos
+            sig_pos = ini.sigma_pos if carried is None else carried.sigma_pos
             r = standstill_init(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel], t_end, self.params.gravity, pos,
                                 sigma_yaw=sig_yaw, sigma_pos=sig_pos, sigma_vel=ini.sigma_vel,
                                 sigma_acc_bias=ini.sigma_acc_bias)
             x0 = r.state
-            if self.reference is not None:
-                A = _yaw_alignment(self.reference.R, x0.R)
+            if carried is not None:
+                A = _yaw_alignment(carried.state.R, x0.R)
                 x0 = KeyframeState(A @ x0.R, x0.p, x0.v, x0.bias_acc, x0.bias_gyro)
+                self.event(fr.t_ns, "reinit_reference", carried.message)
             self._start(fr, x0, r.covariance, f"{re}standstill",
                         f"still for {(t_end - fr.t_ns) * 1e-9:.2f} s ({r.samples} IMU samples), "
                         f"b_g = {np.round(x0.bias_gyro, 5).tolist()}")
@@ -412,8 +437,9 @@ class Pipeline:
             return "uninitialized"
         first, rest = self.buffer[0], self.buffer[1:]
         sig_yaw, sig_pos = ini.sigma_yaw, ini.sigma_pos
-        if self.reference is not None:
-            sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, self.cfg.tracking.reinit_sigma_pos
+        carried = self._carried(first.t_ns)
+        if carried is not None:
+            sig_yaw, sig_pos = self.cfg.tracking.reinit_sigma_rot, carried.sigma_pos
         try:  # the visual-inertial MAP over the window; the smoother starts from it with the same prior
             ref = refine_window(self.imu_data, _tracks_of(self.buffer), self.calibration, res, self.params,
                                 sigma_tilt=ini.sigma_tilt_in_motion, sigma_vel=ini.sigma_vel_in_motion,
@@ -424,21 +450,30 @@ class Pipeline:
                 self.buffer.pop(0)
             return "uninitialized"
         x0, P0 = ref.states[0], ref.prior_covariance
-        if self.reference is not None:  # yaw and position of the reference; v <- v + dv is in world axes
-            A = _yaw_alignment(self.reference.R, np.asarray(x0.R))
-            x0 = KeyframeState(A @ x0.R, A @ x0.p + self.reference.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
+        if carried is not None:  # yaw and position of the reference; v <- v + dv is in world axes
+            A = _yaw_alignment(carried.state.R, np.asarray(x0.R))
+            x0 = KeyframeState(A @ x0.R, A @ x0.p + carried.state.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
             T = np.eye(15)
             T[6:9, 6:9] = A
             P0 = T @ P0 @ T.T
+            self.event(first.t_ns, "reinit_reference", carried.message)
         self._start(first, x0, P0, f"{re}in-motion", res.reason, span_s=ini.in_motion_span_s)
         for f in rest:  # replay the window's frames through the smoother (their information enters once)
             self._step(f)
         return "posed"
 
+    def _carried(self, t: int) -> CarriedReference | None:
+        """The reference carried to t for a re-initialization starting there (None for a first start)."""
+        if self.reference is None:
+            return None
+        return carry_reference(self.reference, self.reference_t, t, self.imu, self.params, self._gaps,
+                               self.cfg.tracking.reinit_sigma_pos)
+
     def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str,
                span_s: float = 0.0) -> None:
         self.options.initial_span_s = span_s
         self.smoother = FixedLagSmoother(self.vision, self.options)
+        self.monitor = ConsistencyMonitor(self.options.window)
         self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float), fr.ids, fr.xn, self._whitening(fr.xn))
         self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])
         self.last_kf_t = fr.t_ns
