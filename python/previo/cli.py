@@ -1,5 +1,8 @@
 """The `previo` command line. Each subcommand lives in previo/commands/<name>.py and exposes
-`register(subparsers)`, which adds its parser and sets `func(args) -> int`."""
+`add_arguments(parser)`, which adds its options and sets `func(args) -> int`.
+
+Only the chosen subcommand's module is imported (the others are listed by their help line alone), so
+that `previo --help` and `previo --version` do not load numpy, the pipeline or scipy."""
 
 from __future__ import annotations
 
@@ -7,30 +10,35 @@ import argparse
 import importlib
 import sys
 
-# Subcommand modules, in the order `previo --help` lists them.
-COMMAND_MODULES = [
-    "previo.commands.run",
-    "previo.commands.demo",
-    "previo.commands.eval",
-    "previo.commands.report",
-    "previo.commands.reproduce",
-    "previo.commands.bench",
-    "previo.commands.sim",
-    "previo.commands.info",
-]
+# Subcommands, in the order `previo --help` lists them, with their one-line help.
+COMMANDS = {
+    "run": "run the VIO pipeline on a dataset (EuRoC folder, ROS bag, track file)",
+    "demo": "render a short sequence, run, evaluate and report it",
+    "eval": "ATE and RPE of an estimate against ground truth",
+    "report": "HTML report (trajectory, errors, timing, biases) of a run directory",
+    "reproduce": "reproduce a table or figure of the seed papers",
+    "bench": "run the benchmarks in bench/ (from a source checkout)",
+    "sim": "simulate a scenario and write it as a EuRoC ASL folder",
+    "info": "summarize a dataset (streams, rates, gaps, calibration)",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; `command` (a name of COMMANDS) gets its full options, the others their help line."""
     parser = argparse.ArgumentParser(prog="previo", description="Visual-inertial navigation toolkit.")
     parser.add_argument("--version", action="version", version=f"previo {importlib.import_module('previo').__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    for name, help_line in COMMANDS.items():
+        p = sub.add_parser(name, help=help_line, description=help_line)
+        if name == command:
+            importlib.import_module(f"previo.commands.{name}").add_arguments(p)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
@@ -40,8 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `previo eval ... | head`
         sys.stderr.close()
         return 0
-    except (ValueError, FileNotFoundError, RuntimeError) as e:  # user-facing errors: one clear line
-        print(f"previo {args.command}: error: {e}", file=sys.stderr)
+    except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, RuntimeError) as e:
+        print(f"previo {args.command}: error: {e}", file=sys.stderr)  # user-facing errors: one clear line
         return 1
 
 

@@ -30,7 +30,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="run the benchmarks in bench/ (from a source checkout)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", nargs="?", help="substring of a bench/bench_*.py name (default: all)")
     p.set_defaults(func=run)

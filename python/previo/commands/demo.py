@@ -74,8 +74,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="render a short sequence, run, evaluate and report it (about a minute)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="previo-demo", help="output directory (default: %(default)s)")
     p.add_argument("--scenario", default="standstill-start", help="previo.sim scenario (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (default: %(default)s)")

@@ -28,8 +28,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("eval", help="ATE and RPE of an estimate against ground truth")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("estimate", help="TUM trajectory (t x y z qx qy qz qw) or EuRoC-style csv")
     p.add_argument("groundtruth", help="TUM file or EuRoC ground-truth csv")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment before ATE (default: %(default)s)")

@@ -61,8 +61,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("info", help="summarize a dataset (streams, rates, gaps, calibration)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dataset", help="EuRoC ASL folder, ROS bag (.bag or ROS 2 folder), EqVIO track file, "
                                    "imu0 / ground-truth .csv or TUM .txt")
     p.set_defaults(func=run)

@@ -14,8 +14,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="HTML report (trajectory, errors, timing, biases) of a run directory")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dir", help="output directory of `previo run`")
     p.add_argument("--groundtruth", help="reference trajectory (default: the one named in DIR/run.json)")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment for the error plot (default: %(default)s)")

@@ -8,8 +8,7 @@ import importlib
 from previo.experiments import EXPERIMENTS
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("reproduce", help="reproduce a table or figure of the seed papers")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     names = p.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
     for name, module in EXPERIMENTS.items():
         mod = importlib.import_module(module)

@@ -31,8 +31,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("run", help="run the VIO pipeline on a dataset (EuRoC folder, ROS bag, track file)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dataset", help="EuRoC ASL folder, ROS 1 .bag / ROS 2 folder, or a feature-track csv")
     p.add_argument("--out", required=True, help="output run directory (created)")
     p.add_argument("--config", help="YAML config (sections frontend, input, backend, init, tracking; docs/pipeline.md)")

@@ -28,8 +28,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("sim", help="simulate a scenario and write it as a EuRoC ASL folder")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", choices=list(SCENARIOS), metavar="SCENARIO",
                    help="one of: " + ", ".join(SCENARIOS))
     p.add_argument("--out", required=True, help="output folder (mav0/ is created inside)")
