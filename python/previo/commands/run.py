@@ -6,11 +6,18 @@ from __future__ import annotations
 import argparse
 import sys
 
-from previo.pipeline import run_dataset
+from previo.pipeline import load_config, open_dataset, run_dataset
+from previo.pipeline.output import check_run_dir, replace_run_dir
 
 
 def run(args: argparse.Namespace) -> int:
-    result, summary = run_dataset(args.dataset, args.out, args.config, args.imu_yaml, args.calib, args.groundtruth,
+    previous = check_run_dir(args.out)  # before any work; the old run is removed once the inputs opened
+    config = load_config(args.config)
+    dataset = open_dataset(args.dataset, args.imu_yaml, args.calib, args.groundtruth)
+    if previous and not args.quiet:
+        print(f"replacing the previous run in {args.out}")
+    replace_run_dir(args.out, previous)
+    result, summary = run_dataset(dataset, args.out, config,
                                   progress=not args.quiet and sys.stderr.isatty(),
                                   echo=None if args.quiet else print)
     c = summary["frames"]
@@ -33,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dataset", help="EuRoC ASL folder, ROS 1 .bag / ROS 2 folder, or a feature-track csv")
-    p.add_argument("--out", required=True, help="output run directory (created)")
+    p.add_argument("--out", required=True, help="output run directory: created, or a previous run's directory, which is replaced whole (any other non-empty directory or a file is refused)")
     p.add_argument("--config", help="YAML config (sections frontend, input, backend, init, tracking; docs/pipeline.md)")
     p.add_argument("--imu-yaml", help="IMU noise (Kalibr / EuRoC imu sensor.yaml); default: the dataset's, "
                    "else the EuRoC ADIS16448 values")

@@ -26,6 +26,44 @@ from previo.pipeline.config import PipelineConfig, write_config
 from previo.pipeline.runner import RunResult
 
 
+# What write_run and `previo report` put in a run directory: a directory holding only these is a previo
+# run, which a new run into it replaces whole (docs/pipeline.md, "Run directory").
+RUN_DIR_FILES = frozenset({"trajectory.txt", "trajectory_causal.txt", "keyframes.txt", "states.csv", "frames.csv",
+                           "timing.csv", "config.yaml", "log.txt", "run.json", "report.html", "trajectory.png",
+                           "error.png", "timing.png", "biases.png"})
+
+
+def check_run_dir(out_dir) -> list[str]:
+    """Checks `--out` before any work: a new or empty directory gives [], a previous run directory the
+    files to replace; a file, a directory that cannot be made, or one holding anything else is refused."""
+    out = os.fspath(out_dir)
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ValueError(f"--out {out} is a file, not a directory: give a directory for the run")
+    if not os.path.isdir(out):
+        parent = os.path.dirname(os.path.abspath(out))
+        while not os.path.exists(parent):
+            parent = os.path.dirname(parent)
+        if not os.path.isdir(parent) or not os.access(parent, os.W_OK | os.X_OK):
+            raise ValueError(f"--out {out}: cannot create the directory ({parent} is not a writable directory)")
+        return []
+    entries = sorted(os.listdir(out))
+    foreign = [e for e in entries if e not in RUN_DIR_FILES or not os.path.isfile(os.path.join(out, e))]
+    if entries and (foreign or not {"run.json", "log.txt"} & set(entries)):
+        shown = foreign or entries
+        raise ValueError(f"--out {out} is not empty and is not a previo run directory (it holds "
+                         f"{', '.join(shown[:5])}{', ...' if len(shown) > 5 else ''}): give a new or empty "
+                         "directory, or the directory of a previous run to replace it")
+    return entries
+
+
+def replace_run_dir(out_dir, previous: list[str]) -> None:
+    """Removes the previous run's files found by check_run_dir, so that no old plot or report is left
+    beside the new run, and makes the directory."""
+    for name in previous:
+        os.remove(os.path.join(out_dir, name))
+    os.makedirs(out_dir, exist_ok=True)
+
+
 def _gt(t_ns, states) -> GroundTruth:
     if not states:
         z = np.zeros((0, 3))
