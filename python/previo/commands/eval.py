@@ -15,25 +15,32 @@ def run(args: argparse.Namespace) -> int:
     window = tuple(args.window) if args.window else None
     a = ate(est, ref, align=args.align, window=window, max_diff=args.max_diff)
     print(a.summary() + (f" over {window[0]:g}-{window[1]:g} s" if window else ""))
-    segments = rpe(est, ref, max_diff=args.max_diff)
+    segments = rpe(est, ref, max_diff=args.max_diff, window=window, align=args.align)
     if segments:
-        print(f"{'RPE segment [m]':>16s} {'n':>6s} {'mean [m]':>9s} {'median [m]':>10s} {'drift [%]':>9s}")
+        where = f" over {window[0]:g}-{window[1]:g} s" if window else ""
+        how = ("after the sim3 scale" if args.align == "sim3" else
+               f"--align {args.align} does not change it: relative poses are unchanged by a rigid motion")
+        print(f"\nRPE{where} ({how})\n  d: ground-truth path length between the two poses of a pair (+- 10 %); "
+              "error: translation of (gt_i^-1 gt_j)^-1 (est_i^-1 est_j)")
+        print(f"{'d [m]':>8s} {'pairs':>6s} {'mean [m]':>9s} {'median [m]':>10s} {'rmse [m]':>9s} {'mean/d [%]':>10s}")
         for s in segments:
-            print(f"{s.length:16.2f} {s.n:6d} {s.mean:9.4f} {s.median:10.4f} {s.percent:9.2f}")
+            print(f"{s.length:8.2f} {s.n:6d} {s.mean:9.4f} {s.median:10.4f} {s.rmse:9.4f} {s.percent:10.2f}")
+    else:
+        print("RPE: no segment fits the (windowed) trajectory")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps({
             "ate": {"rmse": a.rmse, "mean": a.mean, "median": a.median, "max": a.max, "n": a.n,
                     "alignment": a.alignment, "scale": a.scale, "window": window},
-            "rpe": [vars(s) for s in segments]}, indent=2))
+            "rpe": {"window": window, "align": args.align, "segments": [vars(s) for s in segments]}}, indent=2))
     return 0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("estimate", help="TUM trajectory (t x y z qx qy qz qw) or EuRoC-style csv")
     p.add_argument("groundtruth", help="TUM file or EuRoC ground-truth csv")
-    p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment before ATE (default: %(default)s)")
+    p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment before ATE; for RPE only sim3's scale matters (default: %(default)s)")
     p.add_argument("--window", nargs=2, type=float, metavar=("START", "END"),
-                   help="evaluate only START..END seconds after the ground truth's first stamp")
+                   help="evaluate ATE and RPE only START..END seconds after the ground truth's first stamp")
     p.add_argument("--max-diff", type=float, default=0.01, help="association tolerance [s] (default: %(default)s)")
     p.add_argument("--json", help="also write the numbers to this JSON file")
     p.set_defaults(func=run)

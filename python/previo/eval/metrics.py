@@ -56,9 +56,9 @@ class AteResult:
 
 @dataclass
 class RpeResult:
-    length: float   # segment length [m]
-    n: int          # number of segments
-    mean: float     # mean translation error [m]
+    length: float   # segment length d [m]: reference path length between the two poses of a pair
+    n: int          # number of pose pairs d apart
+    mean: float     # mean relative translation error over the pairs [m]
     median: float
     rmse: float
 
@@ -143,13 +143,28 @@ def fig7_segment_lengths(total_length: float) -> list[float]:
     return [0.5 * total_length * k * k / 36.0 for k in range(1, 7)]
 
 
-def rpe(est: GroundTruth, ref: GroundTruth, lengths: list[float] | None = None, max_diff: float = 0.01
-        ) -> list[RpeResult]:
+def rpe(est: GroundTruth, ref: GroundTruth, lengths: list[float] | None = None, max_diff: float = 0.01,
+        window: tuple[float, float] | None = None, align: str = "se3") -> list[RpeResult]:
     """Relative translation error over segments of the given path lengths (m), evo's RPE with
-    delta_unit = meters (pairs from the reference's path length)."""
+    delta_unit = meters: every pair of associated poses whose reference path length between them is
+    d +- 10 %, the error the norm of the translation of (ref_i^-1 ref_j)^-1 (est_i^-1 est_j). `window`
+    (seconds after the reference's first stamp) keeps the poses inside it, as for ate(). Relative poses
+    do not change under a rigid motion of the whole estimate, so the se3, posyaw and none alignments
+    give the same numbers; sim3 applies the scale fitted on the (windowed) positions first."""
     from evo.core import metrics
 
+    if align not in ALIGNMENTS:
+        raise ValueError(f"alignment must be one of {ALIGNMENTS}, got '{align}'")
     r, e = _associate(est, ref, max_diff)
+    if window is not None:
+        t = np.asarray(r.timestamps)
+        ids = np.flatnonzero((t >= window[0]) & (t <= window[1]))
+        if ids.size < 3:
+            raise ValueError(f"fewer than 3 associated poses in the window {window} s")
+        r.reduce_to_ids(ids)
+        e.reduce_to_ids(ids)
+    if align == "sim3":
+        e.scale(_fit(e.positions_xyz, r.positions_xyz, "sim3")[2])
     if lengths is None:
         lengths = fig7_segment_lengths(float(r.path_length))
     out = []
