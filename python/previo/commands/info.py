@@ -18,6 +18,7 @@ from previo.datasets import (
     read_euroc_imu,
     read_tum,
 )
+from previo.datasets.coverage import span_mismatch
 
 
 def _empty_imu() -> ImuData:
@@ -57,7 +58,11 @@ def load_any(path: str) -> Dataset:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(load_any(args.dataset).summary())
+    ds = load_any(args.dataset)
+    print(ds.summary())
+    warning = span_mismatch(ds)
+    if warning:
+        print(f"warning: {warning}")
     return 0
 
 

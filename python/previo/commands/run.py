@@ -32,6 +32,9 @@ def run(args: argparse.Namespace) -> int:
                           ("back-end / keyframe", "backend_ms_per_keyframe"), ("whole / frame", "total_ms_per_frame")):
             print(f"{name:24s} {fmt(t[key]):>11s}")
     print(f"run directory: {args.out}")
+    for e in summary["events"]:
+        if e["kind"] == "stream_spans":
+            print(f"previo run: warning: {e['message']}", file=sys.stderr)
     if result.stopped:
         print(f"previo run: stopped early: {result.stopped} (estimates up to then are written)", file=sys.stderr)
         return 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+from previo.datasets.coverage import span_mismatch
 from previo.pipeline.config import PipelineConfig, load_config
 from previo.pipeline.inputs import RunInput, frame_source, num_frames, open_dataset
 from previo.pipeline.output import write_run
@@ -32,6 +33,9 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     log(f"imu noise: {run.imu_source}: gyro {run.imu_params.gyro_noise_density:.4g}, accel "
         f"{run.imu_params.accel_noise_density:.4g}, gyro walk {run.imu_params.gyro_random_walk:.4g}, accel walk "
         f"{run.imu_params.accel_random_walk:.4g}, g = {run.imu_params.gravity:g}")
+    spans = span_mismatch(ds)
+    if spans:
+        log(f"warning: {spans}")
     pipe = Pipeline(ds.imu, ds.calibration, run.imu_params, cfg, log)
     source_name, source = frame_source(run, cfg, pipe.bias_gyro)
     log(f"input: {source_name}" + (" through the front-end" if source_name == "images" else
@@ -52,6 +56,8 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
             bar.close()
             bar = None
     smoothed = smoothed_states(result, pipe.imu, run.imu_params)
+    if spans:
+        result.events.insert(0, {"t_ns": int(ds.imu.t_ns[0]), "kind": "stream_spans", "message": spans})
     if result.stopped:
         log(f"stopped: {result.stopped}; the estimates so far are written")
     info = {"dataset": os.fspath(ds.path or ds.name), "kind": run.kind, "input": source_name,
