@@ -16,7 +16,8 @@ def test_demo_keeps_only_the_report_unless_asked(tmp_path, capsys):
     assert main(args) == 0
     text = capsys.readouterr().out
     assert f"demo: writing to {out}" in text and "deleted the rendered sequence" in text
-    assert f"report: {out / 'run' / 'report.html'}" in text
+    assert f"report: {out / 'run' / 'report.html'}" in text and "ATE (se3" in text
+    assert (out / "run" / "report.html").stat().st_size > 10_000
     assert sorted(p.name for p in out.iterdir()) == ["demo.json", "groundtruth.csv", "run"]
     assert _mb(out) < 3.0
     # the report can be regenerated later: run.json names the kept ground truth

@@ -148,22 +148,6 @@ def test_ros_bag_input(rendered_still, tmp_path, capsys):
     assert len(trajectories[0].splitlines()) > 50 and trajectories[0] == trajectories[1]
 
 
-def test_demo_command(tmp_path, capsys):
-    """`previo demo` end to end on a short sequence: render, run, ATE, report; a second call reuses the render."""
-    out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--duration", "5", "--quiet"]) == 0
-    printed = capsys.readouterr().out
-    assert f"report: {out / 'run' / 'report.html'}" in printed and "ATE (se3" in printed
-    assert (out / "run" / "report.html").stat().st_size > 10_000
-    assert main(["demo", "--out", str(out), "--duration", "5", "--quiet"]) == 0
-    assert "reusing the rendered sequence" in capsys.readouterr().out
-    other = tmp_path / "other"
-    other.mkdir()
-    (other / "mine.txt").write_text("x")
-    assert main(["demo", "--out", str(other), "--quiet"]) == 1
-    assert "is not a previo demo directory" in capsys.readouterr().err
-
-
 @pytest.mark.parametrize("name, method", [("euroc-like", "in-motion"), ("standstill-start", "standstill")])
 def test_only_in_motion_starts_use_the_initial_span(name, method):
     """init.in_motion_span_s reaches the smoother (FixedLagOptions.initial_span_s, whose behaviour
