@@ -3,8 +3,10 @@
 A run directory (written by `previo run`, layout in docs/pipeline.md) holds trajectory.txt (TUM),
 states.csv (EuRoC state columns: t_ns, p, q, v, b_g, b_a), timing.csv (t_ns and per-stage ms),
 run.json (summary; `groundtruth` names the reference file when there is one). The report shows the
-trajectory against ground truth (top and side views), the position error over time, the per-stage
-timing histogram and the bias estimates against the ground truth's biases.
+trajectory against ground truth (top and side views), the position error over time, what was timed per
+frame and per stage, and the bias estimates against the ground truth's biases; the ground truth is cropped
+to the estimate's span with a margin (REFERENCE_MARGIN). Times on the plots are seconds after the ground
+truth's first stamp, the clock of `previo eval --window`.
 """
 
 from __future__ import annotations
@@ -16,8 +18,12 @@ import pathlib
 
 import numpy as np
 
-from previo.datasets import read_euroc_groundtruth
+from previo.datasets import GroundTruth, read_euroc_groundtruth
 from previo.eval.metrics import align_trajectory, ate, load_trajectory
+from previo.eval.run_table import run_table_rows
+
+# The reference drawn around the estimate: its span plus this fraction of it (at least 1 s) on each side.
+REFERENCE_MARGIN = 0.1
 
 
 def _plt():
@@ -36,13 +42,24 @@ def _save(fig, path: pathlib.Path) -> str:
     return path.name
 
 
+def crop_reference(ref: GroundTruth, est: GroundTruth) -> GroundTruth:
+    """The reference states within the estimate's span widened by REFERENCE_MARGIN (at least 1 s)."""
+    t0, t1 = int(est.t_ns[0]), int(est.t_ns[-1])
+    m = max(1_000_000_000, int(REFERENCE_MARGIN * (t1 - t0)))
+    keep = (ref.t_ns >= t0 - m) & (ref.t_ns <= t1 + m)
+    pick = lambda a: None if a is None else a[keep]  # noqa: E731
+    return GroundTruth(ref.t_ns[keep], ref.p[keep], ref.q[keep], pick(ref.v), pick(ref.b_g), pick(ref.b_a))
+
+
 def _trajectory_plot(out, est, ref):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, (i, j, name) in zip(axes, ((0, 1, "top view (x-y)"), (0, 2, "side view (x-z)"))):
-        if ref is not None:
-            ax.plot(ref.p[:, i], ref.p[:, j], "k-", lw=1, label="ground truth")
-        ax.plot(est.p[:, i], est.p[:, j], "C0-", lw=1, label="previo")
+        if ref is not None:  # wide and light under the estimate, so that both show where they coincide
+            ax.plot(ref.p[:, i], ref.p[:, j], "-", color="0.7", lw=5, solid_capstyle="round", label="ground truth")
+        ax.plot(est.p[:, i], est.p[:, j], "C0-", lw=1.2, label="previo")
+        ax.plot(est.p[0, i], est.p[0, j], "o", color="C2", ms=6, label="first pose")
+        ax.plot(est.p[-1, i], est.p[-1, j], "s", color="C3", ms=6, label="last pose")
         ax.set_title(name)
         ax.set_xlabel("xyz"[i] + " [m]")
         ax.set_ylabel("xyz"[j] + " [m]")
@@ -61,33 +78,71 @@ def _error_plot(out, res):
     return _save(fig, out / "error.png")
 
 
-def _timing_plot(out, timing):
+def _timing_stages(timing, keyframe: np.ndarray | None) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(label, frame stamps, ms) of each stage that ran; the back-end split into keyframes and others."""
+    def ran(col, mask=None):
+        m = np.isfinite(timing[col]) & (True if mask is None else mask)
+        return timing["t_ns"][m], timing[col][m]
+
+    names = timing.dtype.names
+    stages = [(label, *ran(col)) for label, col in (("image load", "load_ms"), ("front-end", "frontend_ms"))
+              if col in names]
+    if "backend_ms" in names:
+        if keyframe is not None:
+            stages += [("back-end, keyframes", *ran("backend_ms", keyframe)),
+                       ("back-end, other frames", *ran("backend_ms", ~keyframe))]
+        else:
+            stages.append(("back-end", *ran("backend_ms")))
+    stages += [(col, *ran(col)) for col in names if col not in ("t_ns", "load_ms", "frontend_ms", "backend_ms",
+                                                                 "total_ms")]
+    if "total_ms" in names:
+        stages.append(("whole frame", *ran("total_ms")))
+    return [s for s in stages if s[2].size]
+
+
+def _timing_plot(out, timing, keyframe, t0_ns):
+    """Left: each stage's time per frame along the run; right: median and p95 per stage (log scale)."""
     plt = _plt()
-    names = [n for n in timing.dtype.names if n != "t_ns"]
-    fig, ax = plt.subplots(figsize=(11, 3.2))
-    for k, n in enumerate(names):
-        v = timing[n][np.isfinite(timing[n])]
-        if v.size:
-            ax.hist(v, bins=50, alpha=0.6, color=f"C{k}", label=f"{n}: median {np.median(v):.2f} ms")
-    ax.set_xlabel("time per frame [ms]")
-    ax.set_ylabel("frames")
-    ax.legend(fontsize=8)
-    ax.set_title("per-stage timing")
+    stages = _timing_stages(timing, keyframe)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [3, 2]})
+    for k, (label, t, ms) in enumerate(stages):  # the whole frame as a line behind the stages' dots
+        whole = label == "whole frame"
+        ax.plot((t - t0_ns) * 1e-9, ms, "-" if whole else ".", lw=0.6, ms=3, color="0.6" if whole else f"C{k}",
+                label=f"{label} ({ms.size} frames)", zorder=1 if whole else 2)
+    ax.set_yscale("log")
+    ax.set_xlabel("time after first ground-truth stamp [s]" if t0_ns is not None else "time [s]")
+    ax.set_ylabel("time spent [ms]")
+    ax.legend(fontsize=7, loc="best")
+    missing = [n for n in ("image load", "front-end") if n not in [s[0] for s in stages]]
+    ax.set_title("per frame" + (f" ({' and '.join(missing)} not run: feature-track input)" if missing else ""))
+    y = np.arange(len(stages))
+    med = np.array([np.median(ms) for _, _, ms in stages])
+    p95 = np.array([np.percentile(ms, 95) for _, _, ms in stages])
+    bx.barh(y, p95, color="0.88")
+    bx.barh(y, med, color=["0.6" if s[0] == "whole frame" else f"C{k}" for k, s in enumerate(stages)], height=0.5)
+    for k in range(len(stages)):
+        bx.text(p95[k], k, f" {med[k]:.3g} / {p95[k]:.3g} ms", va="center", fontsize=7)
+    bx.set_yticks(y, [s[0] for s in stages], fontsize=8)
+    bx.invert_yaxis()
+    bx.set_xscale("log")
+    bx.set_xlim(max(min(med.min(), p95.min()) / 2, 1e-3), p95.max() * 30)
+    bx.set_xlabel("median (dark) / p95 (light) [ms]")
+    bx.set_title("per stage")
     return _save(fig, out / "timing.png")
 
 
-def _bias_plot(out, states, ref):
+def _bias_plot(out, states, ref, t0_ns):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
-    t0 = (ref.t_ns[0] if ref is not None else states.t_ns[0])
     for ax, name, est_b, ref_b in ((axes[0], "gyro bias [rad/s]", states.b_g, ref.b_g if ref is not None else None),
                                    (axes[1], "accel bias [m/s^2]", states.b_a, ref.b_a if ref is not None else None)):
+        has_ref = ref_b is not None and len(ref_b) and np.isfinite(ref_b).all()
         for k in range(3):
-            ax.plot((states.t_ns - t0) * 1e-9, est_b[:, k], f"C{k}-", lw=1, label="xyz"[k])
-            if ref_b is not None and np.isfinite(ref_b).all():
-                ax.plot((ref.t_ns - t0) * 1e-9, ref_b[:, k], f"C{k}--", lw=1)
-        ax.set_title(name + (" (dashed: ground truth)" if ref_b is not None else ""))
-        ax.set_xlabel("time [s]")
+            ax.plot((states.t_ns - t0_ns) * 1e-9, est_b[:, k], f"C{k}-", lw=1, label="xyz"[k])
+            if has_ref:
+                ax.plot((ref.t_ns - t0_ns) * 1e-9, ref_b[:, k], f"C{k}--", lw=1)
+        ax.set_title(name + (" (dashed: ground truth)" if has_ref else ""))
+        ax.set_xlabel("time after first ground-truth stamp [s]" if ref is not None else "time after first pose [s]")
         ax.legend(fontsize=8)
     return _save(fig, out / "biases.png")
 
@@ -95,6 +150,20 @@ def _bias_plot(out, states, ref):
 def _img(out: pathlib.Path, name: str) -> str:
     data = base64.b64encode((out / name).read_bytes()).decode()
     return f'<img src="data:image/png;base64,{data}" alt="{name}" style="max-width:100%">'
+
+
+def _keyframes(out: pathlib.Path, t_ns: np.ndarray) -> np.ndarray | None:
+    """Per timing row: whether that frame was a keyframe (frames.csv), or None without frames.csv."""
+    path = out / "frames.csv"
+    if not path.exists():
+        return None
+    rows = np.loadtxt(path, delimiter=",", skiprows=1, usecols=(0, 2), dtype=np.int64, ndmin=2)
+    return np.isin(t_ns, rows[rows[:, 1] == 1, 0])
+
+
+def _table(rows) -> str:
+    return "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v).replace(chr(10), '<br>')}</td></tr>"
+                   for k, v in rows)
 
 
 def write_report(run_dir, groundtruth=None, align: str = "se3") -> pathlib.Path:
@@ -105,14 +174,18 @@ def write_report(run_dir, groundtruth=None, align: str = "se3") -> pathlib.Path:
         raise FileNotFoundError(f"{traj_path} not found: is {out} a `previo run` output directory?")
     info = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
     est = load_trajectory(traj_path)
+    if len(est.t_ns) == 0:
+        raise ValueError(f"{traj_path} holds no pose: nothing to report (see {out / 'log.txt'})")
     gt_path = groundtruth or info.get("groundtruth")
     ref = load_trajectory(gt_path) if gt_path else None
+    t0_ns = int(ref.t_ns[0]) if ref is not None else int(est.t_ns[0])
     sections = []
     res = None
     if ref is not None:
         res = ate(est, ref, align=align)
         sections.append(("Accuracy", f"<p>{html.escape(res.summary())}</p>"))
         est_plot = align_trajectory(est, ref, align)
+        ref = crop_reference(ref, est)
     else:
         est_plot = est
         sections.append(("Accuracy", "<p>no ground truth: trajectory only</p>"))
@@ -120,21 +193,22 @@ def write_report(run_dir, groundtruth=None, align: str = "se3") -> pathlib.Path:
     if res is not None:
         figs.append(_error_plot(out, res))
     if (out / "timing.csv").exists():
-        timing = np.genfromtxt(out / "timing.csv", delimiter=",", names=True)
+        timing = np.atleast_1d(np.genfromtxt(out / "timing.csv", delimiter=",", names=True))
         if timing.size:
-            figs.append(_timing_plot(out, np.atleast_1d(timing)))
+            t_ns = np.loadtxt(out / "timing.csv", delimiter=",", skiprows=1, usecols=0, dtype=np.int64, ndmin=1)
+            figs.append(_timing_plot(out, timing, _keyframes(out, t_ns), t0_ns))
     if (out / "states.csv").exists():
         states = read_euroc_groundtruth(out / "states.csv")
         if states.b_g is not None:
-            figs.append(_bias_plot(out, states, ref))
-    summary = "".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(json.dumps(v) if isinstance(v, (dict, list)) else str(v))}</td></tr>"
-                      for k, v in info.items())
+            figs.append(_bias_plot(out, states, ref, t0_ns))
+    rows = run_table_rows(info, int(est.t_ns[0]))
     body = "".join(f"<h2>{h}</h2>{c}" for h, c in sections)
-    body += f"<h2>Run</h2><table>{summary}</table>" if summary else ""
+    body += (f"<h2>Run</h2><p>times are seconds after the first pose</p><table>{_table(rows)}</table>"
+             if rows else "")
     body += "<h2>Plots</h2>" + "".join(_img(out, f) for f in figs)
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>previo report: {html.escape(out.name)}</title>"
-            "<style>body{font-family:sans-serif;max-width:1150px;margin:auto}th{text-align:left;padding-right:1em}"
-            "td{font-family:monospace}</style></head>"
+            "<style>body{font-family:sans-serif;max-width:1150px;margin:auto}th{text-align:left;padding-right:1em;"
+            "vertical-align:top}</style></head>"
             f"<body><h1>previo report: {html.escape(str(out))}</h1>{body}</body></html>")
     path = out / "report.html"
     path.write_text(page)
