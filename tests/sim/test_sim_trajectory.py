@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from previo import geometry
-from previo.datasets.rotations import quat_to_rot, rot_to_quat, slerp, so3_exp, so3_log
+from previo.datasets.rotations import hat, quat_to_rot, rot_to_quat, slerp, so3_exp, so3_log
 from previo.sim import (
     SCENARIOS,
     PiecewiseTrajectory,
@@ -138,6 +138,8 @@ def test_batched_rotations_match_previo_geometry():
     R = so3_exp(phi)
     for i in range(phi.shape[0]):
         np.testing.assert_allclose(R[i], geometry.so3_exp(phi[i]), atol=1e-14)
+        np.testing.assert_allclose(so3_exp(phi[i]), R[i], atol=1e-15)  # the one-vector path, same numbers
+        np.testing.assert_array_equal(hat(phi[i]), hat(phi[i:i + 1])[0])
         np.testing.assert_allclose(so3_log(R[i:i + 1])[0], geometry.so3_log(R[i]), atol=1e-9)
     np.testing.assert_allclose(quat_to_rot(rot_to_quat(R)), R, atol=1e-15)
     q = rot_to_quat(R)

@@ -12,6 +12,8 @@ import numpy as np
 def hat(w: np.ndarray) -> np.ndarray:
     """(..., 3) -> (..., 3, 3) skew-symmetric matrices, hat(w) @ x = w x x."""
     w = np.asarray(w, dtype=float)
+    if w.shape == (3,):  # one vector: the filters' per-sample path, where np.stack's overhead dominates
+        return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     z = np.zeros(w.shape[:-1])
     return np.stack(
         [
@@ -26,6 +28,12 @@ def hat(w: np.ndarray) -> np.ndarray:
 def so3_exp(phi: np.ndarray) -> np.ndarray:
     """Rodrigues' formula (Forster eq. 3) for (..., 3) rotation vectors; Taylor terms near zero."""
     phi = np.asarray(phi, dtype=float)
+    if phi.shape == (3,):  # one vector (as above)
+        th2 = float(phi @ phi)
+        th = np.sqrt(th2)
+        a, b = (1.0 - th2 / 6.0, 0.5 - th2 / 24.0) if th2 < 1e-12 else (np.sin(th) / th, (1.0 - np.cos(th)) / th2)
+        K = hat(phi)
+        return np.eye(3) + a * K + b * (K @ K)
     th2 = np.sum(phi * phi, axis=-1)
     th = np.sqrt(th2)
     small = th2 < 1e-12

@@ -5,14 +5,19 @@ The filter starts at T_in = 0 from the true state with every position-like quant
 scaled by s (0.8 .. 1.3) and the attitude rotated by e deg on roll, pitch and yaw (0 .. 6), biases zero,
 or from the closed form over the first 6 frames; it assumes the identity camera-IMU transform. P0 (not
 given by the paper): sigma 0.1 m (r), 0.05 m/s (v), 1 deg (attitude), 0.1 m (p_x, p_z), 0.05 m/s^2 (b_a),
-0.5 deg/s (b_g). "Diverged": final position error above --diverged metres. Paper: divergence beyond 20%
-scale or 4 deg attitude error; convergence from the closed form.
+0.5 deg/s (b_g). "Diverged": final position error above --diverged metres, as a fraction of --trials
+random trajectories (20 by default: a fraction in steps of 0.05; ~4 min on one core, --jobs splits the
+trajectories over processes). Paper: divergence beyond 20% scale or 4 deg attitude error; convergence from
+the closed form.
 """
 
 from __future__ import annotations
 
 import argparse
 import pathlib
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -32,7 +37,8 @@ def initial_covariance() -> np.ndarray:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=10.0, help="run length [s] (default: %(default)s)")
-    p.add_argument("--trials", type=int, default=3, help="random trajectories (default: %(default)s)")
+    p.add_argument("--trials", type=int, default=20, help="random trajectories (default: %(default)s)")
+    p.add_argument("--jobs", type=int, default=1, help="processes running trajectories in parallel (default: %(default)s)")
     p.add_argument("--diverged", type=float, default=0.5, help="final position error threshold [m] (default: %(default)s)")
 
 
@@ -54,32 +60,66 @@ def final_errors(run, est) -> tuple[float, float, float]:
     return pos, att, sc
 
 
-def run(args) -> int:
+def _setup(seed: int, duration: float):
+    run_ = martinelli_vi_run(seed, duration)
     P0 = initial_covariance()
-    grid = np.zeros((args.trials, len(SCALES), len(ATTITUDES), 3))
-    cf = np.zeros((args.trials, 5))
-    keep = None
-    for tr in range(args.trials):
-        run_ = martinelli_vi_run(args.seed * 1000 + tr, args.duration)
-        kw = {"params": run_.params, "bearing_sigma": run_.bearing_sigma}
-        for a, s in enumerate(SCALES):
-            for b, e in enumerate(ATTITUDES):
-                est = run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, perturbed_start(run_, s, e), P0, **kw)
-                grid[tr, a, b] = final_errors(run_, est)
-        x0, s0, a0, _ = closed_form_start(run_)
-        est = run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, x0, P0, **kw)
-        cf[tr] = (s0, a0, *final_errors(run_, est))
-        if tr == 0:
-            keep = (run_, est, run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, perturbed_start(run_, 1.1, 1.0), P0, **kw),
-                    run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, perturbed_start(run_, 1.0, 0.0), P0, use_camera=False,
-                            **kw))
+    kw = {"params": run_.params, "bearing_sigma": run_.bearing_sigma}
+    return run_, lambda x0, **more: run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, x0, P0, **kw, **more)
+
+
+def trial(job: tuple[int, float]) -> tuple[np.ndarray, np.ndarray]:
+    """One random trajectory (seed, duration): final errors over SCALES x ATTITUDES (S, A, 3) and the
+    closed-form start's (init scale, init attitude error, final errors) (5,)."""
+    run_, ekf = _setup(*job)
+    grid = np.array([[final_errors(run_, ekf(perturbed_start(run_, s, e))) for e in ATTITUDES] for s in SCALES])
+    x0, s0, a0, _ = closed_form_start(run_)
+    return grid, np.array([s0, a0, *final_errors(run_, ekf(x0))])
+
+
+def figure_runs(seed: int, duration: float):
+    """(run, EKF from the closed form, EKF at scale 1.1 and 1 deg, IMU only) of the trajectory drawn."""
+    run_, ekf = _setup(seed, duration)
+    return (run_, ekf(closed_form_start(run_)[0]), ekf(perturbed_start(run_, 1.1, 1.0)),
+            ekf(perturbed_start(run_, 1.0, 0.0), use_camera=False))
+
+
+def run(args) -> int:
+    if args.trials < 1 or args.jobs < 1:
+        raise ValueError("--trials and --jobs must be at least 1")
+    start = time.perf_counter()
+    jobs = [(args.seed * 1000 + tr, args.duration) for tr in range(args.trials)]
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.trials, unit="trajectory", desc="martinelli-ekf", leave=False)
+
+    def collect(results):
+        out = []
+        for res in results:
+            out.append(res)
+            if bar is not None:
+                bar.update(1)
+        return out
+
+    if args.jobs > 1:
+        with ProcessPoolExecutor(args.jobs) as pool:
+            results = collect(pool.map(trial, jobs))
+    else:
+        results = collect(map(trial, jobs))
+    if bar is not None:
+        bar.close()
+    grid = np.array([r[0] for r in results])
+    cf = np.array([r[1] for r in results])
+    keep = figure_runs(*jobs[0])
     med = np.median(grid, axis=0)
-    print(f"martinelli-ekf: {args.trials} trajectories of {args.duration:g} s (seed {args.seed}); median final position "
-          f"error [m] (fraction diverged, > {args.diverged} m)")
-    print(f"{'scale / att [deg]':>18s}" + "".join(f"{e:>13.0f}" for e in ATTITUDES))
+    print(f"martinelli-ekf: {args.trials} trajectories of {args.duration:g} s (seed {args.seed}, "
+          f"{time.perf_counter() - start:.0f} s); median final position error [m] (fraction of the trajectories "
+          f"diverged, > {args.diverged} m)")
+    print(f"{'scale / att [deg]':>18s}" + "".join(f"{e:>14.0f}" for e in ATTITUDES))
     for a, s in enumerate(SCALES):
         div = np.mean(grid[:, a, :, 0] > args.diverged, axis=0)
-        print(f"{s:>18.1f}" + "".join(f"{med[a, b, 0]:8.3f} ({d:.1f})" for b, d in enumerate(div)))
+        print(f"{s:>18.1f}" + "".join(f"{med[a, b, 0]:7.3f} ({d:4.2f})" for b, d in enumerate(div)))
     print("\nmedian final attitude error [deg]")
     print(f"{'scale / att [deg]':>18s}" + "".join(f"{e:>8.0f}" for e in ATTITUDES))
     for a, s in enumerate(SCALES):

@@ -100,33 +100,38 @@ class MartinelliEkf:
 
     def transition(self, acc, gyro, dt: float):
         """(F, Q) of one held IMU sample at the current state: error-state transition and process noise."""
+        return self._transition(acc, gyro, dt)[:2]
+
+    def _transition(self, acc, gyro, dt: float):
+        """(F, Q, Exp(w dt)): the rotation increment is shared with propagate()."""
         x, p = self.x, self.params
         a_b = np.asarray(acc, float) - x.bias_acc
         w = (np.asarray(gyro, float) - x.bias_gyro) * dt
         n = x.dim
         F = np.eye(n)
         Ra = x.R @ hat(a_b)
+        dR = so3_exp(w)
         F[0:3, 3:6] = np.eye(3) * dt
         F[0:3, 6:9] = -0.5 * Ra * dt * dt
         F[0:3, 11:14] = -0.5 * x.R * dt * dt
         F[3:6, 6:9] = -Ra * dt
         F[3:6, 11:14] = -x.R * dt
-        F[6:9, 6:9] = so3_exp(w).T
+        F[6:9, 6:9] = dR.T
         F[6:9, 14:17] = -_right_jacobian(w) * dt
-        Q = np.zeros((n, n))
-        Q[3:6, 3:6] = np.eye(3) * p.accel_noise_density**2 * dt
-        Q[6:9, 6:9] = np.eye(3) * p.gyro_noise_density**2 * dt
-        Q[11:14, 11:14] = np.eye(3) * p.accel_random_walk**2 * dt
-        Q[14:17, 14:17] = np.eye(3) * p.gyro_random_walk**2 * dt
-        return F, Q
+        q = np.zeros(n)
+        q[3:6] = p.accel_noise_density**2 * dt
+        q[6:9] = p.gyro_noise_density**2 * dt
+        q[11:14] = p.accel_random_walk**2 * dt
+        q[14:17] = p.gyro_random_walk**2 * dt
+        return F, np.diag(q), dR
 
     def propagate(self, acc, gyro, dt: float) -> None:
-        F, Q = self.transition(acc, gyro, dt)
+        F, Q, dR = self._transition(acc, gyro, dt)
         x = self.x
         a_w = x.R @ (np.asarray(acc, float) - x.bias_acc) + self.g
         x.r = x.r + x.v * dt + 0.5 * a_w * dt * dt
         x.v = x.v + a_w * dt
-        x.R = x.R @ so3_exp((np.asarray(gyro, float) - x.bias_gyro) * dt)
+        x.R = x.R @ dR
         self.P = F @ self.P @ F.T + Q
 
     def measurement(self, bearings):
