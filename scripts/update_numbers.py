@@ -11,7 +11,7 @@ A generated region is two HTML comments (invisible in rendered Markdown) around 
 
 `python scripts/update_numbers.py NAME...` runs each named measurement's command (MEASUREMENTS below), parses
 its output into fields and refills every region of that name, stamping the commit measured (with "+dirty"
-when the work tree has uncommitted changes). `--list` shows the names, commands and fields; `--check` fails
+when the work tree has uncommitted changes); templates may also use {commit}, {date} and {load}. `--list` shows the names, commands and fields; `--check` fails
 when a region's template names a field its measurement does not give (no command is run).
 Run it on an idle machine: the timings are wall time and the stamp records the load they were taken at.
 """
@@ -135,16 +135,21 @@ def run_previo(args: list[str]) -> str:
     return r.stdout
 
 
-def stamp() -> str:
+def provenance() -> dict:
+    """commit (short hash, "+dirty" with uncommitted changes outside the rewritten files), date, load (1-min
+    load average): given to every template too, e.g. to say the load a timing was taken at."""
     def git(*a):
         return subprocess.run(["git", *a], cwd=REPO, capture_output=True, text=True).stdout.strip()
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
-    # uncommitted changes other than in the files this script rewrites make the measurement "+dirty"
-    dirty = "+dirty" if git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                            *[f":!{f}" for f in FILES]) else ""
+    if git("status", "--porcelain", "--untracked-files=no", "--", ".", *[f":!{f}" for f in FILES]):
+        commit += "+dirty"
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return f" measured at commit {commit}{dirty}, {datetime.date.today().isoformat()}, load {load:.1f} "
+    return {"commit": commit, "date": datetime.date.today().isoformat(), "load": load}
+
+
+def stamp(p: dict) -> str:
+    return f" measured at commit {p['commit']}, {p['date']}, load {p['load']:.1f} "
 
 
 def rewrite(text: str, name: str, values: dict, stamp_text: str) -> tuple[str, int]:
@@ -201,9 +206,11 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.names:
         cmd, parse, cost = MEASUREMENTS[name]
         with tempfile.TemporaryDirectory() as tmp:
-            print(f"== {name}: previo {' '.join(cmd)} ({cost})", flush=True)
-            stamp_text = stamp()  # the commit and load at the start of the measurement
-            values = parse(run_previo([a.format(tmp=tmp) for a in cmd]))
+            args = [a.format(tmp=tmp) for a in cmd]
+            print(f"== {name}: previo {' '.join(args)} ({cost})", flush=True)
+            prov = provenance()  # the commit and load at the start of the measurement
+            values = {**prov, **parse(run_previo(args))}
+            stamp_text = stamp(prov)
         for path in sorted({p for p, n, _ in found if n == name}):
             missing = set().union(*(template_fields(t) for p, n, t in found if p == path and n == name)) - set(values)
             if missing:

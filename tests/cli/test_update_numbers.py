@@ -25,9 +25,9 @@ def test_every_region_is_filled_by_its_measurement():
     names = {n for _, n, _ in found}
     assert {"liu-table1", "demo", "martinelli-ekf"} <= names and names <= set(un.MEASUREMENTS)
     for path, name, template in found:
-        missing = un.template_fields(template) - set(values(name))
+        missing = un.template_fields(template) - set(values(name)) - {"commit", "date", "load"}
         assert not missing, f"{path.name}: region {name} needs {missing}"
-        template.format_map(values(name))  # formats as written (types and format specs)
+        template.format_map({"commit": "abc1234", "date": "2026-12-17", "load": 0.5, **values(name)})  # as written
     assert {p.name for p, n, _ in found if n == "liu-table1"} == {"README.md", "liu.md"}
 
 
