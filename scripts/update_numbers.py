@@ -32,7 +32,7 @@ import numpy as np
 REPO = pathlib.Path(__file__).resolve().parents[1]
 FILES = ["README.md", "docs/*.md"]
 REGION = re.compile(r"(?P<indent>[ ]*)<!-- numbers:(?P<name>[\w-]+)\n(?P<template>.*?)\n[ ]*-->\n(?P<body>.*?)"
-                    r"[ ]*<!-- /numbers:(?P=name)(?P<stamp>[^>]*)-->", re.S)
+                    r"[ ]*<!-- /numbers:(?P=name)(?P<stamp>[^>]*)-->", re.DOTALL)
 
 
 def _num(s: str) -> float:
@@ -44,7 +44,7 @@ def parse_liu_table1(out: str) -> dict:
     {method}_{frames}_iters, {method}_{frames}_states, {method}_{frames}_dx, naive_over_{euler,manifold}_{frames}."""
     v: dict = {}
     row = r"^\s+(\d+)\s+(naive|euler|manifold)\s+([\d.]+)\s+[\d.]+\s+(\d+)\s+\w+\s+(\d+)\s+([\d.e-]+)"
-    for m in re.finditer(row, out, re.M):
+    for m in re.finditer(row, out, re.MULTILINE):
         frames, method = m.group(1), m.group(2)
         v[f"{method}_{frames}_s"] = float(m.group(3))
         v[f"{method}_{frames}_iters"] = int(m.group(4))
@@ -128,7 +128,7 @@ def run_previo(args: list[str]) -> str:
     env = dict(os.environ)
     if list((REPO / "python" / "previo").glob("_core*")):
         env["PYTHONPATH"] = os.pathsep.join([str(REPO / "python"), *filter(None, [env.get("PYTHONPATH")])])
-    r = subprocess.run([sys.executable, "-m", "previo.cli", *args], env=env, cwd=REPO, stdout=subprocess.PIPE,
+    r = subprocess.run([sys.executable, "-m", "previo.cli", *args], env=env, cwd=REPO, stdout=subprocess.PIPE, check=False,
                        text=True)
     if r.returncode != 0:
         raise SystemExit(f"update_numbers: `previo {' '.join(args)}` failed ({r.returncode}):\n{r.stdout}")
@@ -139,7 +139,7 @@ def provenance() -> dict:
     """commit (short hash, "+dirty" with uncommitted changes outside the rewritten files), date, load (1-min
     load average): given to every template too, e.g. to say the load a timing was taken at."""
     def git(*a):
-        return subprocess.run(["git", *a], cwd=REPO, capture_output=True, text=True).stdout.strip()
+        return subprocess.run(["git", *a], cwd=REPO, capture_output=True, text=True, check=False).stdout.strip()
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
     if git("status", "--porcelain", "--untracked-files=no", "--", ".", *[f":!{f}" for f in FILES]):

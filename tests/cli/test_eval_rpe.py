@@ -4,7 +4,6 @@ errors), with labelled columns; OpenVINS's published V1_01 trajectory as the est
 import json
 
 import pytest
-
 from previo.cli import main
 
 

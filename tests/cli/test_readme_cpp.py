@@ -15,7 +15,7 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 
 def cpp_block() -> list[str]:
     readme = (REPO / "README.md").read_text()
-    block = next(b for b in re.findall(r"```bash\n(.*?)```", readme, re.S) if "cmake -S . -B build/core" in b)
+    block = next(b for b in re.findall(r"```bash\n(.*?)```", readme, re.DOTALL) if "cmake -S . -B build/core" in b)
     return [ln.split("#")[0].strip() for ln in block.splitlines() if ln.split("#")[0].strip()]
 
 
@@ -30,7 +30,7 @@ def test_the_configure_line_finds_eigen(tmp_path):
     line = next(ln for ln in cpp_block() if ln.startswith("cmake -S . -B build/core"))
     args = [a.replace("$PWD/build", str(tmp_path)).replace("build/core", str(tmp_path / "core"))
             for a in shlex.split(line)]
-    r = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=300, check=False)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert re.search(r"previo: Eigen 3\.4\.\d+ from ", r.stdout)
     config = (tmp_path / "core" / "cpp" / "previoConfig.cmake").read_text()

@@ -8,7 +8,6 @@ import re
 import cv2
 import numpy as np
 import pytest
-
 from previo.cli import main
 from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
 from previo.eval.report import _timing_stages, crop_reference
@@ -54,7 +53,7 @@ def test_run_table_is_for_a_person(track_run):
 
 
 def test_timing_of_a_track_run_shows_the_keyframe_back_end(track_run):
-    import previo.eval.report as report
+    from previo.eval import report
 
     timing = np.atleast_1d(np.genfromtxt(track_run / "timing.csv", delimiter=",", names=True))
     t_ns = np.loadtxt(track_run / "timing.csv", delimiter=",", skiprows=1, usecols=0, dtype=np.int64)

@@ -4,7 +4,6 @@ which `previo run` then reads through the front-end; a camera without an image s
 import json
 
 import cv2
-
 from previo.cli import main
 
 

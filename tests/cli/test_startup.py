@@ -7,9 +7,8 @@ import pathlib
 import subprocess
 import sys
 
-import pytest
-
 import previo
+import pytest
 
 HEAVY = ("numpy", "scipy", "previo._core", "previo.pipeline", "matplotlib", "cv2")
 
@@ -26,7 +25,7 @@ print("LOADED", *[m for m in {heavy!r} if m in sys.modules])
 
 def loaded(argv):
     r = subprocess.run([sys.executable, "-c", PROBE.format(argv=argv, heavy=HEAVY)], capture_output=True, text=True,
-                       env=dict(os.environ, PYTHONPATH=str(pathlib.Path(previo.__file__).parents[1])))
+                       env=dict(os.environ, PYTHONPATH=str(pathlib.Path(previo.__file__).parents[1])), check=False)
     assert r.returncode == 0, r.stderr
     return r.stdout, r.stdout.split("LOADED")[1].split()
 

@@ -5,7 +5,6 @@ are not (previo.datasets.coverage)."""
 import json
 
 import numpy as np
-
 from previo.cli import main
 from previo.datasets import Dataset, ImuData
 from previo.datasets.coverage import span_mismatch
@@ -27,7 +26,7 @@ def test_run_logs_and_records_it(shared_data, tmp_path, capsys):
     assert f"previo run: warning: {WARNING}" in capsys.readouterr().err
     assert f"warning: {WARNING}" in (out / "log.txt").read_text()
     events = json.loads((out / "run.json").read_text())["events"]
-    assert [e for e in events if e["kind"] == "stream_spans"][0]["message"].startswith(WARNING)
+    assert next(e for e in events if e["kind"] == "stream_spans")["message"].startswith(WARNING)
 
 
 def _dataset(imu_s, cam_s):

@@ -23,7 +23,7 @@ def values(name):
 def test_every_region_is_filled_by_its_measurement():
     found = un.regions()
     names = {n for _, n, _ in found}
-    assert {"liu-table1", "demo", "martinelli-ekf"} <= names and names <= set(un.MEASUREMENTS)
+    assert {"liu-table1", "demo", "martinelli-ekf"} <= names <= set(un.MEASUREMENTS)
     for path, name, template in found:
         missing = un.template_fields(template) - set(values(name)) - {"commit", "date", "load"}
         assert not missing, f"{path.name}: region {name} needs {missing}"

@@ -47,7 +47,7 @@ def crop_reference(ref: GroundTruth, est: GroundTruth) -> GroundTruth:
     t0, t1 = int(est.t_ns[0]), int(est.t_ns[-1])
     m = max(1_000_000_000, int(REFERENCE_MARGIN * (t1 - t0)))
     keep = (ref.t_ns >= t0 - m) & (ref.t_ns <= t1 + m)
-    pick = lambda a: None if a is None else a[keep]  # noqa: E731
+    pick = lambda a: None if a is None else a[keep]
     return GroundTruth(ref.t_ns[keep], ref.p[keep], ref.q[keep], pick(ref.v), pick(ref.b_g), pick(ref.b_a))
 
 

@@ -25,7 +25,6 @@ from previo.datasets.rotations import rot_to_quat
 from previo.pipeline.config import PipelineConfig, write_config
 from previo.pipeline.runner import RunResult
 
-
 # What write_run and `previo report` put in a run directory: a directory holding only these is a previo
 # run, which a new run into it replaces whole (docs/pipeline.md, "Run directory").
 RUN_DIR_FILES = frozenset({"trajectory.txt", "trajectory_causal.txt", "keyframes.txt", "states.csv", "frames.csv",
