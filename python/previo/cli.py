@@ -17,7 +17,7 @@ COMMANDS = {
     "eval": "ATE and RPE of an estimate against ground truth",
     "report": "HTML report (trajectory, errors, timing, biases) of a run directory",
     "reproduce": "reproduce a table or figure of the seed papers",
-    "bench": "run the benchmarks in bench/ (from a source checkout)",
+    "bench": "run the benchmarks of a checkout's bench/ (found from the current directory up)",
     "sim": "simulate a scenario and write it as a EuRoC ASL folder",
     "info": "summarize a dataset (streams, rates, gaps, calibration)",
 }
