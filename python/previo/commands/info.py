@@ -18,6 +18,7 @@ from previo.datasets import (
     read_euroc_imu,
     read_tum,
 )
+from previo.datasets.coverage import span_mismatch
 
 
 def _empty_imu() -> ImuData:
@@ -57,12 +58,15 @@ def load_any(path: str) -> Dataset:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(load_any(args.dataset).summary())
+    ds = load_any(args.dataset)
+    print(ds.summary())
+    warning = span_mismatch(ds)
+    if warning:
+        print(f"warning: {warning}")
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("info", help="summarize a dataset (streams, rates, gaps, calibration)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dataset", help="EuRoC ASL folder, ROS bag (.bag or ROS 2 folder), EqVIO track file, "
                                    "imu0 / ground-truth .csv or TUM .txt")
     p.set_defaults(func=run)

@@ -6,6 +6,7 @@ import os
 import warnings
 
 from previo.datasets.csvio import progress_bars
+from previo.datasets.coverage import span_mismatch
 from previo.pipeline.config import PipelineConfig, load_config
 from previo.pipeline.inputs import RunInput, frame_source, num_frames, open_dataset
 from previo.pipeline.output import write_run
@@ -40,6 +41,9 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
         f"{run.imu_params.accel_random_walk:.4g}, g = {run.imu_params.gravity:g}")
     for w in load_warnings:
         log(f"warning: {w}")
+    spans = span_mismatch(ds)
+    if spans:
+        log(f"warning: {spans}")
     pipe = Pipeline(ds.imu, ds.calibration, run.imu_params, cfg, log)
     source_name, source = frame_source(run, cfg, pipe.bias_gyro)
     log(f"input: {source_name}" + (" through the front-end" if source_name == "images" else
@@ -64,6 +68,8 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     if not result.frames and result.stopped is None:
         result.stopped = _no_pose_cause(result, run, cfg)
     smoothed = smoothed_states(result, pipe.imu, run.imu_params)
+    if spans:
+        result.events.insert(0, {"t_ns": int(ds.imu.t_ns[0]), "kind": "stream_spans", "message": spans})
     if result.stopped:
         log(f"stopped: {result.stopped}; the estimates so far are written")
     info = {"dataset": os.fspath(ds.path or ds.name), "kind": run.kind, "input": source_name,
