@@ -13,6 +13,7 @@ COMMAND_MODULES = [
     "previo.commands.demo",
     "previo.commands.eval",
     "previo.commands.report",
+    "previo.commands.batch",
     "previo.commands.reproduce",
     "previo.commands.bench",
     "previo.commands.sim",

@@ -7,7 +7,7 @@ import json
 import pathlib
 
 from previo.eval import ate, load_trajectory, rpe
-from previo.eval.metrics import ALIGNMENTS
+from previo.eval.metrics import ALIGNMENTS, metrics_dict
 
 
 def run(args: argparse.Namespace) -> int:
@@ -21,10 +21,7 @@ def run(args: argparse.Namespace) -> int:
         for s in segments:
             print(f"{s.length:16.2f} {s.n:6d} {s.mean:9.4f} {s.median:10.4f} {s.percent:9.2f}")
     if args.json:
-        pathlib.Path(args.json).write_text(json.dumps({
-            "ate": {"rmse": a.rmse, "mean": a.mean, "median": a.median, "max": a.max, "n": a.n,
-                    "alignment": a.alignment, "scale": a.scale, "window": window},
-            "rpe": [vars(s) for s in segments]}, indent=2))
+        pathlib.Path(args.json).write_text(json.dumps(metrics_dict(a, segments, window), indent=2))
     return 0
 
 

@@ -1,4 +1,5 @@
-"""`previo report DIR`: HTML page and PNG plots for a `previo run` output directory."""
+"""`previo report DIR`: HTML page and PNG plots for a `previo run` output directory, or for a `previo batch`
+directory (told apart by its batch.json)."""
 
 from __future__ import annotations
 
@@ -9,14 +10,25 @@ from previo.eval.report import write_report
 
 
 def run(args: argparse.Namespace) -> int:
-    path = write_report(args.dir, groundtruth=args.groundtruth, align=args.align)
+    from previo.batch.results import is_batch_dir
+
+    if is_batch_dir(args.dir):
+        from previo.batch.report import write_batch_report
+
+        if args.groundtruth:
+            raise ValueError(f"{args.dir} is a batch directory: each task is evaluated against its dataset's "
+                             "ground truth (--groundtruth is for a run directory)")
+        path = write_batch_report(args.dir)
+    else:
+        path = write_report(args.dir, groundtruth=args.groundtruth, align=args.align)
     print(f"report: {path}")
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="HTML report (trajectory, errors, timing, biases) of a run directory")
-    p.add_argument("dir", help="output directory of `previo run`")
+    p = sub.add_parser("report", help="HTML report of a run directory (trajectory, errors, timing, biases) "
+                       "or of a batch directory (results table, ATE and timing box plots)")
+    p.add_argument("dir", help="output directory of `previo run` or of `previo batch`")
     p.add_argument("--groundtruth", help="reference trajectory (default: the one named in DIR/run.json)")
     p.add_argument("--align", choices=ALIGNMENTS, default="se3", help="alignment for the error plot (default: %(default)s)")
     p.set_defaults(func=run)

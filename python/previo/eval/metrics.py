@@ -133,6 +133,13 @@ def ate(est: GroundTruth, ref: GroundTruth, align: str = "se3", window: tuple[fl
                      int(keep.sum()), align, float(scale), t[keep], err, aligned, P_ref)
 
 
+def metrics_dict(a: AteResult, segments: list[RpeResult], window: tuple[float, float] | None = None) -> dict:
+    """The numbers of an ATE and its RPE segments as JSON-ready values (`previo eval --json`, batch results)."""
+    return {"ate": {"rmse": a.rmse, "mean": a.mean, "median": a.median, "max": a.max, "n": a.n,
+                    "alignment": a.alignment, "scale": a.scale, "window": window},
+            "rpe": [{**vars(s), "percent": s.percent} for s in segments]}
+
+
 def path_length(traj: GroundTruth) -> float:
     return float(np.linalg.norm(np.diff(traj.p, axis=0), axis=1).sum())
 
