@@ -19,7 +19,10 @@ from previo.batch import load_spec, run_batch
 from previo.batch.executors import POOL_NOTE
 from previo.cli import main
 
-ray = pytest.importorskip("ray", reason="Ray comes with the test extras: pip install .[test]")
+try:
+    import ray
+except ImportError:  # a missing Ray is a broken test set-up, not a reason to skip
+    pytest.fail("Ray is not installed: pip install .[test] installs it", pytrace=False)
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 # Files of a run directory that a deterministic run writes byte for byte (timing.csv holds timings).
@@ -69,7 +72,7 @@ def ray_sweep(ray_cluster, tmp_path_factory):
 
 
 def test_sweep_on_ray_equals_serial_previo_runs(ray_sweep, tmp_path, capsys):
-    spec, out = ray_sweep
+    out = ray_sweep[1]
     recs = records(out)
     assert sorted(recs) == sorted(f"euroc-like-d4-s{s}__input.keyframe_every={k}" for s in (0, 1) for k in (4, 6))
     for tid, rec in recs.items():
@@ -213,7 +216,7 @@ def test_resume_after_killing_the_batch(ray_cluster, tmp_path):
     assert {t: (out / "tasks" / t / "result.json").read_bytes() for t in done_before} == kept
     recs = records(out)
     assert len(recs) == 6 and all(r["status"] == "ok" and r["attempts"] == 1 for r in recs.values())
-    assert_same_run(out / "tasks" / "backend.pixel_sigma=0.9".join(["euroc-like-d4-s0__", ""]) / "run",
+    assert_same_run(out / "tasks" / "euroc-like-d4-s0__backend.pixel_sigma=0.9" / "run",
                     _serial(out / "data" / "euroc-like-d4-s0", {"backend": {"pixel_sigma": 0.9}}, tmp_path))
 
 
@@ -239,4 +242,4 @@ def test_process_pool_fallback_gives_the_same_results(ray_sweep, tmp_path, monke
         assert {k: rec[k] for k in ("final", "online", "key")} == {k: ray_recs[tid][k] for k in ("final", "online", "key")}
         assert_same_run(out / "tasks" / tid / "run", ray_out / "tasks" / tid / "run", (str(ray_out), str(out)))
     with pytest.raises(RuntimeError, match="Ray is not installed"):
-        run_batch(load_spec(spec), out, executor="ray", progress=False)
+        run_batch(load_spec(spec), tmp_path / "ray", executor="ray", progress=False)

@@ -20,7 +20,7 @@ def test_grid_times_datasets_times_repeats(tmp_path):
     assert first["config"]["backend"]["window"] == 10 and first["config"]["backend"]["loss"] == "huber"
     assert first["data_path"] == str(tmp_path / "out" / "data" / "euroc-like-d4-s0")
     assert {t["group"] for t in tasks} == {"euroc-like-d4", "seq"}
-    real = [t for t in tasks if t["dataset"]["path"]][0]
+    real = next(t for t in tasks if t["dataset"]["path"])
     assert real["dataset"]["groundtruth"] == str(tmp_path / "gt.csv") and real["dataset"]["window"] == (1.0, 3.0)
 
 

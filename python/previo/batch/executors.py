@@ -10,6 +10,9 @@ import contextlib
 import logging
 import multiprocessing as mp
 import os
+import signal
+import threading
+import time
 from collections.abc import Callable
 from multiprocessing.connection import wait
 
@@ -49,7 +52,10 @@ class RayExecutor:
                 if workers:
                     raise ValueError("--workers sets the size of a local instance; with --address the cluster's "
                                      "CPUs are used")
-                ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
+                try:
+                    ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING)
+                except Exception as e:
+                    raise RuntimeError(f"cannot connect to the Ray cluster at {address}: {e}") from e
         self.workers = int(ray.cluster_resources().get("CPU", 1))
         where = "local instance" if address is None else f"cluster {address}"
         self.name = f"Ray ({where}, {self.workers} CPUs)"
@@ -79,10 +85,22 @@ class RayExecutor:
             self.ray.shutdown()
 
 
-def _serve(conn) -> None:
-    """A pool worker: runs (fn, job) messages until None."""
+def _orphaned(parent: int) -> None:
+    """Ends the worker (mid-task too) once the batch that started it is gone."""
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(1)
+
+
+def _serve(conn, parent: int) -> None:
+    """A pool worker: runs (fn, job) messages until None. Ctrl-C is the batch's to handle: it kills us."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_orphaned, args=(parent,), daemon=True).start()
     while True:
-        msg = conn.recv()
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
         if msg is None:
             return
         fn, job = msg
@@ -116,7 +134,7 @@ class ProcessPool:
     def _start(self):
         parent, child = self.ctx.Pipe()
         with _environment(SINGLE_THREAD_ENV):
-            p = self.ctx.Process(target=_serve, args=(child,), daemon=True)
+            p = self.ctx.Process(target=_serve, args=(child, os.getpid()), daemon=True)
             p.start()
         child.close()
         w = {"proc": p, "conn": parent, "job": None}
@@ -171,7 +189,8 @@ class ProcessPool:
 
     def close(self) -> None:
         for w in list(self.procs):
-            with contextlib.suppress(OSError):
-                w["conn"].send(None)
-            w["proc"].join(timeout=5)
+            if w["job"] is None:  # idle: asked to end; busy (interrupted batch): killed
+                with contextlib.suppress(OSError):
+                    w["conn"].send(None)
+                w["proc"].join(timeout=5)
             self._stop(w)

@@ -76,7 +76,7 @@ def write_batch_report(batch_dir) -> pathlib.Path:
     counts = {s: sum(f["status"] == s for f in flats) for s in ("ok", "stopped", "failed", "not run")}
     ran = any(f["status"] in ("ok", "stopped") for f in flats)
     figs = [f for f in (_ate_plot(out, grouped), _timing_plot(out, grouped)) if f] if ran else []
-    cm = lambda v: "-" if v is None else f"{v * 100:.2f}"  # noqa: E731
+    cm = lambda v: "-" if v is None else f"{v * 100:.2f}"
     failed = [(html.escape(f["id"]), f["attempts"] or "-", f"<code>{html.escape(str(f['error']))}</code>")
               for f in flats if f["status"] in ("failed", "stopped")]
     tasks = [(html.escape(f["id"]), f["status"], cm(f["ate_final_m"]), cm(f["ate_online_m"]), fmt(f["rpe_final_pct"]),

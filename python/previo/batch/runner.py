@@ -9,6 +9,7 @@ import json
 import os
 import shutil
 import time
+from collections import Counter
 from collections.abc import Callable
 
 from previo.batch.executors import make_executor
@@ -35,6 +36,9 @@ def plan(spec: Spec, out: str) -> list[dict]:
                               "dataset": dataclasses.asdict(ds), "group": ds.group, "data_path": data_path,
                               "config": config, "overrides": overrides, "setting": setting_label(overrides),
                               "repeat": r, "eval": spec.eval, "version": __version__})
+    dup = sorted(i for i, n in Counter(t["id"] for t in tasks).items() if n > 1)
+    if dup:
+        raise ValueError(f"{spec.source}: grid values that read the same as a directory name: {dup[:3]}")
     return tasks
 
 
@@ -76,15 +80,17 @@ def run_batch(spec: Spec, out, executor: str = "auto", address: str | None = Non
         shutil.rmtree(t["dir"], ignore_errors=True)
         os.makedirs(t["dir"])
         write_json(os.path.join(t["dir"], "task.json"), t)
-    if todo:
-        ex = make_executor(executor, address, workers, say)
-        try:
-            say(f"{len(todo)} task(s) on {ex.name}")
-            _prepare_data(ex, todo)
-            _run(ex, todo, counts, progress, say, tqdm)
-        finally:
-            ex.close()
-    write_tables(out, collect(out))
+    try:
+        if todo:
+            ex = make_executor(executor, address, workers, say)
+            try:
+                say(f"{len(todo)} task(s) on {ex.name}")
+                _prepare_data(ex, todo)
+                _run(ex, todo, counts, progress, say, tqdm)
+            finally:
+                ex.close()
+    finally:  # also when interrupted: the table holds what finished
+        write_tables(out, collect(out))
     counts["wall_s"] = time.perf_counter() - start
     return counts
 

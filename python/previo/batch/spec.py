@@ -7,6 +7,7 @@ from __future__ import annotations
 import itertools
 import os
 import re
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -116,7 +117,7 @@ def _path(value, base_dir: str, where: str) -> str | None:
     if value is None:
         return None
     if not isinstance(value, str):
-        raise ValueError(f"{where} must be a path, got {value!r}")
+        raise ValueError(f"{where} must be a path, got {value!r}")  # noqa: TRY004 - a user-facing spec error
     return os.path.abspath(os.path.join(base_dir, os.path.expanduser(value)))
 
 
@@ -152,7 +153,7 @@ def _dataset_entries(entry, where: str, base_dir: str) -> list[DatasetSpec]:
     for k in ("imu_noise", "camera_noise"):
         flags[k] = entry.get(k, True)
         if not isinstance(flags[k], bool):
-            raise ValueError(f"{where}: {k} must be true or false, got {flags[k]!r}")
+            raise ValueError(f"{where}: {k} must be true or false, got {flags[k]!r}")  # noqa: TRY004 - a user-facing spec error
     stem = name or (scen + (f"-d{duration:g}" if duration is not None else ""))
     return [DatasetSpec(_label(f"{stem}-s{s}"), scenario=scen, seed=s,
                         duration=None if duration is None else float(duration), window=window, **flags)
@@ -163,7 +164,7 @@ def _grid(grid, where: str) -> dict[str, list]:
     if grid is None:
         return {}
     if not isinstance(grid, dict):
-        raise ValueError(f"{where}: grid must be a mapping of section.key to a list of values, got {grid!r}")
+        raise ValueError(f"{where}: grid must be a mapping of section.key to a list of values, got {grid!r}")  # noqa: TRY004 - a user-facing spec error
     out = {}
     for k, v in grid.items():
         values = v if isinstance(v, list) else [v]
@@ -175,7 +176,7 @@ def _grid(grid, where: str) -> dict[str, list]:
 
 def spec_from_dict(d, source: str, base_dir: str = ".") -> Spec:
     if not isinstance(d, dict):
-        raise ValueError(f"{source}: a batch spec is a mapping with 'datasets' (and config, grid, repeats, eval)")
+        raise ValueError(f"{source}: a batch spec is a mapping with 'datasets' (and config, grid, repeats, eval)")  # noqa: TRY004 - a user-facing spec error
     unknown = sorted(set(d) - _SPEC_KEYS)
     if unknown:
         raise ValueError(f"{source}: unknown key(s) {unknown}; known: {sorted(_SPEC_KEYS)}")
@@ -183,8 +184,7 @@ def spec_from_dict(d, source: str, base_dir: str = ".") -> Spec:
     if not isinstance(entries, list) or not entries:
         raise ValueError(f"{source}: datasets must be a non-empty list")
     datasets = [ds for i, e in enumerate(entries) for ds in _dataset_entries(e, f"{source}: datasets[{i}]", base_dir)]
-    labels = [ds.label for ds in datasets]
-    dup = sorted({x for x in labels if labels.count(x) > 1})
+    dup = sorted(x for x, n in Counter(ds.label for ds in datasets).items() if n > 1)
     if dup:
         raise ValueError(f"{source}: datasets {dup} appear twice: give them distinct 'name's")
     cfg = d.get("config")

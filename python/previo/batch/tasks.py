@@ -68,7 +68,7 @@ def simulate_dataset(job: dict) -> dict:
                         imu_noise=ds["imu_noise"], camera_noise=ds["camera_noise"])
         write_euroc(data, tmp)
         os.replace(tmp, out)
-    except Exception as e:  # recorded; the tasks on this dataset fail with it
+    except Exception as e:  # noqa: BLE001 - recorded; the tasks on this dataset fail with it
         shutil.rmtree(tmp, ignore_errors=True)
         rec.update(_error(e))
     return rec
@@ -134,7 +134,7 @@ def run_task(task: dict) -> dict:
             rec.update(_evaluate(run_dir, summary["groundtruth"], task))
         rec["status"] = "stopped" if result.stopped else "ok"
         rec["error"] = f"run stopped early: {result.stopped}" if result.stopped else None
-    except Exception as e:  # the batch goes on; the error is in the record
+    except Exception as e:  # noqa: BLE001 - the batch goes on; the error is in the record
         rec.update(_error(e))
     rec["task_wall_s"] = time.perf_counter() - start
     return rec

@@ -15,16 +15,24 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    specs = [d for d in args.datasets if d.endswith((".yaml", ".yml"))]  # no dataset is a YAML file
+    if specs and len(args.datasets) > 1:
+        raise ValueError(f"give one spec ({specs[0]}) or datasets, not both")
     first = args.datasets[0]
-    if len(args.datasets) == 1 and first.endswith((".yaml", ".yml")) and os.path.isfile(first):
+    if specs:
         if args.set or args.config or args.seeds or args.duration is not None or args.repeats != 1:
             raise ValueError(f"{first} is a spec: put --set/--config/--seeds/--duration/--repeats in it")
         spec = load_spec(first)
     else:
         spec = spec_from_args(args.datasets, args.set, args.config, args.repeats, args.seeds, args.duration)
     say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr))
-    c = run_batch(spec, args.out, args.executor, args.address, args.workers,
-                  progress=not args.quiet and sys.stderr.isatty(), say=say)
+    try:
+        c = run_batch(spec, args.out, args.executor, args.address, args.workers,
+                      progress=not args.quiet and sys.stderr.isatty(), say=say)
+    except KeyboardInterrupt:
+        print(f"previo batch: interrupted; finished tasks are kept in {args.out}: the same command goes on "
+              "with the rest", file=sys.stderr)
+        return 130
     rows = collect(args.out)[1]
     if not args.quiet:
         print(summary_table(rows))
