@@ -243,3 +243,12 @@ def test_process_pool_fallback_gives_the_same_results(ray_sweep, tmp_path, monke
         assert_same_run(out / "tasks" / tid / "run", ray_out / "tasks" / tid / "run", (str(ray_out), str(out)))
     with pytest.raises(RuntimeError, match="Ray is not installed"):
         run_batch(load_spec(spec), tmp_path / "ray", executor="ray", progress=False)
+
+
+def test_progress_bar_counts_done_failed_and_time_left(ray_cluster, tmp_path, capsys):
+    spec = load_spec(write_spec(tmp_path / "s.yaml", {"datasets": [str(tmp_path / f"gone{i}") for i in range(3)]}))
+    counts = run_batch(spec, tmp_path / "out", progress=True)
+    err = capsys.readouterr().err
+    assert counts["failed"] == 3
+    assert "previo batch: 0/3 done" in err and "previo batch: 3/3 done, 3 failed" in err and " left" in err
+    assert err.count("FileNotFoundError: dataset") == 3  # each failure also as a line above the bar

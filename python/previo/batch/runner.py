@@ -8,6 +8,7 @@ import dataclasses
 import json
 import os
 import shutil
+import sys
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -118,7 +119,7 @@ def _prepare_data(ex, todo: list[dict]) -> None:
 
 def _run(ex, todo: list[dict], counts: dict, progress: bool, say, tqdm) -> None:
     bar = tqdm(total=len(todo), desc="previo batch", unit="task", disable=not progress, leave=False,
-               bar_format="{desc}: {n_fmt}/{total_fmt} done, {postfix} |{bar}| {elapsed} elapsed, {remaining} left")
+               bar_format="{desc}: {n_fmt}/{total_fmt} done{postfix} |{bar}| {elapsed} elapsed, {remaining} left")
     bar.set_postfix_str("0 failed")
 
     def done(i, rec, crash):
@@ -129,7 +130,10 @@ def _run(ex, todo: list[dict], counts: dict, progress: bool, say, tqdm) -> None:
         counts[rec["status"]] += 1
         bar.set_postfix_str(f"{counts['failed']} failed", refresh=False)
         bar.update(1)
-        (bar.write if progress else say)(_line(rec))
+        if progress:
+            bar.write(_line(rec), file=sys.stderr)  # above the bar
+        else:
+            say(_line(rec))
 
     try:
         ex.map(run_task, todo, done)
