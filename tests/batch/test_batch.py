@@ -13,6 +13,7 @@ import sys
 import threading
 import time
 
+import previo
 import pytest
 import yaml
 from previo.batch import load_spec, run_batch
@@ -24,7 +25,6 @@ try:
 except ImportError:  # a missing Ray is a broken test set-up, not a reason to skip
     pytest.fail("Ray is not installed: pip install .[test] installs it", pytrace=False)
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
 # Files of a run directory that a deterministic run writes byte for byte (timing.csv holds timings).
 SAME_FILES = ("trajectory.txt", "trajectory_causal.txt", "keyframes.txt", "states.csv", "frames.csv", "config.yaml",
               "log.txt")
@@ -34,7 +34,7 @@ SWEEP = {"datasets": [{"scenario": "euroc-like", "seeds": [0, 1], "duration": 4}
 
 @pytest.fixture(scope="module")
 def ray_cluster():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, object_store_memory=100 * 2**20)
     yield ray.get_runtime_context().gcs_address
     ray.shutdown()
 
@@ -193,7 +193,8 @@ def test_resume_after_killing_the_batch(ray_cluster, tmp_path):
     spec = write_spec(tmp_path / "s.yaml", {"datasets": [{"scenario": "euroc-like", "duration": 4}],
                                             "grid": {"backend.pixel_sigma": [0.4, 0.5, 0.6, 0.7, 0.8, 0.9]}})
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO / "python"), os.environ.get("PYTHONPATH", "")])}
+    here = str(pathlib.Path(previo.__file__).parents[1])  # the previo this test imports, installed or not
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([here, os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen([sys.executable, "-c", "import sys; from previo.cli import main; sys.exit(main())",
                              "batch", str(spec), "--out", str(out), "--address", ray_cluster, "--quiet"], env=env)
     try:

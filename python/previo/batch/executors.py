@@ -72,8 +72,12 @@ class RayExecutor:
                 for ref in ready:
                     try:
                         rec = ray.get(ref)
-                    except ray.exceptions.RayError as e:  # the worker (or its node) died on both attempts
-                        done(index[ref], None, f"worker died twice ({type(e).__name__}: {str(e).splitlines()[0]})")
+                    except ray.exceptions.RayError as e:
+                        died = isinstance(e, (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError,
+                                              ray.exceptions.OutOfMemoryError))  # on both attempts
+                        first = (str(e).splitlines() or [""])[0]
+                        done(index[ref], None, f"worker died twice ({type(e).__name__}: {first})" if died
+                             else f"Ray could not run the task: {type(e).__name__}: {first}")
                     else:
                         done(index[ref], rec, None)
         finally:
