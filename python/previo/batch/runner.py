@@ -86,7 +86,7 @@ def run_batch(spec: Spec, out, executor: str = "auto", address: str | None = Non
             ex = make_executor(executor, address, workers, say)
             try:
                 say(f"{len(todo)} task(s) on {ex.name}")
-                _prepare_data(ex, todo)
+                _prepare_data(ex, todo, say)
                 _run(ex, todo, counts, progress, say, tqdm)
             finally:
                 ex.close()
@@ -96,13 +96,14 @@ def run_batch(spec: Spec, out, executor: str = "auto", address: str | None = Non
     return counts
 
 
-def _prepare_data(ex, todo: list[dict]) -> None:
+def _prepare_data(ex, todo: list[dict], say) -> None:
     """Simulates each scenario seed the tasks need once (DIR/data/<label>); a failure goes to its tasks."""
     jobs = {t["data_path"]: {"dataset": t["dataset"], "path": t["data_path"]} for t in todo
             if t["dataset"]["scenario"] is not None and not os.path.isdir(os.path.join(t["data_path"], "mav0"))}
     if not jobs:
         return
     os.makedirs(os.path.dirname(next(iter(jobs))), exist_ok=True)
+    say(f"simulating {len(jobs)} dataset(s) into {os.path.dirname(next(iter(jobs)))}")
     errors = {}
     job_list = list(jobs.values())
 
