@@ -61,6 +61,11 @@ def _timing_plot(out: pathlib.Path, grouped) -> str:
     return _save(fig, out / "batch_timing.png")
 
 
+def _links(out: pathlib.Path, run_dir: str) -> str:
+    files = [n for n in ("log.txt", "run.json") if (out / run_dir / n).exists()]
+    return " ".join(f"<a href='{html.escape(run_dir)}/{n}'>{n}</a>" for n in files) or "-"
+
+
 def _table(header, rows) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
@@ -81,8 +86,7 @@ def write_batch_report(batch_dir) -> pathlib.Path:
               for f in flats if f["status"] in ("failed", "stopped")]
     tasks = [(html.escape(f["id"]), f["status"], cm(f["ate_final_m"]), cm(f["ate_online_m"]), fmt(f["rpe_final_pct"]),
               fmt(f["total_ms_per_frame"]), fmt(f["task_wall_s"]),
-              f"<a href='{html.escape(f['run_dir'])}/log.txt'>log</a> <a href='{html.escape(f['run_dir'])}/run.json'>run.json</a>")
-             for f in flats]
+              _links(out, f["run_dir"])) for f in flats]
     body = (f"<p>spec: {html.escape(str(meta['spec']))}, previo {html.escape(meta['previo_version'])}; "
             f"{len(flats)} tasks: {counts['ok']} ok, {counts['stopped']} stopped early, {counts['failed']} failed, "
             f"{counts['not run']} not run. Tables: <a href='results.csv'>results.csv</a>, "
