@@ -72,3 +72,17 @@ def test_bad_spec_names_file_and_entry(tmp_path, text, message):
     with pytest.raises(ValueError) as e:
         load_spec(p)
     assert message in str(e.value) and str(p) in str(e.value)
+
+
+def test_the_documented_spec_is_valid(tmp_path):
+    """The example spec of docs/batch.md parses (its config file written beside it)."""
+    import pathlib
+    import re
+
+    doc = (pathlib.Path(__file__).parents[2] / "docs" / "batch.md").read_text()
+    text = re.search(r"```yaml\n(datasets:.*?)```", doc, flags=re.DOTALL)[1]
+    (tmp_path / "spec.yaml").write_text(text)
+    (tmp_path / "base.yaml").write_text("backend:\n  max_iterations: 6\n")
+    tasks = plan(load_spec(tmp_path / "spec.yaml"), str(tmp_path / "out"))
+    assert len(tasks) == (1 + 50) * 3 * 2
+    assert tasks[0]["dataset"]["window"] == (5.6, 30.0) and tasks[0]["config"]["backend"]["max_iterations"] == 6
