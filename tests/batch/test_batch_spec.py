@@ -44,8 +44,9 @@ def test_short_form_reads_values_as_yaml(tmp_path):
     assert parse_set("backend.window=10,20") == ("backend.window", [10, 20])
     assert parse_set("backend.pixel_sigma=0.5,1") == ("backend.pixel_sigma", [0.5, 1])
     assert parse_set("init.in_motion=true,false") == ("init.in_motion", [True, False])
-    spec = spec_from_args(["sim:figure-eight", str(tmp_path)], ["backend.loss=huber,cauchy"], None, 1, "3,5", 4.0)
-    assert [d.label for d in spec.datasets] == ["figure-eight-d4-s3", "figure-eight-d4-s5", tmp_path.name]
+    spec = spec_from_args(["sim:figure-eight", str(tmp_path), str(tmp_path / "V1_01" / "mav0")],
+                          ["backend.loss=huber,cauchy"], None, 1, "3,5", 4.0)
+    assert [d.label for d in spec.datasets] == ["figure-eight-d4-s3", "figure-eight-d4-s5", tmp_path.name, "V1_01"]
     assert spec.grid == {"backend.loss": ["huber", "cauchy"]}
     with pytest.raises(ValueError, match="expected KEY=V1,V2"):
         parse_set("backend.window")

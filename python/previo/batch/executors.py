@@ -68,7 +68,8 @@ class RayExecutor:
         pending = list(index)
         try:
             while pending:
-                ready, pending = ray.wait(pending, num_returns=1)
+                # all that finished within 0.5 s (one wait per finished task would be quadratic in the tasks)
+                ready, pending = ray.wait(pending, num_returns=len(pending), timeout=0.5)
                 for ref in ready:
                     try:
                         rec = ray.get(ref)

@@ -138,7 +138,10 @@ def _dataset_entries(entry, where: str, base_dir: str) -> list[DatasetSpec]:
         raise ValueError(f"{where}: name must be a string, got {name!r}")
     if "path" in entry:
         path = _path(entry["path"], base_dir, f"{where}: path")
-        return [DatasetSpec(_label(name or os.path.basename(path.rstrip("/")).removesuffix(".csv")), path,
+        stem = os.path.basename(path.rstrip("/"))
+        if stem == "mav0":  # an EuRoC folder given by its mav0/: named after the sequence
+            stem = os.path.basename(os.path.dirname(path.rstrip("/")))
+        return [DatasetSpec(_label(name or stem.removesuffix(".csv")), path,
                             _path(entry.get("groundtruth"), base_dir, f"{where}: groundtruth"),
                             _path(entry.get("imu_yaml"), base_dir, f"{where}: imu_yaml"),
                             _path(entry.get("calib"), base_dir, f"{where}: calib"), window=window)]
