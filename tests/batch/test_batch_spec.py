@@ -50,6 +50,8 @@ def test_short_form_reads_values_as_yaml(tmp_path):
     assert spec.grid == {"backend.loss": ["huber", "cauchy"]}
     with pytest.raises(ValueError, match="expected KEY=V1,V2"):
         parse_set("backend.window")
+    with pytest.raises(ValueError, match="--seeds and --duration are for simulated datasets"):
+        spec_from_args([str(tmp_path)], [], None, 1, "0-3", None)
 
 
 @pytest.mark.parametrize("text, message", [

@@ -238,6 +238,8 @@ def parse_set(text: str) -> tuple[str, list[Any]]:
 def spec_from_args(datasets: list[str], sets: list[str], config: str | None, repeats: int,
                    seeds: str | None, duration: float | None) -> Spec:
     """The short form: DATASET is a path or sim:SCENARIO (with --seeds, --duration)."""
+    if (seeds or duration is not None) and not any(ds.startswith("sim:") for ds in datasets):
+        raise ValueError("--seeds and --duration are for simulated datasets (sim:SCENARIO); none is given")
     entries: list[Any] = []
     for ds in datasets:
         if ds.startswith("sim:"):
