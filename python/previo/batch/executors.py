@@ -1,5 +1,5 @@
 """Where batch tasks run: Ray (a local instance started for the batch, or an existing cluster), or a local
-process pool when Ray is not installed. Both run each job on one single-threaded worker (one CPU), retry a
+process pool (when Ray is not installed, or asked for). Both run each job on one single-threaded worker (one CPU), retry a
 job once when its worker dies, and report every job as it finishes: done(index, record, None), or
 done(index, None, message) when its worker died twice. Jobs are functions of previo.batch.tasks, which
 never raise."""
@@ -35,18 +35,20 @@ def make_executor(kind: str, address: str | None, workers: int | None, say: Call
             raise RuntimeError("Ray is not installed: pip install 'previo[cluster]'") from None
         say(POOL_NOTE)
         return ProcessPool(workers)
-    return RayExecutor(address, workers)
+    return RayExecutor(address, workers, say)
 
 
 class RayExecutor:
-    def __init__(self, address: str | None, workers: int | None):
+    def __init__(self, address: str | None, workers: int | None, say: Callable[[str], None] = print):
         import ray
 
         self.ray = ray
         self.owned = not ray.is_initialized()
         if self.owned:
             if address is None:  # a local instance for this batch
-                ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
+                cpus = workers or os.cpu_count() or 1
+                say(f"starting a local Ray instance with {cpus} CPUs")
+                ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False,
                          logging_level=logging.WARNING)
             else:  # "auto" or "ray://HOST:PORT"
                 if workers:
