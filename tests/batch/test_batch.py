@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -128,18 +129,23 @@ def test_failing_tasks_are_recorded_and_the_others_go_on(ray_cluster, tmp_path):
     lines = imu.read_text().splitlines()
     lines[5] = lines[5].split(",")[0] + ",abc,0,0,0,0,0"
     imu.write_text("\n".join(lines) + "\n")
+    assert main(["sim", "euroc-like", "--duration", "3", "--out", str(tmp_path / "nogt"), "--quiet"]) == 0
+    shutil.rmtree(tmp_path / "nogt" / "mav0" / "state_groundtruth_estimate0")
     spec = write_spec(tmp_path / "s.yaml", {"datasets": [str(tmp_path / "missing"), str(tmp_path / "bad"),
-                                                         {"scenario": "euroc-like", "duration": 3}]})
+                                                         {"scenario": "euroc-like", "duration": 3},
+                                                         str(tmp_path / "nogt")]})
     out = tmp_path / "out"
     assert main(["batch", str(spec), "--out", str(out), "--quiet"]) == 1  # failures: exit status 1
     recs = records(out)
+    nogt = recs["nogt__defaults"]  # runs, with nothing to evaluate against
+    assert nogt["status"] == "ok" and nogt["final"] is None and nogt["online"] is None and nogt["run"]["keyframes"] > 5
     missing, bad, good = (recs[f"{n}__defaults"] for n in ("missing", "bad", "euroc-like-d3-s0"))
     assert missing["status"] == "failed" and "not found" in missing["error"] and str(tmp_path / "missing") in missing["error"]
     assert bad["status"] == "failed" and "imu0/data.csv:6: field" in bad["error"], bad["error"]
     assert "Traceback" in bad["traceback"]
     assert good["status"] == "ok" and good["final"]["ate"]["rmse"] < 0.05
     csv = (out / "results.csv").read_text()
-    assert csv.count(",failed,") == 2 and csv.count(",ok,") == 1
+    assert csv.count(",failed,") == 2 and csv.count(",ok,") == 2
 
 
 def kill_attempts(out: pathlib.Path, plan: dict[str, int], stop: threading.Event):
@@ -211,6 +217,8 @@ def test_resume_after_killing_the_batch(ray_cluster, tmp_path):
     deadline = time.time() + 60  # Ray ends the dead driver's tasks
     while any(_alive(pid) for pid in pids) and time.time() < deadline:
         time.sleep(0.1)
+    assert main(["report", str(out)]) == 0  # an interrupted batch: its table and page say what is missing
+    assert (out / "results.csv").read_text().count(",not run,") == 6 - len(done_before)
     kept = {t: (out / "tasks" / t / "result.json").read_bytes() for t in done_before}
     counts = run_batch(load_spec(spec), out, progress=False, say=lambda s: None)
     assert counts["skipped"] == len(done_before) and counts["ok"] == 6 - len(done_before) and counts["failed"] == 0
