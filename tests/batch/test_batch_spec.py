@@ -67,6 +67,7 @@ def test_short_form_reads_values_as_yaml(tmp_path):
     ("datasets: [{path: a, window: [3, 1]}]\n", "window must be [start, end]"),
     ("datasets: [a]\neval: {align: sim4}\n", "eval.align must be one of"),
     ("datasets: [a]\nsweep: 1\n", "unknown key(s) ['sweep']"),
+    ("datasets: [{path: null}]\n", "datasets[0]: path must be a path, got None"),
     ("datasets: [a\n", "invalid YAML"),
 ])
 def test_bad_spec_names_file_and_entry(tmp_path, text, message):

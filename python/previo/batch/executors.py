@@ -15,6 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 from multiprocessing.connection import wait
+from typing import Any
 
 from previo.batch.tasks import SINGLE_THREAD_ENV
 
@@ -136,7 +137,7 @@ class ProcessPool:
         self.workers = workers or os.cpu_count() or 1
         self.name = f"local process pool ({self.workers} workers)"
         self.ctx = mp.get_context("spawn")
-        self.procs: list = []
+        self.procs: list[dict[str, Any]] = []
 
     def _start(self):
         parent, child = self.ctx.Pipe()
@@ -144,7 +145,7 @@ class ProcessPool:
             p = self.ctx.Process(target=_serve, args=(child, os.getpid()), daemon=True)
             p.start()
         child.close()
-        w = {"proc": p, "conn": parent, "job": None}
+        w: dict[str, Any] = {"proc": p, "conn": parent, "job": None}
         self.procs.append(w)
         return w
 
@@ -164,8 +165,8 @@ class ProcessPool:
         while queue or busy:
             for w in self.procs:
                 if w["job"] is None and queue:
-                    w["job"] = queue.pop()
-                    w["conn"].send((fn, jobs[w["job"]]))
+                    i = w["job"] = queue.pop()
+                    w["conn"].send((fn, jobs[i]))
                     busy += 1
             ready = wait([w["conn"] for w in self.procs if w["job"] is not None]
                          + [w["proc"].sentinel for w in self.procs if w["job"] is not None])

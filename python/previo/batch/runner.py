@@ -12,6 +12,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
+from typing import Any
 
 from previo.batch.executors import make_executor
 from previo.batch.results import FINISHED, collect, write_tables
@@ -23,7 +24,7 @@ def plan(spec: Spec, out: str) -> list[dict]:
     """One task per dataset x grid point x repeat (datasets slowest), as the dicts run_task takes."""
     from previo import __version__
 
-    tasks = []
+    tasks: list[dict[str, Any]] = []
     settings = spec.settings()
     for ds in spec.datasets:
         data_path = ds.path or os.path.join(out, "data", ds.label)
@@ -74,7 +75,7 @@ def run_batch(spec: Spec, out, executor: str = "auto", address: str | None = Non
         "tasks": [{k: t[k] for k in ("id", "key", "group", "setting", "overrides", "repeat")}
                   | {"dataset": t["dataset"]["label"], "seed": t["dataset"]["seed"]} for t in tasks]})
     todo = [t for t in tasks if not _finished(t)]
-    counts = {"tasks": len(tasks), "skipped": len(tasks) - len(todo), "ok": 0, "stopped": 0, "failed": 0}
+    counts: dict[str, Any] = {"tasks": len(tasks), "skipped": len(tasks) - len(todo), "ok": 0, "stopped": 0, "failed": 0}
     if counts["skipped"]:
         say(f"{counts['skipped']} of {len(tasks)} tasks finished before (same key): skipped")
     for t in todo:  # a fresh directory: no partial output of an interrupted run stays

@@ -113,12 +113,14 @@ def _window(value, where):
     raise ValueError(f"{where}: window must be [start, end] seconds with 0 <= start < end, got {value!r}")
 
 
-def _path(value, base_dir: str, where: str) -> str | None:
-    if value is None:
-        return None
+def _path(value, base_dir: str, where: str) -> str:
     if not isinstance(value, str):
         raise ValueError(f"{where} must be a path, got {value!r}")  # noqa: TRY004 - a user-facing spec error
     return os.path.abspath(os.path.join(base_dir, os.path.expanduser(value)))
+
+
+def _optional_path(value, base_dir: str, where: str) -> str | None:
+    return None if value is None else _path(value, base_dir, where)
 
 
 def _dataset_entries(entry, where: str, base_dir: str) -> list[DatasetSpec]:
@@ -142,9 +144,9 @@ def _dataset_entries(entry, where: str, base_dir: str) -> list[DatasetSpec]:
         if stem == "mav0":  # an EuRoC folder given by its mav0/: named after the sequence
             stem = os.path.basename(os.path.dirname(path.rstrip("/")))
         return [DatasetSpec(_label(name or stem.removesuffix(".csv")), path,
-                            _path(entry.get("groundtruth"), base_dir, f"{where}: groundtruth"),
-                            _path(entry.get("imu_yaml"), base_dir, f"{where}: imu_yaml"),
-                            _path(entry.get("calib"), base_dir, f"{where}: calib"), window=window)]
+                            _optional_path(entry.get("groundtruth"), base_dir, f"{where}: groundtruth"),
+                            _optional_path(entry.get("imu_yaml"), base_dir, f"{where}: imu_yaml"),
+                            _optional_path(entry.get("calib"), base_dir, f"{where}: calib"), window=window)]
     scen = entry["scenario"]
     if scen not in SCENARIOS:
         raise ValueError(f"{where}: unknown scenario {scen!r}; known: {list(SCENARIOS)}")
