@@ -7,7 +7,7 @@ import json
 import pathlib
 
 from previo.eval import ate, load_trajectory, rpe
-from previo.eval.metrics import ALIGNMENTS
+from previo.eval.metrics import ALIGNMENTS, metrics_dict
 
 
 def run(args: argparse.Namespace) -> int:
@@ -28,10 +28,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("RPE: no segment fits the (windowed) trajectory")
     if args.json:
-        pathlib.Path(args.json).write_text(json.dumps({
-            "ate": {"rmse": a.rmse, "mean": a.mean, "median": a.median, "max": a.max, "n": a.n,
-                    "alignment": a.alignment, "scale": a.scale, "window": window},
-            "rpe": {"window": window, "align": args.align, "segments": [vars(s) for s in segments]}}, indent=2))
+        pathlib.Path(args.json).write_text(json.dumps(metrics_dict(a, segments, window, args.align), indent=2))
     return 0
 
 
