@@ -1,6 +1,7 @@
 """Front-end and renderer speed on a rendered EuRoC-like sequence (752 x 480, 20 Hz), in one process.
 
     python bench/bench_frontend.py [--seconds 6] [--seed 0] [--scenarios] [--euroc-warp]   (or: previo bench frontend)
+    python bench/bench_frontend.py --reobserve [--seconds 30]   (re-observation of old landmarks, reobserve_bench.py)
 
 Frames: the `euroc-like` scenario's flight rendered in the default textured room with EuRoC cam0
 (pinhole + radial-tangential), exposure flicker and pixel noise. Each configuration runs the whole sequence
@@ -70,9 +71,16 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--euroc-warp", action="store_true",
                     help="also: a real EuRoC cam0 image under known rotations, default and 15x15 KLT windows")
+    ap.add_argument("--reobserve", action="store_true",
+                    help="only: re-observation of old landmarks on a rendered figure-eight (and repeated texture)")
     ap.add_argument("--scenarios", action="store_true",
                     help="also: tracking accuracy against rendered truth on several scenarios, with and without gyro")
     args = ap.parse_args()
+    if args.reobserve:
+        from reobserve_bench import reobserve_tables
+
+        reobserve_tables(args.seconds if args.seconds != 6.0 else 30.0, args.seed)
+        return 0
 
     sc = scenario("euroc-like", seed=args.seed, duration=args.seconds)
     cal = Calibration.euroc_default()

@@ -48,26 +48,42 @@ class FrontendConfig:
     black_std: float = 3.0
     max_gap_s: float = 0.5
     gap_factor: float = 1.5
+    # Re-observation of old landmarks (needs a camera pose per frame): tracks are triangulated at keyframes
+    # once their rays are `triangulate_min_deg` apart; points no live track covers are reprojected, one
+    # candidate per free `reobserve_cell_px` cell, best viewed first, at most `reobserve_max_search` per
+    # frame, aligned on `reobserve_levels` pyramid levels above the base and accepted by zero-mean NCC.
+    reobserve: bool = False
+    triangulate_min_deg: float = 3.0
+    reobserve_cell_px: int = 24
+    reobserve_max_search: int = 40
+    reobserve_levels: int = 2
+    reobserve_min_ncc: float = 0.85
+    reobserve_min_texture: float = 4.0
+    reobserve_max_angle_deg: float = 40.0
+    reobserve_max_shift_px: float = 6.0
+    reobserve_max_failed: int = 10
 
     def __post_init__(self):
         positive_int = ("max_features", "grid_cols", "grid_rows", "min_distance", "klt_window", "klt_iterations",
-                        "min_ransac_points", "fast_threshold")
+                        "min_ransac_points", "fast_threshold", "reobserve_cell_px", "reobserve_max_search")
         for name in positive_int:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:
                 raise ValueError(f"FrontendConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("klt_levels", "gyro_levels", "fb_levels", "stereo_levels", "border_px", "redetect_min_missing"):
+        for name in ("klt_levels", "gyro_levels", "fb_levels", "stereo_levels", "border_px", "redetect_min_missing",
+                     "reobserve_levels", "reobserve_max_failed"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ValueError(f"FrontendConfig.{name} must be an integer >= 0, got {v!r}")
         if self.klt_window % 2 == 0:
             raise ValueError(f"FrontendConfig.klt_window must be odd, got {self.klt_window}")
         for name in ("gftt_quality", "klt_epsilon", "fb_threshold_px", "ransac_threshold_px", "kf_max_interval_s",
-                     "max_gap_s", "gap_factor", "stereo_depth_guess_m", "stereo_epipolar_px"):
+                     "max_gap_s", "gap_factor", "stereo_depth_guess_m", "stereo_epipolar_px", "triangulate_min_deg",
+                     "reobserve_max_shift_px"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0):
                 raise ValueError(f"FrontendConfig.{name} must be > 0, got {v!r}")
-        for name in ("low_parallax_px", "kf_min_parallax_px", "black_std"):
+        for name in ("low_parallax_px", "kf_min_parallax_px", "black_std", "reobserve_min_texture"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v >= 0):
                 raise ValueError(f"FrontendConfig.{name} must be >= 0, got {v!r}")
@@ -75,6 +91,12 @@ class FrontendConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 < v < 1):
                 raise ValueError(f"FrontendConfig.{name} must be in (0, 1), got {v!r}")
+        if not isinstance(self.reobserve, bool):
+            raise ValueError(f"FrontendConfig.reobserve must be true or false, got {self.reobserve!r}")
+        if not (isinstance(self.reobserve_min_ncc, (int, float)) and -1 < self.reobserve_min_ncc < 1):
+            raise ValueError(f"FrontendConfig.reobserve_min_ncc must be in (-1, 1), got {self.reobserve_min_ncc!r}")
+        if not (isinstance(self.reobserve_max_angle_deg, (int, float)) and 0 < self.reobserve_max_angle_deg < 90):
+            raise ValueError(f"FrontendConfig.reobserve_max_angle_deg must be in (0, 90), got {self.reobserve_max_angle_deg!r}")
         if self.detector not in ("fast", "gftt"):
             raise ValueError(f"FrontendConfig.detector must be 'fast' or 'gftt', got {self.detector!r}")
 

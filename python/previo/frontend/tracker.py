@@ -10,6 +10,9 @@ Per frame (Forster et al. section VII run an SVO front-end at camera rate and th
    low_parallax_px, a homography (standstill and pure rotation, where F is not defined);
 4. top up the tracks with bucketed corners (detect.py) when enough are missing;
 5. decide whether the frame is a keyframe (keyframes.py).
+With re-observation on (FrontendConfig.reobserve) and a camera pose given per frame, the map points that
+no live track covers are searched before step 4 (reproject.py) and continue under their old ids, and at
+keyframes the tracks with enough parallax become map points (map_points.py).
 Black frames (intensity std below black_std) and frozen frames (identical to the previous image) are
 skipped with an empty observation set: the next good frame is tracked from the last good one, as after
 dropped frames, unless more than max_gap_s have passed, then every track is ended ("reset").
@@ -28,6 +31,9 @@ from previo.frontend.camera_points import CameraPoints, homogeneous
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.keyframes import KeyframeSelector
+from previo.frontend.map_points import LandmarkMap, triangulate
+from previo.frontend.patch_align import PATCH, image_pyramid, patch_texture, reference_tiles
+from previo.frontend.reproject import Reprojector
 from previo.frontend.stereo import StereoMatcher
 
 
@@ -49,6 +55,9 @@ class FrameStats:
     parallax_px: float = 0.0  # median rotation-compensated parallax to the last keyframe
     stereo_matched: int = 0  # features found in the right image (stereo only)
     stereo_rejected: int = 0  # right-image matches failing the forward-backward or epipolar check
+    reobserved: int = 0  # map points re-found (tracks continuing an old landmark id)
+    reobserve_searched: int = 0  # map points aligned in this frame
+    map_points: int = 0  # points in the landmark map
     timing_ms: dict = field(default_factory=dict)
 
     @property
@@ -119,6 +128,9 @@ class Frontend:
     and to compensate the parallax of keyframe selection and of the RANSAC model choice.
     right: optional calibration of a second camera (with .camera and .T_BC, as is `calibration` then):
     process(..., image_right=...) also matches every feature into the right image (stereo.py).
+    pose: T_WC (4x4), this frame's camera pose in the world (the online estimate or the IMU prediction);
+    with config.reobserve it feeds the landmark map (`self.map`; a back-end may push refined points with
+    `update_landmarks`) and the search for map points.
     """
 
     def __init__(self, calibration, config: FrontendConfig | None = None, right=None):
@@ -147,6 +159,14 @@ class Frontend:
         self._px = np.zeros((0, 2), np.float32)
         self._xn = np.zeros((0, 2))
         self._len = np.zeros(0, int)
+        # Per track: first observation time, and the first observation made with a known pose.
+        self._t0 = np.zeros(0, np.int64)
+        self._f_ok = np.zeros(0, bool)
+        self._f_xn = np.zeros((0, 2))
+        self._f_R = np.zeros((0, 3, 3))
+        self._f_p = np.zeros((0, 3))
+        self.map: LandmarkMap | None = LandmarkMap() if cfg.reobserve else None
+        self._reproject = Reprojector(self.cam, cfg) if cfg.reobserve else None
         self._good_img: np.ndarray | None = None  # last good image, tracks are relative to it
         self._good_t: int | None = None
         self._R_good_cur: np.ndarray | None = np.eye(3)  # rotation since the last good frame (None when a hint was missing)
@@ -158,6 +178,11 @@ class Frontend:
     @property
     def num_tracks(self) -> int:
         return len(self._ids)
+
+    def update_landmarks(self, ids, X_W) -> int:
+        """Refined world points for landmark ids (e.g. from the back-end); ids not in the map are ignored.
+        Returns the number of map points updated (0 without re-observation)."""
+        return self.map.update_points(ids, X_W) if self.map is not None else 0
 
     def _check_image(self, image, resolution=None) -> np.ndarray:
         img = np.asarray(image)
@@ -181,6 +206,15 @@ class Frontend:
             raise ValueError("rotation_hint must be a finite 3x3 rotation matrix R_{C_prev C_cur}")
         return R
 
+    @staticmethod
+    def _check_pose(pose):
+        if pose is None:
+            return None
+        T = np.asarray(pose, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)) or np.abs(T[:3, :3] @ T[:3, :3].T - np.eye(3)).max() > 1e-6:
+            raise ValueError("pose must be a finite 4x4 rigid transform T_WC (camera pose in the world)")
+        return T[:3, :3], T[:3, 3]
+
     def _accumulate(self, R) -> None:
         if R is None:
             self._R_good_cur = None
@@ -197,12 +231,30 @@ class Frontend:
         return FrameTracks(stats.t_ns, self._ids.copy(), self._xn.copy(), self._px.astype(np.float64),
                            self._len.copy(), stats)
 
-    def _drop(self, keep: np.ndarray) -> None:
-        self._ids, self._px, self._xn, self._len = self._ids[keep], self._px[keep], self._xn[keep], self._len[keep]
+    _TRACK_ARRAYS = ("_ids", "_px", "_xn", "_len", "_t0", "_f_ok", "_f_xn", "_f_R", "_f_p")
 
-    def process(self, t_ns: int, image, rotation_hint=None, image_right=None) -> FrameTracks:
+    def _drop(self, keep: np.ndarray) -> None:
+        """Keep the tracks selected by keep (mask or indices); the map remembers the length of ended ones."""
+        if self.map is not None and len(self.map):
+            ended = np.ones(len(self._ids), bool)
+            ended[keep] = False
+            r = self.map.rows(self._ids[ended])
+            self.map.n_obs[r[r >= 0]] = self._len[ended][r >= 0]
+        for name in self._TRACK_ARRAYS:
+            setattr(self, name, getattr(self, name)[keep])
+
+    def _append(self, ids, px, lengths, t0) -> None:
+        n = len(ids)
+        new = {"_ids": np.asarray(ids, np.int64), "_px": np.asarray(px, np.float32), "_xn": self.cam.undistort(px),
+               "_len": np.asarray(lengths, int), "_t0": np.asarray(t0, np.int64), "_f_ok": np.zeros(n, bool),
+               "_f_xn": np.zeros((n, 2)), "_f_R": np.zeros((n, 3, 3)), "_f_p": np.zeros((n, 3))}
+        for name in self._TRACK_ARRAYS:
+            setattr(self, name, np.concatenate((getattr(self, name), new[name])))
+
+    def process(self, t_ns: int, image, rotation_hint=None, image_right=None, pose=None) -> FrameTracks:
         t_start = time.perf_counter()
         img = self._check_image(image)
+        pose = self._check_pose(pose)
         if image_right is not None and self.stereo is None:
             raise ValueError("image_right given but the front-end has no right calibration (Frontend(..., right=...))")
         img_r = None if self.stereo is None or image_right is None else self._check_image(image_right, self.stereo.right.resolution)
@@ -237,6 +289,18 @@ class Frontend:
             reset = True
         if len(self._ids):
             self._track(img, stats)
+        pyramid = None  # float32, built when the map needs it
+        if self.map is not None and pose is not None:
+            t_r = time.perf_counter()
+            n_room = self.cfg.max_features - len(self._ids)
+            if n_room > 0 and len(self.map):
+                assert self._reproject is not None
+                pyramid = image_pyramid(img, self.cfg.reobserve_levels)
+                rf = self._reproject.find(self.map, pyramid, pose[0], pose[1], self._ids, self._px, n_room)
+                if len(rf.ids):
+                    self._append(rf.ids, rf.pixels, rf.n_obs + 1, self.map.t_first_ns[self.map.rows(rf.ids)])
+                stats.reobserved, stats.reobserve_searched = len(rf.ids), rf.searched
+            stats.timing_ms["reobserve"] = 1e3 * (time.perf_counter() - t_r)
         t1 = time.perf_counter()
         # Detect when enough tracks are missing and enough were lost since the last detection (an image
         # region without corners is not searched again every frame).
@@ -248,17 +312,24 @@ class Frontend:
             new = self.detector.detect(img, self._px, n_missing)
             if len(new):
                 n = len(new)
-                self._ids = np.concatenate((self._ids, np.arange(self._next_id, self._next_id + n, dtype=np.int64)))
+                self._append(np.arange(self._next_id, self._next_id + n, dtype=np.int64), new, np.ones(n, int),
+                             np.full(n, t_ns, np.int64))
                 self._next_id += n
-                self._px = np.concatenate((self._px, new.astype(np.float32)))
-                self._xn = np.concatenate((self._xn, self.cam.undistort(new)))
-                self._len = np.concatenate((self._len, np.ones(n, int)))
                 stats.new = n
         stats.timing_ms["detect"] = 1e3 * (time.perf_counter() - t1)
         self._good_img, self._good_t, self._R_good_cur = self._last_raw, t_ns, np.eye(3)  # a copy: callers may reuse buffers
 
         kf, reason, parallax = self.keyframes.decide(t_ns, self._ids, self._xn, reset)
         stats.is_keyframe, stats.keyframe_reason, stats.parallax_px = kf, reason, parallax
+        if self.map is not None and pose is not None:
+            t_m = time.perf_counter()
+            unposed = ~self._f_ok
+            self._f_ok[unposed], self._f_xn[unposed] = True, self._xn[unposed]
+            self._f_R[unposed], self._f_p[unposed] = pose[0], pose[1]
+            if kf:
+                self._add_map_points(t_ns, img, pyramid, pose[0], pose[1])
+            stats.map_points = len(self.map)
+            stats.timing_ms["map"] = 1e3 * (time.perf_counter() - t_m)
         stats.flags = tuple(flags)
         out = self._output(stats)
         if img_r is not None and self.stereo is not None:
@@ -300,9 +371,34 @@ class Frontend:
             stats.rejected_ransac = int(np.count_nonzero(~inl))
             idx, xn_cur = idx[inl], xn_cur[inl]
         stats.timing_ms["ransac"] = 1e3 * (time.perf_counter() - t1)
-        self._ids, self._len = self._ids[idx], self._len[idx] + 1
+        self._drop(idx)
+        self._len += 1
         self._px, self._xn = cur[idx].astype(np.float32), xn_cur
         stats.tracked = len(idx)
+
+    def _add_map_points(self, t_ns: int, img: np.ndarray, pyramid, R_WC: np.ndarray, p_WC: np.ndarray) -> None:
+        """Triangulate the tracks not yet in the map from their first posed observation and this keyframe,
+        and store those with a textured, whole reference patch (this keyframe's) in the map."""
+        lmap = self.map
+        assert lmap is not None
+        cand = np.flatnonzero(self._f_ok & (self._len >= 2) & (lmap.rows(self._ids) < 0))
+        if len(cand) == 0:
+            return
+        X, ok = triangulate(self._f_R[cand], self._f_p[cand], self._f_xn[cand], R_WC, p_WC, self._xn[cand],
+                            np.deg2rad(self.cfg.triangulate_min_deg), 2.0 / self.cam.focal)
+        cand, X = cand[ok], X[ok]
+        px = self._px[cand].astype(np.float64)
+        inside = self.cam.in_image(px, border=0.5 * PATCH + 2)
+        cand, X, px = cand[inside], X[inside], px[inside]
+        if len(cand):
+            textured = patch_texture(img, px) >= self.cfg.reobserve_min_texture
+            cand, X, px = cand[textured], X[textured], px[textured]
+        if len(cand) == 0:
+            return
+        k = lmap.add_keyframe(t_ns, R_WC, p_WC)
+        tiles = reference_tiles(pyramid or image_pyramid(img, self.cfg.reobserve_levels), px)
+        lmap.add(self._ids[cand], X, k, px, tiles, self._t0[cand], self._len[cand])
+        lmap.prune(self.cfg.reobserve_max_failed)
 
     def _ransac(self, x0: np.ndarray, x1: np.ndarray, R_prev_cur) -> tuple[np.ndarray, str]:
         """Inlier mask and model ("F" or "H") of RANSAC on normalized coordinates."""

@@ -1,0 +1,204 @@
+"""Feature alignment of reference patches in a new image (SVO's feature alignment; docs/frontend.md,
+Re-observation).
+
+For each point: the affine warp A = d px_cur / d px_ref of the patch between its reference keyframe and the
+current camera, from the relative pose under the fronto-parallel approximation (the patch's pixels lie on
+the plane through the point parallel to the reference image plane); the search level of the current
+pyramid where the warped patch is not magnified (det A <= 3, as SVO); the reference patch warped by A^-1
+into that level (sampled from the point's stored reference tiles, one per pyramid level); then inverse-compositional
+Gauss-Newton alignment of the 2D position with an affine brightness model (gain and offset), one level
+above the search level first, then at it. Accepted by the zero-mean NCC of the aligned patch.
+All batched over the points; any point whose patch would leave an image, or has no texture, is rejected
+(a flag), never an exception.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+PATCH = 8  # side of the aligned patch [px at the search level]
+_S = PATCH + 2  # with a one-pixel border for the template gradient
+_OFF = np.arange(_S, dtype=np.float64) - 0.5 * (_S - 1)  # sample offsets, centred on the point
+_GRID = np.meshgrid(_OFF, _OFF)  # template offsets (x, y), (S, S) each
+_INNER = tuple(g[1:-1, 1:-1].ravel() for g in _GRID)  # the aligned patch's offsets, flattened
+
+
+def image_pyramid(img: np.ndarray, levels: int) -> list[np.ndarray]:
+    """float32 pyramid with levels + 1 images (cv2.pyrDown)."""
+    pyr = [np.asarray(img, np.float32)]
+    for _ in range(levels):
+        pyr.append(cv2.pyrDown(pyr[-1]))
+    return pyr
+
+
+def to_level(px: np.ndarray, level) -> np.ndarray:
+    """Level-0 pixel coordinates -> coordinates in pyramid level `level` (pyrDown halves about pixel centres)."""
+    s = np.exp2(-np.asarray(level, float))
+    return (px + 0.5) * (s[..., None] if np.ndim(s) else s) - 0.5
+
+
+def from_level(px: np.ndarray, level) -> np.ndarray:
+    s = np.exp2(np.asarray(level, float))
+    return (px + 0.5) * (s[..., None] if np.ndim(s) else s) - 0.5
+
+
+def affine_warps(cam, R_ref: np.ndarray, p_ref: np.ndarray, ref_px: np.ndarray, z_ref: np.ndarray,
+                 R_cur: np.ndarray, p_cur: np.ndarray, step: float = 4.0) -> np.ndarray:
+    """A (K, 2, 2) = d px_cur / d px_ref (level-0 pixels) by finite differences of `step` px: the
+    neighbours of each reference pixel back-projected to the point's reference depth z_ref (fronto-parallel
+    plane), moved to the current camera (R_ref / R_cur: (K, 3, 3) or (3, 3) camera attitudes, p: centres)
+    and projected. Rows where a neighbour falls behind the current camera are NaN."""
+    K = len(ref_px)
+    pts = np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step)))
+    xn = cam.undistort(pts)
+    Xr = np.c_[xn, np.ones(3 * K)] * np.tile(z_ref, 3)[:, None]
+    R_ref = np.broadcast_to(R_ref, (K, 3, 3))
+    p_ref = np.broadcast_to(p_ref, (K, 3))
+    Rr, pr = np.tile(R_ref, (3, 1, 1)), np.tile(p_ref, (3, 1))
+    Xw = np.einsum("nij,nj->ni", Rr, Xr) + pr
+    Xc = (Xw - p_cur) @ R_cur
+    front = Xc[:, 2] > 1e-3
+    uv = np.full((3 * K, 2), np.nan)
+    if np.any(front):
+        uv[front] = cam.project(Xc[front])
+    c, du, dv = uv[:K], uv[K:2 * K], uv[2 * K:]
+    return np.stack(((du - c) / step, (dv - c) / step), axis=2)
+
+
+def search_levels(A: np.ndarray, max_level: int) -> np.ndarray:
+    """SVO's search level: the lowest level at which the warped patch is magnified at most sqrt(3) times."""
+    D = np.abs(np.linalg.det(A))
+    lev = np.zeros(len(A), np.int64)
+    for _ in range(max_level):
+        up = D > 3.0
+        lev += up & (lev < max_level)
+        D = np.where(up, D * 0.25, D)
+    return np.minimum(lev, max_level)
+
+
+def _sample(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Bilinear samples of img at float coordinates x, y (K, n, m) (one cv2.remap)."""
+    K, n, m = x.shape
+    out = cv2.remap(img, x.reshape(K * n, m).astype(np.float32), y.reshape(K * n, m).astype(np.float32),
+                    cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(K, n, m).astype(np.float64)
+
+
+TILE = 32  # side of the stored reference patch per pyramid level (templates are sampled inside it)
+_TC = 0.5 * (TILE - 1)
+
+
+def bilinear(stack: np.ndarray, k: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bilinear samples of images stack[k] (stack (M, h, w)) at x, y (K, ...), k (K,); and a mask of the
+    rows whose samples all lie inside their image."""
+    h, w = stack.shape[1:]
+    inside = ((x >= 0) & (y >= 0) & (x <= w - 1) & (y <= h - 1)).reshape(len(k), -1).all(axis=1)
+    x = np.clip(x, 0, w - 1.001)
+    y = np.clip(y, 0, h - 1.001)
+    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    fx, fy = x - x0, y - y0
+    kk = np.asarray(k).reshape((-1,) + (1,) * (x.ndim - 1))
+    v00, v01 = stack[kk, y0, x0], stack[kk, y0, x0 + 1]
+    v10, v11 = stack[kk, y0 + 1, x0], stack[kk, y0 + 1, x0 + 1]
+    return (v00 * (1 - fx) + v01 * fx) * (1 - fy) + (v10 * (1 - fx) + v11 * fx) * fy, inside
+
+
+def reference_tiles(pyramid: list, px: np.ndarray) -> np.ndarray:
+    """The TILE x TILE neighbourhood of each level-0 pixel px (K, 2) at every pyramid level: (K, levels,
+    TILE, TILE) float32, tile pixel (i, j) at level coordinates to_level(px) + (j, i) - (TILE - 1) / 2
+    (samples beyond the image border repeat the border)."""
+    g = np.arange(TILE) - _TC
+    out = np.empty((len(px), len(pyramid), TILE, TILE), np.float32)
+    for lvl, img in enumerate(pyramid):
+        c = to_level(np.asarray(px, float), lvl)
+        x = c[:, 0, None, None] + g[None, None, :]
+        y = c[:, 1, None, None] + g[None, :, None]
+        out[:, lvl] = bilinear(np.asarray(img, np.float32)[None], np.zeros(len(px), np.int64), x + 0 * y, y + 0 * x)[0]
+    return out
+
+
+def warped_templates(tiles: np.ndarray, A: np.ndarray, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reference patches (K, S, S) warped into the current image at the given levels: template pixel o
+    (offset at the current level) samples the reference tile at A^-1 (o 2^level) (level-0 pixels), read
+    from the reference level closest to that footprint. tiles: (K, levels, TILE, TILE) (reference_tiles).
+    Returns the templates and a mask of those inside their tile."""
+    K, n_lev = tiles.shape[:2]
+    Ainv = np.linalg.inv(A)
+    lr = np.clip(np.rint(0.5 * np.log2(np.abs(np.linalg.det(Ainv))) + level), 0, n_lev - 1).astype(np.int64)
+    M = Ainv * np.exp2(level - lr)[:, None, None]  # current-level offsets -> reference-level offsets
+    ox, oy = _GRID
+    x = _TC + M[:, 0, 0, None, None] * ox + M[:, 0, 1, None, None] * oy
+    y = _TC + M[:, 1, 0, None, None] * ox + M[:, 1, 1, None, None] * oy
+    flat = tiles.reshape(K * n_lev, TILE, TILE)
+    return bilinear(flat, np.arange(K) * n_lev + lr, x, y)
+
+
+def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 15,
+          min_texture: float = 4.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse-compositional alignment of templates (K, S, S) (with their one-pixel border) in img (one
+    pyramid level) from the positions uv (K, 2) (level coordinates). Model: I(x + u) = (1 + a) T(x) + b;
+    the Jacobian [dT/dx, dT/dy, T, 1] and its Gauss-Newton matrix are the template's, computed once; per
+    iteration u <- u - du. Returns positions, converged mask (the patch stayed inside the image, the step
+    fell below 0.03 px, the template has texture: _texture at least min_texture) and the zero-mean NCC
+    of the final patch with the template."""
+    K = len(uv)
+    T = templates[:, 1:-1, 1:-1].reshape(K, -1)
+    gx = 0.5 * (templates[:, 1:-1, 2:] - templates[:, 1:-1, :-2]).reshape(K, -1)
+    gy = 0.5 * (templates[:, 2:, 1:-1] - templates[:, :-2, 1:-1]).reshape(K, -1)
+    J = np.stack((gx, gy, T, np.ones_like(T)), axis=2)  # (K, n, 4)
+    H = np.einsum("kni,knj->kij", J, J)
+    ok = _texture(H, T.shape[1]) >= min_texture
+    u = np.asarray(uv, float).copy()
+    sub = np.flatnonzero(ok)
+    HJ = np.einsum("kij,knj->kni", np.linalg.pinv(H[sub]), J[sub]) if len(sub) else np.zeros((0, T.shape[1], 4))
+    Ts = T[sub]
+    ix, iy = _INNER
+    done = np.zeros(len(sub), bool)
+    act = np.arange(len(sub))  # indices into sub
+    h, w = img.shape
+    for _ in range(iterations):
+        if len(act) == 0:
+            break
+        k = sub[act]
+        x, y = u[k, 0, None] + ix, u[k, 1, None] + iy
+        inside = (x.min(axis=1) >= 0) & (y.min(axis=1) >= 0) & (x.max(axis=1) <= w - 1) & (y.max(axis=1) <= h - 1)
+        I = _sample(img, x[:, None], y[:, None]).reshape(len(act), -1)
+        step = np.einsum("kni,kn->ki", HJ[act], I - Ts[act])
+        u[k] -= step[:, :2]
+        small = np.hypot(step[:, 0], step[:, 1]) < 0.03
+        done[act[small]] = True
+        ok[k[~inside]] = False
+        act = act[~small & inside]
+    ok[sub[~done]] = False
+    x, y = u[:, 0, None] + ix, u[:, 1, None] + iy
+    ok &= (x.min(axis=1) >= 0) & (y.min(axis=1) >= 0) & (x.max(axis=1) <= w - 1) & (y.max(axis=1) <= h - 1)
+    I = _sample(img, x[:, None], y[:, None]).reshape(K, -1)
+    return u, ok, zncc(I, T)
+
+
+def _texture(H: np.ndarray, n: int) -> np.ndarray:
+    """RMS gradient [grey levels / px] along the weakest direction: the smallest eigenvalue of the
+    translation block of H after the brightness parameters are eliminated (its Schur complement), per pixel."""
+    Hbb = H[:, 2:, 2:] + 1e-9 * np.eye(2)
+    S = H[:, :2, :2] - H[:, :2, 2:] @ np.linalg.solve(Hbb, H[:, 2:, :2])
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(S)[:, 0], 0.0) / n)
+
+
+def patch_texture(img: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """_texture of the level-0 patches of img centred on px (K, 2) (the test a reference patch must pass)."""
+    ox, oy = np.meshgrid(_OFF, _OFF)
+    P = _sample(np.asarray(img, np.float32), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)
+    T = P[:, 1:-1, 1:-1].reshape(len(px), -1)
+    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(len(px), -1)
+    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(len(px), -1)
+    J = np.stack((gx, gy, T, np.ones_like(T)), axis=2)
+    return _texture(np.einsum("kni,knj->kij", J, J), T.shape[1])
+
+
+def zncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Zero-mean normalized cross-correlation of rows (K, n); 0 for a constant row."""
+    a = a - a.mean(axis=1, keepdims=True)
+    b = b - b.mean(axis=1, keepdims=True)
+    den = np.sqrt((a * a).sum(axis=1) * (b * b).sum(axis=1))
+    return np.where(den > 1e-9, (a * b).sum(axis=1) / np.maximum(den, 1e-9), 0.0)

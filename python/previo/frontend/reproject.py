@@ -1,0 +1,124 @@
+"""Re-observation of map points in a new frame (SVO's reprojection and feature alignment; docs/frontend.md,
+Re-observation).
+
+The points that no live track covers are projected with the frame's pose; those behind the camera (depth
+below 0.1 m), outside the image (with a patch-sized margin), or seen at more than reobserve_max_angle_deg
+from their reference view are skipped. The rest compete for the cells of a reobserve_cell_px grid whose
+cells hold no live track: one candidate per cell, the best viewed (smallest angle to the reference view)
+first, and at most reobserve_max_search per frame, so the work per frame is bounded however large the map
+grows. Each candidate is aligned (patch_align.py) and accepted when it converged with a zero-mean NCC of at
+least reobserve_min_ncc, within reobserve_max_shift_px of its projection.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from previo.frontend.map_points import LandmarkMap
+from previo.frontend.patch_align import (PATCH, affine_warps, align, from_level, search_levels, to_level,
+                                        warped_templates)
+
+
+@dataclass
+class Refound:
+    ids: np.ndarray  # (M,) landmark ids found
+    pixels: np.ndarray  # (M, 2) their aligned pixels
+    n_obs: np.ndarray  # (M,) their observations before this frame
+    searched: int  # candidates aligned
+
+
+def _empty(searched: int = 0) -> Refound:
+    return Refound(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), searched)
+
+
+class Reprojector:
+    def __init__(self, cam, config):
+        self.cam, self.cfg = cam, config
+        w, h = cam.resolution
+        c = config.reobserve_cell_px
+        self._grid = (h // c + 1, w // c + 1)
+        self._cos_max = np.cos(np.deg2rad(config.reobserve_max_angle_deg))
+
+    def candidates(self, lmap: LandmarkMap, R_WC: np.ndarray, p_WC: np.ndarray, live_ids: np.ndarray,
+                   live_px: np.ndarray, max_levels: int) -> tuple[np.ndarray, np.ndarray]:
+        """Map rows to search and their predicted pixels, best viewed first, one per free grid cell."""
+        if len(lmap) == 0:
+            return np.zeros(0, np.int64), np.zeros((0, 2))
+        rows = np.flatnonzero(~np.isin(lmap.ids, live_ids) & np.isfinite(lmap.X).all(axis=1))
+        Xc = (lmap.X[rows] - p_WC) @ R_WC
+        front = Xc[:, 2] > 0.1
+        rows, Xc = rows[front], Xc[front]
+        if len(rows) == 0:
+            return rows, np.zeros((0, 2))
+        # Bearings first (cheap): points far outside the field of view never reach the lens model.
+        xn = Xc[:, :2] / Xc[:, 2:]
+        near = np.abs(xn).max(axis=1) < 4.0
+        rows, Xc = rows[near], Xc[near]
+        uv = self.cam.project(Xc)
+        margin = (0.5 * PATCH + 2) * 2 ** max_levels
+        inside = np.isfinite(uv).all(axis=1) & self.cam.in_image(uv, border=margin)
+        rows, uv = rows[inside], uv[inside]
+        d_cur = lmap.X[rows] - p_WC
+        d_ref = lmap.X[rows] - lmap.ref_c[rows]
+        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1), 1e-12)
+        good = cos >= self._cos_max
+        rows, uv, cos = rows[good], uv[good], cos[good]
+        if len(rows) == 0:
+            return rows, uv
+        c = self.cfg.reobserve_cell_px
+        blocked = np.zeros(self._grid, bool)
+        if len(live_px):
+            lc = np.clip((np.asarray(live_px) // c).astype(int), 0, np.array(self._grid[::-1]) - 1)
+            blocked[lc[:, 1], lc[:, 0]] = True
+        cell = (uv // c).astype(int)
+        free = ~blocked[cell[:, 1], cell[:, 0]]
+        rows, uv, cos, cell = rows[free], uv[free], cos[free], cell[free]
+        order = np.argsort(-cos, kind="stable")
+        _, first = np.unique((cell[order, 1] * self._grid[1] + cell[order, 0]), return_index=True)
+        pick = order[np.sort(first)][: self.cfg.reobserve_max_search]
+        return rows[pick], uv[pick]
+
+    def find(self, lmap: LandmarkMap, pyramid: list, R_WC: np.ndarray, p_WC: np.ndarray, live_ids: np.ndarray,
+             live_px: np.ndarray, n_max: int) -> Refound:
+        """Map points re-found in the image (float32 pyramid) at the pose (R_WC, p_WC), at most n_max."""
+        if n_max <= 0 or len(lmap) == 0:
+            return _empty()
+        top = len(pyramid) - 1
+        rows, uv = self.candidates(lmap, R_WC, p_WC, live_ids, live_px, top)
+        if len(rows) == 0:
+            return _empty()
+        kfs = [lmap.keyframes[int(k)] for k in lmap.kf[rows]]
+        R_ref = np.array([k.R_WC for k in kfs])
+        ref_c = lmap.ref_c[rows]
+        z_ref = np.einsum("ni,ni->n", lmap.X[rows] - ref_c, R_ref[:, :, 2])
+        A = affine_warps(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
+        ok = np.isfinite(A).all(axis=(1, 2)) & (np.abs(np.linalg.det(A)) > 1e-3) if len(A) else np.zeros(0, bool)
+        A = np.where(ok[:, None, None], A, np.eye(2))
+        level = search_levels(A, top)
+        pos = uv.copy()
+        ncc = np.zeros(len(rows))
+        for coarse in (True, False):
+            lev = np.minimum(level + 1, top) if coarse else level
+            for L in np.unique(lev):
+                sel = np.flatnonzero((lev == L) & ok)
+                if len(sel) == 0:
+                    continue
+                T, inside = warped_templates(lmap.tiles[rows[sel]], A[sel], np.full(len(sel), L))
+                u, conv, score = align(pyramid[L], T, to_level(pos[sel], L), min_texture=self.cfg.reobserve_min_texture)
+                conv &= inside
+                if coarse:  # a failed coarse pass leaves the prediction for the fine one
+                    pos[sel[conv]] = from_level(u[conv], L)
+                else:
+                    ok[sel[~conv]] = False
+                    pos[sel] = from_level(u, L)
+                    ncc[sel] = score
+        ok &= ncc >= self.cfg.reobserve_min_ncc
+        ok &= np.linalg.norm(pos - uv, axis=1) <= self.cfg.reobserve_max_shift_px
+        ok &= self.cam.in_image(pos, border=0.5 * PATCH)
+        found = np.flatnonzero(ok)[:n_max]
+        lmap.n_found[rows[found]] += 1
+        failed = rows[~ok]
+        lmap.n_failed[failed] += 1
+        return Refound(lmap.ids[rows[found]].copy(), pos[found], lmap.n_obs[rows[found]].copy(), len(rows))
