@@ -24,12 +24,36 @@ _GRID = np.meshgrid(_OFF, _OFF)  # template offsets (x, y), (S, S) each
 _INNER = tuple(g[1:-1, 1:-1].ravel() for g in _GRID)  # the aligned patch's offsets, flattened
 
 
-def image_pyramid(img: np.ndarray, levels: int) -> list[np.ndarray]:
-    """float32 pyramid with levels + 1 images (cv2.pyrDown)."""
-    pyr = [np.asarray(img, np.float32)]
-    for _ in range(levels):
-        pyr.append(cv2.pyrDown(pyr[-1]))
-    return pyr
+class PyramidAtlas:
+    """An image pyramid (levels + 1 images by cv2.pyrDown) with its levels side by side in one image of
+    the input's type, so that patches at different levels are aligned in one batch: level l occupies
+    columns x0[l] .. x0[l] + width_l - 1 and rows 0 .. height_l - 1."""
+
+    def __init__(self, img: np.ndarray, levels: int):
+        pyr = [img]
+        for _ in range(levels):
+            pyr.append(cv2.pyrDown(pyr[-1]))
+        h = pyr[0].shape[0]
+        self.x0 = np.cumsum([0] + [p.shape[1] for p in pyr[:-1]])
+        self.shape = np.array([p.shape for p in pyr])  # (levels + 1, 2): height, width
+        self.image = np.zeros((h, int(self.x0[-1] + pyr[-1].shape[1])), img.dtype)
+        for x0, p in zip(self.x0, pyr):
+            self.image[: p.shape[0], x0:x0 + p.shape[1]] = p
+
+    def levels(self) -> list[np.ndarray]:
+        return [self.image[:h, x0:x0 + w] for x0, (h, w) in zip(self.x0, self.shape)]
+
+    def to_atlas(self, px: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """Level-0 pixels (K, 2) -> atlas coordinates at each point's level."""
+        return to_level(px, level) + np.c_[self.x0[level], np.zeros(len(level))]
+
+    def from_atlas(self, u: np.ndarray, level: np.ndarray) -> np.ndarray:
+        return from_level(u - np.c_[self.x0[level], np.zeros(len(level))], level)
+
+    def bounds(self, level: np.ndarray) -> np.ndarray:
+        """(K, 4) x_min, x_max, y_min, y_max in atlas coordinates of each point's level."""
+        x0 = self.x0[level]
+        return np.stack((x0, x0 + self.shape[level, 1] - 1, np.zeros(len(level)), self.shape[level, 0] - 1), axis=1)
 
 
 def to_level(px: np.ndarray, level) -> np.ndarray:
@@ -77,14 +101,6 @@ def search_levels(A: np.ndarray, max_level: int) -> np.ndarray:
     return np.minimum(lev, max_level)
 
 
-def _sample(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Bilinear samples of img at float coordinates x, y (K, n, m) (one cv2.remap)."""
-    K, n, m = x.shape
-    out = cv2.remap(img, x.reshape(K * n, m).astype(np.float32), y.reshape(K * n, m).astype(np.float32),
-                    cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(K, n, m).astype(np.float64)
-
-
 TILE = 32  # side of the stored reference patch per pyramid level (templates are sampled inside it)
 _TC = 0.5 * (TILE - 1)
 
@@ -112,9 +128,9 @@ def reference_tiles(pyramid: list, px: np.ndarray) -> np.ndarray:
     out = np.empty((len(px), len(pyramid), TILE, TILE), np.float32)
     for lvl, img in enumerate(pyramid):
         c = to_level(np.asarray(px, float), lvl)
-        x = c[:, 0, None, None] + g[None, None, :]
-        y = c[:, 1, None, None] + g[None, :, None]
-        out[:, lvl] = bilinear(np.asarray(img, np.float32)[None], np.zeros(len(px), np.int64), x + 0 * y, y + 0 * x)[0]
+        x = np.broadcast_to(c[:, 0, None, None] + g[None, None, :], (len(px), TILE, TILE))
+        y = np.broadcast_to(c[:, 1, None, None] + g[None, :, None], (len(px), TILE, TILE))
+        out[:, lvl] = bilinear(np.ascontiguousarray(img, np.float32)[None], np.zeros(len(px), np.int64), x, y)[0]
     return out
 
 
@@ -134,10 +150,11 @@ def warped_templates(tiles: np.ndarray, A: np.ndarray, level: np.ndarray) -> tup
     return bilinear(flat, np.arange(K) * n_lev + lr, x, y)
 
 
-def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 15,
-          min_texture: float = 4.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inverse-compositional alignment of templates (K, S, S) (with their one-pixel border) in img (one
-    pyramid level) from the positions uv (K, 2) (level coordinates). Model: I(x + u) = (1 + a) T(x) + b;
+def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 10,
+          min_texture: float = 4.0, bounds: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inverse-compositional alignment of templates (K, S, S) (with their one-pixel border) in img from
+    the positions uv (K, 2); bounds (K, 4): the region x_min, x_max, y_min, y_max each patch must stay in
+    (default: the image; a PyramidAtlas level's). Model: I(x + u) = (1 + a) T(x) + b;
     the Jacobian [dT/dx, dT/dy, T, 1] and its Gauss-Newton matrix are the template's, computed once; per
     iteration u <- u - du. Returns positions, converged mask (the patch stayed inside the image, the step
     fell below 0.03 px, the template has texture: _texture at least min_texture) and the zero-mean NCC
@@ -151,19 +168,27 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     ok = _texture(H, T.shape[1]) >= min_texture
     u = np.asarray(uv, float).copy()
     sub = np.flatnonzero(ok)
-    HJ = np.einsum("kij,knj->kni", np.linalg.pinv(H[sub]), J[sub]) if len(sub) else np.zeros((0, T.shape[1], 4))
+    # Textured H is positive definite (the brightness block: a patch with contrast is not constant).
+    HJ = np.einsum("kij,knj->kni", np.linalg.inv(H[sub]), J[sub]) if len(sub) else np.zeros((0, T.shape[1], 4))
     Ts = T[sub]
     ix, iy = _INNER
     done = np.zeros(len(sub), bool)
     act = np.arange(len(sub))  # indices into sub
-    h, w = img.shape
+    if bounds is None:
+        bounds = np.tile([0.0, img.shape[1] - 1, 0.0, img.shape[0] - 1], (K, 1))
+
+    def within(k, x, y):
+        b = bounds[k]
+        return (x.min(axis=1) >= b[:, 0]) & (x.max(axis=1) <= b[:, 1]) & (y.min(axis=1) >= b[:, 2]) & \
+            (y.max(axis=1) <= b[:, 3])
+
     for _ in range(iterations):
         if len(act) == 0:
             break
         k = sub[act]
         x, y = u[k, 0, None] + ix, u[k, 1, None] + iy
-        inside = (x.min(axis=1) >= 0) & (y.min(axis=1) >= 0) & (x.max(axis=1) <= w - 1) & (y.max(axis=1) <= h - 1)
-        I = _sample(img, x[:, None], y[:, None]).reshape(len(act), -1)
+        inside = within(k, x, y)
+        I = bilinear(img[None], np.zeros(len(k), np.int64), x, y)[0]
         step = np.einsum("kni,kn->ki", HJ[act], I - Ts[act])
         u[k] -= step[:, :2]
         small = np.hypot(step[:, 0], step[:, 1]) < 0.03
@@ -172,8 +197,8 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
         act = act[~small & inside]
     ok[sub[~done]] = False
     x, y = u[:, 0, None] + ix, u[:, 1, None] + iy
-    ok &= (x.min(axis=1) >= 0) & (y.min(axis=1) >= 0) & (x.max(axis=1) <= w - 1) & (y.max(axis=1) <= h - 1)
-    I = _sample(img, x[:, None], y[:, None]).reshape(K, -1)
+    ok &= within(np.arange(K), x, y)
+    I = bilinear(img[None], np.zeros(K, np.int64), x, y)[0]
     return u, ok, zncc(I, T)
 
 
@@ -188,7 +213,7 @@ def _texture(H: np.ndarray, n: int) -> np.ndarray:
 def patch_texture(img: np.ndarray, px: np.ndarray) -> np.ndarray:
     """_texture of the level-0 patches of img centred on px (K, 2) (the test a reference patch must pass)."""
     ox, oy = np.meshgrid(_OFF, _OFF)
-    P = _sample(np.asarray(img, np.float32), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)
+    P = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)[0]
     T = P[:, 1:-1, 1:-1].reshape(len(px), -1)
     gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(len(px), -1)
     gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(len(px), -1)

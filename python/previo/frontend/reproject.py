@@ -12,13 +12,13 @@ least reobserve_min_ncc, within reobserve_max_shift_px of its projection.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from previo.frontend.map_points import LandmarkMap
-from previo.frontend.patch_align import (PATCH, affine_warps, align, from_level, search_levels, to_level,
-                                        warped_templates)
+from previo.frontend.patch_align import PATCH, PyramidAtlas, affine_warps, align, search_levels, warped_templates
 
 
 @dataclass
@@ -42,8 +42,8 @@ class Reprojector:
         self._cos_max = np.cos(np.deg2rad(config.reobserve_max_angle_deg))
 
     def candidates(self, lmap: LandmarkMap, R_WC: np.ndarray, p_WC: np.ndarray, live_ids: np.ndarray,
-                   live_px: np.ndarray, max_levels: int) -> tuple[np.ndarray, np.ndarray]:
-        """Map rows to search and their predicted pixels, best viewed first, one per free grid cell."""
+                   live_px: np.ndarray, max_levels: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """At most n map rows to search and their predicted pixels, best viewed first, one per free grid cell."""
         if len(lmap) == 0:
             return np.zeros(0, np.int64), np.zeros((0, 2))
         rows = np.flatnonzero(~np.isin(lmap.ids, live_ids) & np.isfinite(lmap.X).all(axis=1))
@@ -77,16 +77,26 @@ class Reprojector:
         rows, uv, cos, cell = rows[free], uv[free], cos[free], cell[free]
         order = np.argsort(-cos, kind="stable")
         _, first = np.unique((cell[order, 1] * self._grid[1] + cell[order, 0]), return_index=True)
-        pick = order[np.sort(first)][: self.cfg.reobserve_max_search]
+        pick = order[np.sort(first)][:n]
         return rows[pick], uv[pick]
 
-    def find(self, lmap: LandmarkMap, pyramid: list, R_WC: np.ndarray, p_WC: np.ndarray, live_ids: np.ndarray,
-             live_px: np.ndarray, n_max: int) -> Refound:
-        """Map points re-found in the image (float32 pyramid) at the pose (R_WC, p_WC), at most n_max."""
+    def _align(self, atlas: PyramidAtlas, tiles, A, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Level-0 pixels, converged mask and NCC of the patches aligned at the given levels from px."""
+        T, inside = warped_templates(tiles, A, level)
+        u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), min_texture=self.cfg.reobserve_min_texture,
+                               bounds=atlas.bounds(level))
+        return atlas.from_atlas(u, level), conv & inside, score
+
+    def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
+             live_ids: np.ndarray, live_px: np.ndarray, n_max: int) -> Refound:
+        """Map points re-found in the image at the pose (R_WC, p_WC), at most n_max; atlas_of() returns the
+        image's pyramid (reobserve_levels above the base; built only when there is a candidate)."""
         if n_max <= 0 or len(lmap) == 0:
             return _empty()
-        top = len(pyramid) - 1
-        rows, uv = self.candidates(lmap, R_WC, p_WC, live_ids, live_px, top)
+        top = self.cfg.reobserve_levels
+        # Twice the room: most candidates are found (96 % on the figure-eight of docs/frontend.md).
+        n_search = min(self.cfg.reobserve_max_search, 2 * n_max)
+        rows, uv = self.candidates(lmap, R_WC, p_WC, live_ids, live_px, top, n_search)
         if len(rows) == 0:
             return _empty()
         kfs = [lmap.keyframes[int(k)] for k in lmap.kf[rows]]
@@ -97,26 +107,24 @@ class Reprojector:
         ok = np.isfinite(A).all(axis=(1, 2)) & (np.abs(np.linalg.det(A)) > 1e-3) if len(A) else np.zeros(0, bool)
         A = np.where(ok[:, None, None], A, np.eye(2))
         level = search_levels(A, top)
-        pos = uv.copy()
-        ncc = np.zeros(len(rows))
-        for coarse in (True, False):
-            lev = np.minimum(level + 1, top) if coarse else level
-            for L in np.unique(lev):
-                sel = np.flatnonzero((lev == L) & ok)
-                if len(sel) == 0:
-                    continue
-                T, inside = warped_templates(lmap.tiles[rows[sel]], A[sel], np.full(len(sel), L))
-                u, conv, score = align(pyramid[L], T, to_level(pos[sel], L), min_texture=self.cfg.reobserve_min_texture)
-                conv &= inside
-                if coarse:  # a failed coarse pass leaves the prediction for the fine one
-                    pos[sel[conv]] = from_level(u[conv], L)
-                else:
-                    ok[sel[~conv]] = False
-                    pos[sel] = from_level(u, L)
-                    ncc[sel] = score
-        ok &= ncc >= self.cfg.reobserve_min_ncc
-        ok &= np.linalg.norm(pos - uv, axis=1) <= self.cfg.reobserve_max_shift_px
-        ok &= self.cam.in_image(pos, border=0.5 * PATCH)
+        atlas = atlas_of()
+        tiles = lmap.tiles[rows]
+        pos, hit = uv.copy(), np.zeros(len(rows), bool)
+        # At the search level from the prediction; where that fails, again from the result of a pass one
+        # level higher (a larger basin), when there is one.
+        for coarse in (False, True):
+            sel = np.flatnonzero(ok & ~hit & ((level < top) if coarse else True))
+            if len(sel) == 0:
+                continue
+            start = uv[sel]
+            if coarse:
+                u, conv, _ = self._align(atlas, tiles[sel], A[sel], start, level[sel] + 1)
+                start = np.where(conv[:, None], u, start)
+            u, conv, score = self._align(atlas, tiles[sel], A[sel], start, level[sel])
+            conv &= (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
+            conv &= np.linalg.norm(u - uv[sel], axis=1) <= self.cfg.reobserve_max_shift_px
+            pos[sel[conv]], hit[sel[conv]] = u[conv], True
+        ok &= hit
         found = np.flatnonzero(ok)[:n_max]
         lmap.n_found[rows[found]] += 1
         failed = rows[~ok]

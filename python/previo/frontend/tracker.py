@@ -32,7 +32,7 @@ from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.keyframes import KeyframeSelector
 from previo.frontend.map_points import LandmarkMap, triangulate
-from previo.frontend.patch_align import PATCH, image_pyramid, patch_texture, reference_tiles
+from previo.frontend.patch_align import PATCH, PyramidAtlas, patch_texture, reference_tiles
 from previo.frontend.reproject import Reprojector
 from previo.frontend.stereo import StereoMatcher
 
@@ -289,14 +289,18 @@ class Frontend:
             reset = True
         if len(self._ids):
             self._track(img, stats)
-        pyramid = None  # float32, built when the map needs it
+        atlas = None  # the image pyramid, built when the map needs it
         if self.map is not None and pose is not None:
             t_r = time.perf_counter()
             n_room = self.cfg.max_features - len(self._ids)
             if n_room > 0 and len(self.map):
                 assert self._reproject is not None
-                pyramid = image_pyramid(img, self.cfg.reobserve_levels)
-                rf = self._reproject.find(self.map, pyramid, pose[0], pose[1], self._ids, self._px, n_room)
+                def atlas_of() -> PyramidAtlas:
+                    nonlocal atlas
+                    atlas = atlas or PyramidAtlas(img, self.cfg.reobserve_levels)
+                    return atlas
+
+                rf = self._reproject.find(self.map, atlas_of, pose[0], pose[1], self._ids, self._px, n_room)
                 if len(rf.ids):
                     self._append(rf.ids, rf.pixels, rf.n_obs + 1, self.map.t_first_ns[self.map.rows(rf.ids)])
                 stats.reobserved, stats.reobserve_searched = len(rf.ids), rf.searched
@@ -327,7 +331,7 @@ class Frontend:
             self._f_ok[unposed], self._f_xn[unposed] = True, self._xn[unposed]
             self._f_R[unposed], self._f_p[unposed] = pose[0], pose[1]
             if kf:
-                self._add_map_points(t_ns, img, pyramid, pose[0], pose[1])
+                self._add_map_points(t_ns, img, atlas, pose[0], pose[1])
             stats.map_points = len(self.map)
             stats.timing_ms["map"] = 1e3 * (time.perf_counter() - t_m)
         stats.flags = tuple(flags)
@@ -376,7 +380,7 @@ class Frontend:
         self._px, self._xn = cur[idx].astype(np.float32), xn_cur
         stats.tracked = len(idx)
 
-    def _add_map_points(self, t_ns: int, img: np.ndarray, pyramid, R_WC: np.ndarray, p_WC: np.ndarray) -> None:
+    def _add_map_points(self, t_ns: int, img: np.ndarray, atlas, R_WC: np.ndarray, p_WC: np.ndarray) -> None:
         """Triangulate the tracks not yet in the map from their first posed observation and this keyframe,
         and store those with a textured, whole reference patch (this keyframe's) in the map."""
         lmap = self.map
@@ -396,7 +400,7 @@ class Frontend:
         if len(cand) == 0:
             return
         k = lmap.add_keyframe(t_ns, R_WC, p_WC)
-        tiles = reference_tiles(pyramid or image_pyramid(img, self.cfg.reobserve_levels), px)
+        tiles = reference_tiles((atlas or PyramidAtlas(img, self.cfg.reobserve_levels)).levels(), px)
         lmap.add(self._ids[cand], X, k, px, tiles, self._t0[cand], self._len[cand])
         lmap.prune(self.cfg.reobserve_max_failed)
 

@@ -83,8 +83,9 @@ def open_dataset(path, imu_yaml=None, calib=None, groundtruth=None) -> RunInput:
     return RunInput(ds, kind, params, source, gt)
 
 
-def frame_source(run: RunInput, config: PipelineConfig, bias_gyro):
-    """(source name, iterator of FrameInput) for the dataset and config.input.source."""
+def frame_source(run: RunInput, config: PipelineConfig, bias_gyro, camera_pose=None):
+    """(source name, iterator of FrameInput) for the dataset and config.input.source; camera_pose(t_ns):
+    the pipeline's pose for the front-end's re-observation (Pipeline.camera_pose)."""
     ds, inp = run.dataset, config.input
     has_images = ds.frames is not None and ds.frames.has_images
     want = inp.source
@@ -94,7 +95,7 @@ def frame_source(run: RunInput, config: PipelineConfig, bias_gyro):
         if not has_images:
             raise ValueError(f"dataset {ds.name}: input.source is 'images' but it has no camera images")
         return "images", image_source(ds.frames, ds.calibration, ds.imu, config.frontend, bias_gyro, inp.start_s,
-                                      inp.end_s, inp.prefetch)
+                                      inp.end_s, inp.prefetch, camera_pose)
     if ds.tracks is None:
         raise ValueError(f"dataset {ds.name}: no camera images and no feature tracks to run on")
     return "tracks", track_source(ds.tracks, inp.keyframe_every, inp.start_s, inp.end_s)

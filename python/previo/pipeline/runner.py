@@ -137,6 +137,19 @@ class Pipeline:
     def bias_gyro(self) -> np.ndarray:
         return np.array(self.smoother.latest.x.bias_gyro) if self.smoother is not None else np.zeros(3)
 
+    def camera_pose(self, t_ns: int) -> np.ndarray | None:
+        """T_WC at t_ns: the latest smoothed keyframe propagated by the IMU, through T_BC (the front-end's pose
+        for re-observing old landmarks); None before an initialization, while tracking is lost, and where the
+        IMU does not cover t_ns."""
+        if self.smoother is None or self.lost_since is not None or not (self.imu.t[0] <= t_ns <= self.imu.t[-1]):
+            return None
+        if self.last_kf_t is None or t_ns < self.last_kf_t or any(self.last_kf_t <= a < t_ns for a, _ in self._gaps):
+            return None
+        x = self._propagate(t_ns)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = x.R, x.p
+        return T @ np.asarray(self.calibration.T_BC, float)
+
     def event(self, t_ns: int, kind: str, message: str) -> None:
         self.events.append({"t_ns": int(t_ns), "kind": kind, "message": message})
         self.log(f"t = {(t_ns - (self.t_first or t_ns)) * 1e-9:8.3f} s: {kind}: {message}")

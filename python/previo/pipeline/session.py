@@ -33,7 +33,7 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
         f"{run.imu_params.accel_noise_density:.4g}, gyro walk {run.imu_params.gyro_random_walk:.4g}, accel walk "
         f"{run.imu_params.accel_random_walk:.4g}, g = {run.imu_params.gravity:g}")
     pipe = Pipeline(ds.imu, ds.calibration, run.imu_params, cfg, log)
-    source_name, source = frame_source(run, cfg, pipe.bias_gyro)
+    source_name, source = frame_source(run, cfg, pipe.bias_gyro, pipe.camera_pose)
     log(f"input: {source_name}" + (" through the front-end" if source_name == "images" else
                                    f" (keyframe every {cfg.input.keyframe_every} frame(s))"))
     if progress:

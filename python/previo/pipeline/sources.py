@@ -45,10 +45,14 @@ def track_source(tracks, keyframe_every: int, start_s: float = 0.0, end_s: float
 
 
 def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.ndarray], start_s: float = 0.0,
-                 end_s: float = 0.0, prefetch: bool = True) -> Iterator[FrameInput]:
+                 end_s: float = 0.0, prefetch: bool = True,
+                 camera_pose: Callable[[int], np.ndarray | None] | None = None) -> Iterator[FrameInput]:
     """Frames of a previo.datasets.Frames with images through previo.frontend.Frontend, with the gyro
-    rotation since the previous frame as the rotation hint (bias_gyro(): the current estimate)."""
+    rotation since the previous frame as the rotation hint (bias_gyro(): the current estimate) and, when
+    the front-end re-observes old landmarks, camera_pose(t_ns) (T_WC or None: the online estimate) as
+    its pose."""
     fe = Frontend(calibration, config)
+    poses = camera_pose if camera_pose is not None and fe.cfg.reobserve else (lambda t: None)
     R_BC = np.asarray(calibration.T_BC, float)[:3, :3]
     prev = None
     idx = [int(i) for i in frame_range(frames.t_ns, start_s, end_s)]
@@ -74,7 +78,7 @@ def image_source(frames, calibration, imu, config, bias_gyro: Callable[[], np.nd
             hint = None
             if prev is not None and imu.t_ns[0] <= prev and imu.t_ns[-1] >= t:
                 hint = camera_rotation(R_BC, body_rotation(imu.t_ns, imu.gyro, prev, t, bias_gyro()))
-            out = fe.process(t, image, hint)
+            out = fe.process(t, image, hint, pose=poses(t))
             done = time.perf_counter()
             prev = t
             yield FrameInput(t, out.ids, out.normalized, out.is_keyframe, (done - loaded) * 1e3, (loaded - start) * 1e3,
