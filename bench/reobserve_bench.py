@@ -7,7 +7,8 @@ Per run: the share of observations of landmarks first seen more than 10 s earlie
 against rendered truth (each landmark anchored at the surface point of its first observation; an
 observation whose anchor is out of view counts as an error beyond 3 px); re-identifications (an id seen
 again after frames without it) and the wrong ones (more than 3 px from its anchor's projection: an old id
-put on a different 3D point); front-end time per frame (median over frames, one OpenCV thread).
+put on a different 3D point); front-end time per frame (median over frames, one OpenCV thread: wall clock,
+and the thread's CPU time, which other jobs on a shared machine inflate less).
 Renders are cached as .npy under $PREVIO_RENDER_CACHE (default /tmp/previo_render_cache).
 """
 
@@ -65,12 +66,13 @@ def rendered(name: str, seconds: float, kind: str, seed: int):
 
 def run(frames, t_ns, T_WC, cfg: FrontendConfig, hints):
     fe = Frontend(Calibration.euroc_default(), cfg)
-    out, wall = [], []
+    out, wall, cpu = [], [], []
     for img, t, T, h in zip(frames, t_ns, T_WC, hints):
-        w0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.thread_time()
         out.append(fe.process(int(t), img, h, pose=T))
         wall.append(time.perf_counter() - w0)
-    return out, np.array(wall[1:]) * 1e3
+        cpu.append(time.thread_time() - c0)
+    return out, np.array(wall[1:]) * 1e3, np.array(cpu[1:]) * 1e3
 
 
 def metrics(out, t_ns, renderer, R_WB, p_WB, old_s: float = 10.0) -> dict:
@@ -112,19 +114,96 @@ def reobserve_tables(seconds: float, seed: int) -> None:
     print(f"re-observation on figure-eight ({seconds:g} s, 752x480, 20 Hz, seed {seed}), true camera poses, gyro hints;"
           " old = first seen > 10 s earlier; one OpenCV thread")
     print(f"{'texture':>10} | {'reobserve':>9} | {'old obs %':>9} | {'old median px':>13} | {'old p95 px':>10} | "
-          f"{'old > 3 px %':>12} | {'re-ids':>6} | {'wrong':>5} | {'ms median':>9} | {'ms p90':>6} | reobserve ms")
+          f"{'old > 3 px %':>12} | {'re-ids':>6} | {'wrong':>5} | {'ms median':>9} | {'ms p90':>6} | {'CPU ms':>6} | "
+          "reobserve + map ms")
     try:
         for kind in ("procedural", "repeated"):
             frames, t_ns, T_WC, renderer, R, p = rendered("figure-eight", seconds, kind, seed)
             R_BC = Calibration.euroc_default().T_BC[:3, :3]
             hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(R[:-1], R[1:])]
             for on in (False, True):
-                out, ms = run(frames, t_ns, T_WC, FrontendConfig(reobserve=on), hints)
+                out, ms, cpu = run(frames, t_ns, T_WC, FrontendConfig(reobserve=on), hints)
                 m = metrics(out, t_ns, renderer, R, p)
                 rms = np.median([f.stats.timing_ms.get("reobserve", 0.0) + f.stats.timing_ms.get("map", 0.0)
                                  for f in out[1:]])
                 print(f"{kind:>10} | {'on' if on else 'off':>9} | {100 * m['share_old']:9.2f} | {m['median']:13.3f} | "
                       f"{m['p95']:10.2f} | {100 * m['over3']:12.2f} | {m['reid']:6d} | {m['wrong']:5d} | "
-                      f"{np.median(ms):9.2f} | {np.percentile(ms, 90):6.2f} | {rms:.2f}")
+                      f"{np.median(ms):9.2f} | {np.percentile(ms, 90):6.2f} | {np.median(cpu):6.2f} | {rms:.2f}")
+        batch_ate(seconds, seed)
     finally:
         cv2.setNumThreads(threads)
+
+
+def batch_ate(seconds: float, seed: int) -> None:
+    """Final ATE of a whole-run batch solve (previo.backend.batch_problem + solve, landmark model, Cauchy
+    loss) on the front-end's keyframe tracks with re-observation off and on. The recording: the
+    figure-eight rendered with the simulator's IMU (previo.sim.render_dataset); the front-end gets the true
+    camera pose; the initial keyframe states are the online estimate of `previo run` (re-observation off)
+    on the same recording, the same for both runs."""
+    import tempfile
+
+    from previo.backend import KeyframeState, SolverOptions, batch_problem, solve
+    from previo.datasets import load_euroc
+    from previo.datasets.rotations import quat_to_rot
+    from previo.eval import ate, load_trajectory
+    from previo.frontend import camera_rotation
+    from previo.pipeline import run_dataset
+    from previo.sim.render_dataset import write_rendered_euroc
+
+    sc = scenario("figure-eight", seed=seed, duration=seconds)
+    root = os.path.join(CACHE, f"figure-eight_{seconds:g}_{seed}_euroc")
+    mav0 = os.path.join(root, "mav0")
+    if not os.path.isdir(mav0):
+        write_rendered_euroc(sc, root)
+    ds = load_euroc(mav0)
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dataset(mav0, os.path.join(tmp, "run"))
+        st = np.loadtxt(os.path.join(tmp, "run", "states.csv"), delimiter=",")
+    gt = load_trajectory(os.path.join(mav0, "state_groundtruth_estimate0", "data.csv"))
+    state_at = {int(r[0]): KeyframeState(quat_to_rot(r[4:8]), r[1:4], r[8:11], r[14:17], r[11:14]) for r in st}
+    traj = truth_trajectory(sc)
+    times = (ds.frames.t_ns - ds.frames.t_ns[0]) * 1e-9
+    s = traj.evaluate(times)
+    cal = ds.calibration
+    T_BC = np.asarray(cal.T_BC, float)
+    T_WC = np.tile(np.eye(4), (len(times), 1, 1))
+    T_WC[:, :3, :3], T_WC[:, :3, 3] = s.R, s.p
+    T_WC = T_WC @ T_BC
+    hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+    P0 = np.diag([0.1**2, 0.1**2, 1e-6] + [1e-6] * 3 + [1.0] * 3 + [0.05**2] * 3 + [0.02**2] * 3)
+    print()
+    print(f"whole-run batch solve on figure-eight ({seconds:g} s, seed {seed}): keyframe tracks of the front-end"
+          " (true camera poses), initial states from `previo run`")
+    print(f"{'reobserve':>9} | {'keyframes':>9} | {'landmarks':>9} | {'obs of old landmarks %':>22} | "
+          f"{'initial ATE m':>13} | {'batch ATE m':>11} | iterations")
+    frames = [ds.frames.image(i) for i in range(len(times))]
+    for on in (False, True):
+        fe = Frontend(cal, FrontendConfig(reobserve=on))
+        kf = []
+        for img, t, T, h in zip(frames, ds.frames.t_ns, T_WC, hints):
+            out = fe.process(int(t), img, h, pose=T)
+            if out.is_keyframe and int(t) in state_at:
+                kf.append((int(t), out.ids.copy(), out.normalized.copy()))
+        first: dict[int, int] = {}
+        n_old = n_all = 0
+        for t, ids, _ in kf:
+            for i in ids:
+                first.setdefault(int(i), t)
+                n_old += (t - first[int(i)]) > 10e9
+            n_all += len(ids)
+        init = [state_at[t] for t, _, _ in kf]
+        p, stamps = batch_problem(cal.imu, T_BC, ds.imu.t_ns, ds.imu.acc, ds.imu.gyro, kf, init, P0,
+                                  focal=float(cal.camera.intrinsics[0]), model="landmark", camera=cal.camera)
+        o = SolverOptions()
+        o.max_iterations = 50
+        rep = solve(p, o)
+
+        def trajectory(xs):
+            from previo.datasets.groundtruth import GroundTruth
+            from previo.datasets.rotations import rot_to_quat
+
+            return GroundTruth(stamps, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+
+        a0, a1 = ate(trajectory(init), gt), ate(trajectory(list(p.states)), gt)
+        print(f"{'on' if on else 'off':>9} | {len(kf):9d} | {len(first):9d} | {100 * n_old / max(n_all, 1):22.1f} | "
+              f"{a0.rmse:13.4f} | {a1.rmse:11.4f} | {rep.iterations}")

@@ -1,0 +1,211 @@
+"""Re-observation of old landmarks (docs/frontend.md, Re-observation): patch alignment, the map points that
+must be skipped (behind the camera, outside the image, on its border, without texture), and a rendered
+look-away-and-back sequence whose re-found points keep their ids and land on their 3D points."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from frontend_scene import R_BASE
+from previo.datasets.calibration import Calibration
+from previo.datasets.camera import CameraModel
+from previo.frontend import CameraPoints, Frontend, FrontendConfig, camera_rotation
+from previo.frontend.map_points import LandmarkMap, triangulate
+from previo.frontend.patch_align import PyramidAtlas, affine_warps, align, patch_texture, reference_tiles, warped_templates
+from previo.frontend.reproject import Reprojector
+from previo.sim.render import Renderer, render_frames
+from previo.sim.trajectory import Signal, SmoothTrajectory
+
+W, H, F = 320, 240, 250.0
+CAM = CameraPoints((F, F, 160.0, 120.0), "none", (), (W, H))
+
+
+def textured(seed: int = 0, size=(H, W)) -> np.ndarray:
+    """Random blobs blurred by 1.5 px: corners and gradients everywhere."""
+    rng = np.random.default_rng(seed)
+    img = cv2.resize(rng.uniform(0, 255, (size[0] // 6, size[1] // 6)).astype(np.float32), size[::-1],
+                     interpolation=cv2.INTER_NEAREST)
+    return np.clip(cv2.GaussianBlur(img, (0, 0), 1.5), 0, 255).astype(np.uint8)
+
+
+def test_alignment_recovers_a_subpixel_shift_and_a_brightness_change():
+    ref = textured(1)
+    shift = np.array([1.3, -0.7])
+    M = np.float32([[1, 0, shift[0]], [0, 1, shift[1]]])
+    cur = cv2.warpAffine(ref.astype(np.float32), M, (W, H), flags=cv2.INTER_LINEAR) * 0.8 + 20  # no clipping
+    px = np.array([[110.0, 80.0], [200.5, 150.2], [60.0, 170.0]])
+    assert (patch_texture(ref, px) > FrontendConfig().reobserve_min_texture).all()
+    tiles = reference_tiles(PyramidAtlas(ref, 1).levels(), px)
+    A = np.repeat(np.eye(2)[None], len(px), 0)
+    T, inside = warped_templates(tiles, A, np.zeros(len(px), np.int64))
+    u, ok, ncc = align(cur.astype(np.float32), T, px)
+    assert inside.all() and ok.all() and (ncc > 0.99).all()
+    # 0.004-0.017 px at the integer pixels, 0.12 px at (200.5, 150.2): the template sampled half-way between
+    # pixels is smoothed by the bilinear interpolation more than the image it is compared with.
+    np.testing.assert_allclose(u[[0, 2]] - px[[0, 2]], np.tile(shift, (2, 1)), atol=0.03)
+    np.testing.assert_allclose(u[1] - px[1], shift, atol=0.15)
+
+
+def test_alignment_with_an_affine_warp_of_the_reference_patch():
+    """The current image is the reference scaled by 1.6 about p: with A = 1.6 I the warped template matches
+    and the alignment (at the search level of det A = 2.56, level 0) lands on p."""
+    ref = textured(2)
+    p = np.array([150.0, 110.0])
+    s = 1.6
+    M = np.float32([[s, 0, (1 - s) * p[0]], [0, s, (1 - s) * p[1]]])
+    cur = cv2.warpAffine(ref.astype(np.float32), M, (W, H), flags=cv2.INTER_LINEAR)
+    tiles = reference_tiles(PyramidAtlas(ref, 1).levels(), p[None])
+    T, inside = warped_templates(tiles, s * np.eye(2)[None], np.zeros(1, np.int64))
+    u, ok, ncc = align(cur, T, p[None] + (1.5, -1.0))
+    assert inside.all() and ok.all() and ncc[0] > 0.95
+    np.testing.assert_allclose(u[0], p, atol=0.1)
+
+
+def test_affine_warp_of_a_pure_rotation_is_the_rotation_homography():
+    """For a rotation about the optical centre every depth gives the same warp: the derivative of
+    K R^T K^-1 (here a rotation about the optical axis by 0.2 rad: the 2D rotation itself)."""
+    a = 0.2
+    R_cur = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    A = affine_warps(CAM, np.eye(3), np.zeros(3), np.array([[160.0, 120.0]]), np.array([3.0]), R_cur, np.zeros(3))
+    np.testing.assert_allclose(A[0], R_cur[:2, :2].T, atol=1e-9)
+
+
+class _Scene:
+    """A reference keyframe at the origin looking at a textured image, and map points to search for."""
+
+    def __init__(self):
+        self.img = textured(3)
+        self.map = LandmarkMap()
+        self.kf = self.map.add_keyframe(0, np.eye(3), np.zeros(3))
+        self.atlas = PyramidAtlas(self.img, 2)
+        self.cfg = FrontendConfig(reobserve=True)
+
+    def add(self, lid: int, px, depth: float = 3.0, X=None, tiles=None) -> None:
+        px = np.asarray(px, float).reshape(1, 2)
+        if X is None:
+            X = np.c_[CAM.undistort(px), [1.0]] * depth
+        t = reference_tiles(self.atlas.levels(), px) if tiles is None else tiles
+        self.map.add([lid], X, self.kf, px, t, 0, 1)
+
+    def find(self, image=None, p_WC=np.zeros(3)):
+        atlas = PyramidAtlas(self.img if image is None else image, self.cfg.reobserve_levels)
+        return Reprojector(CAM, self.cfg).find(self.map, lambda: atlas, np.eye(3), p_WC, np.zeros(0, np.int64),
+                                               np.zeros((0, 2)), 50)
+
+
+def test_a_good_point_is_found_at_its_pixel_with_its_id():
+    sc = _Scene()
+    sc.add(7, (120.0, 90.0))
+    rf = sc.find()
+    assert rf.ids.tolist() == [7]
+    np.testing.assert_allclose(rf.pixels[0], (120.0, 90.0), atol=0.05)
+
+
+def test_a_point_behind_the_camera_is_skipped():
+    sc = _Scene()
+    sc.add(1, (120.0, 90.0), X=np.array([[0.1, 0.1, -3.0]]))  # behind the current (and reference) camera
+    sc.add(2, (120.0, 90.0), X=np.array([[0.0, 0.0, 0.05]]))  # 5 cm in front: below the 0.1 m minimum
+    rf = sc.find()
+    assert len(rf.ids) == 0 and rf.searched == 0
+
+
+def test_a_point_outside_the_image_is_skipped():
+    sc = _Scene()
+    sc.add(1, (120.0, 90.0), X=np.array([[50.0, 0.0, 1.0]]))  # 50 focal lengths to the side
+    sc.add(2, (120.0, 90.0), X=np.array([[1.0, 0.0, 1.0]]))  # just outside: u = 160 + 250
+    sc.add(3, (120.0, 90.0), X=np.array([[np.nan, 0.0, 1.0]]))  # a point the back-end could not estimate
+    rf = sc.find()
+    assert len(rf.ids) == 0 and rf.searched == 0
+
+
+@pytest.mark.parametrize("px", [(0.0, 120.0), (3.0, 50.0), (160.0, 239.0), (318.5, 200.0)])
+def test_a_point_on_the_image_border_is_skipped(px):
+    sc = _Scene()
+    sc.add(1, px)
+    rf = sc.find()
+    assert len(rf.ids) == 0 and rf.searched == 0
+
+
+def test_a_point_with_a_textureless_patch_is_skipped():
+    sc = _Scene()
+    flat = np.full((1, 3, 32, 32), 128.0, np.float32)
+    sc.add(1, (120.0, 90.0), tiles=flat)  # a reference patch without texture
+    blank = sc.img.copy()
+    blank[40:140, 170:300] = 90  # a flat region where the second point projects
+    sc.add(2, (230.0, 90.0))
+    sc.img = blank
+    rf = sc.find()
+    assert len(rf.ids) == 0 and rf.searched == 2
+    assert patch_texture(blank, np.array([[230.0, 90.0]]))[0] < FrontendConfig().reobserve_min_texture
+
+
+def test_triangulation_rejects_parallel_rays_and_points_behind():
+    X = np.array([[0.3, -0.2, 4.0], [0.0, 0.0, -4.0]])
+    p1 = np.array([0.5, 0.0, 0.0])
+    xn0 = X[:, :2] / X[:, 2:]
+    xn1 = (X - p1)[:, :2] / (X - p1)[:, 2:]
+    Xt, ok = triangulate(np.repeat(np.eye(3)[None], 2, 0), np.zeros((2, 3)), xn0, np.eye(3), p1, xn1, np.deg2rad(3), 1e-3)
+    assert ok.tolist() == [True, False]
+    np.testing.assert_allclose(Xt[0], X[0], atol=1e-9)
+    _, ok = triangulate(np.eye(3)[None], np.zeros((1, 3)), xn0[:1], np.eye(3), np.array([0.01, 0, 0]), xn0[:1],
+                        np.deg2rad(3), 1e-3)
+    assert not ok[0]  # 1 cm baseline at 4 m: below 3 degrees
+
+
+def test_frontend_skips_bad_map_points_pushed_by_a_back_end():
+    """Map points the back-end could send badly (behind, far outside, NaN) are skipped frame after frame."""
+    img = textured(4)
+    fe = Frontend(CAM, FrontendConfig(reobserve=True))
+    fe.map.add_keyframe(0, np.eye(3), np.zeros(3))
+    tiles = reference_tiles(PyramidAtlas(img, 2).levels(), np.array([[100.0, 100.0]] * 3))
+    fe.map.add([1000, 1001, 1002], [[0, 0, -2.0], [80.0, 0, 1.0], [np.nan, 0, 1.0]], 0, [[100.0, 100.0]] * 3, tiles,
+               0, 1)
+    assert fe.update_landmarks([1000, 5], [[0, 0, -3.0], [0, 0, 1.0]]) == 1
+    for k in range(3):
+        out = fe.process(k * 50_000_000, np.roll(img, k, axis=1), pose=np.eye(4))
+        assert not np.isin([1000, 1001, 1002], out.ids).any()
+        assert out.stats.reobserve_searched == 0
+    with pytest.raises(ValueError, match="pose"):
+        fe.process(10**9, img, pose=np.ones((4, 4)))
+
+
+def _look_away_and_back():
+    """3 s: the camera slides 0.5 m sideways while it looks at a wall, turns 1.4 rad away and back."""
+    w = 2 * np.pi / 3.0
+    pos = Signal([0.0, 0.0, 1.5], amp=[[0.25, 0.25, 0.0]], freq=[[2 * w, 2 * w, 1.0]], phase=[[0.0, 0.0, 0.0]])
+    ang = Signal([0.7, 0.0, 0.0], amp=[[0.7, 0.0, 0.0]], freq=[[w, 1.0, 1.0]], phase=[[-np.pi / 2, 0.0, 0.0]])
+    return SmoothTrajectory(pos, ang, 3.0, R_BASE)
+
+
+def test_rendered_look_away_and_back_refinds_old_landmarks_on_their_points():
+    cam = CameraModel((230.0, 230.0, 188.0, 120.0), "radial-tangential", (-0.28, 0.07, 0.0, 0.0), (376, 240))
+    cal = Calibration(cam, Calibration.euroc_default().T_BC, 20.0)
+    renderer = Renderer(cal, seed=4)
+    traj = _look_away_and_back()
+    times = np.arange(60) * 0.05
+    frames = list(render_frames(renderer, traj, times, seed=4))
+    s = traj.evaluate(times)
+    T_BC = np.asarray(cal.T_BC, float)
+    hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+    fe = Frontend(cal, FrontendConfig(reobserve=True, max_features=80))
+    anchors: dict[int, np.ndarray] = {}
+    last: dict[int, int] = {}
+    refound_err = []
+    for k, ((t, img), h) in enumerate(zip(frames, hints)):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = s.R[k], s.p[k]
+        out = fe.process(t, img, h, pose=T @ T_BC)
+        new = [i for i, lid in enumerate(out.ids) if int(lid) not in anchors]
+        if new:
+            anchors.update(zip(out.ids[new].tolist(), renderer.surface_points(s.R[k], s.p[k], out.pixels[new])))
+        back = [i for i, lid in enumerate(out.ids) if int(lid) in last and last[int(lid)] < k - 5]
+        if back:
+            uv, vis = renderer.project(s.R[k], s.p[k], np.array([anchors[int(out.ids[i])] for i in back]))
+            refound_err.extend(np.where(vis, np.linalg.norm(uv - out.pixels[back], axis=1), np.inf))
+        last.update({int(lid): k for lid in out.ids})
+    e = np.array(refound_err)
+    print(f"re-found after >= 5 frames away: {len(e)}, median {np.median(e):.3f} px, max {e.max():.2f} px, "
+          f"map {len(fe.map)} points")
+    assert len(e) >= 20  # the first wall comes back into view: many of its landmarks keep their ids
+    assert np.median(e) < 1.0 and np.mean(e > 3.0) <= 0.05
