@@ -62,6 +62,9 @@ class FrontendConfig:
     reobserve_max_angle_deg: float = 40.0
     reobserve_max_shift_px: float = 6.0
     reobserve_max_failed: int = 10
+    # KLT's initial guess: "gyro" (the rotation hint, points at infinity) or "image" (sparse image alignment
+    # on the tracked map points from the rotation hint; needs reobserve and poses, else falls back to gyro).
+    motion_prior: str = "gyro"
 
     def __post_init__(self):
         positive_int = ("max_features", "grid_cols", "grid_rows", "min_distance", "klt_window", "klt_iterations",
@@ -97,6 +100,8 @@ class FrontendConfig:
             raise ValueError(f"FrontendConfig.reobserve_min_ncc must be in (-1, 1), got {self.reobserve_min_ncc!r}")
         if not (isinstance(self.reobserve_max_angle_deg, (int, float)) and 0 < self.reobserve_max_angle_deg < 90):
             raise ValueError(f"FrontendConfig.reobserve_max_angle_deg must be in (0, 90), got {self.reobserve_max_angle_deg!r}")
+        if self.motion_prior not in ("gyro", "image"):
+            raise ValueError(f"FrontendConfig.motion_prior must be 'gyro' or 'image', got {self.motion_prior!r}")
         if self.detector not in ("fast", "gftt"):
             raise ValueError(f"FrontendConfig.detector must be 'fast' or 'gftt', got {self.detector!r}")
 

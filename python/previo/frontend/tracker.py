@@ -30,6 +30,7 @@ import numpy as np
 from previo.frontend.camera_points import CameraPoints, homogeneous
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
+from previo.frontend.image_align import sparse_align
 from previo.frontend.keyframes import KeyframeSelector
 from previo.frontend.map_points import LandmarkMap, triangulate
 from previo.frontend.patch_align import PATCH, PyramidAtlas, patch_texture, reference_tiles
@@ -58,6 +59,7 @@ class FrameStats:
     reobserved: int = 0  # map points re-found (tracks continuing an old landmark id)
     reobserve_searched: int = 0  # map points aligned in this frame
     map_points: int = 0  # points in the landmark map
+    prediction_px: float = float("nan")  # median distance of the KLT guesses from the tracked positions
     timing_ms: dict = field(default_factory=dict)
 
     @property
@@ -168,6 +170,8 @@ class Frontend:
         self.map: LandmarkMap | None = LandmarkMap() if cfg.reobserve else None
         self._reproject = Reprojector(self.cam, cfg) if cfg.reobserve else None
         self._good_img: np.ndarray | None = None  # last good image, tracks are relative to it
+        self._good_pose = None  # its camera pose (R_WC, p_WC), when given
+        self._good_atlas: PyramidAtlas | None = None  # its pyramid, when built
         self._good_t: int | None = None
         self._R_good_cur: np.ndarray | None = np.eye(3)  # rotation since the last good frame (None when a hint was missing)
         self._last_t: int | None = None
@@ -287,19 +291,20 @@ class Frontend:
             self._drop(np.zeros(len(self._ids), bool))
             flags.append("reset")
             reset = True
+        atlas = None  # the image pyramid, built when the map or the motion prior needs it
+
+        def atlas_of() -> PyramidAtlas:
+            nonlocal atlas
+            atlas = atlas or PyramidAtlas(img, self.cfg.reobserve_levels)
+            return atlas
+
         if len(self._ids):
-            self._track(img, stats)
-        atlas = None  # the image pyramid, built when the map needs it
+            self._track(img, stats, atlas_of)
         if self.map is not None and pose is not None:
             t_r = time.perf_counter()
             n_room = self.cfg.max_features - len(self._ids)
             if n_room > 0 and len(self.map):
                 assert self._reproject is not None
-                def atlas_of() -> PyramidAtlas:
-                    nonlocal atlas
-                    atlas = atlas or PyramidAtlas(img, self.cfg.reobserve_levels)
-                    return atlas
-
                 rf = self._reproject.find(self.map, atlas_of, pose[0], pose[1], self._ids, self._px, n_room)
                 if len(rf.ids):
                     self._append(rf.ids, rf.pixels, rf.n_obs + 1, self.map.t_first_ns[self.map.rows(rf.ids)])
@@ -322,6 +327,7 @@ class Frontend:
                 stats.new = n
         stats.timing_ms["detect"] = 1e3 * (time.perf_counter() - t1)
         self._good_img, self._good_t, self._R_good_cur = self._last_raw, t_ns, np.eye(3)  # a copy: callers may reuse buffers
+        self._good_pose, self._good_atlas = pose, atlas
 
         kf, reason, parallax = self.keyframes.decide(t_ns, self._ids, self._xn, reset)
         stats.is_keyframe, stats.keyframe_reason, stats.parallax_px = kf, reason, parallax
@@ -346,18 +352,52 @@ class Frontend:
         stats.timing_ms["total"] = 1e3 * (time.perf_counter() - t_start)
         return out
 
-    def _track(self, img: np.ndarray, stats: FrameStats) -> None:
+    def _image_prior(self, R_prev_cur: np.ndarray, atlas_of) -> np.ndarray | None:
+        """KLT guesses from sparse image alignment (image_align.py) started at the gyro rotation: the live
+        tracks of map points (depth known from the previous frame's pose) are projected with the refined
+        motion, the others rotated with it (at infinity); None where it cannot run (no previous pose, fewer
+        than 8 map points among the tracks)."""
+        if self.map is None or self._good_pose is None or self._good_img is None:
+            return None
+        r = self.map.rows(self._ids)
+        have = np.flatnonzero(r >= 0)
+        if len(have) < 8:
+            return None
+        R_WP, p_WP = self._good_pose
+        P_prev = (self.map.X[r[have]] - p_WP) @ R_WP
+        if self._good_atlas is None:
+            self._good_atlas = PyramidAtlas(self._good_img, self.cfg.reobserve_levels)
+        R_cp, t_cp, _ = sparse_align(self.cam, self._good_atlas, atlas_of(), self._px[have].astype(float), P_prev,
+                                     R_prev_cur.T, np.zeros(3), self.cfg.reobserve_levels)
+        guess = _predict(self.cam, self._xn, self._px, R_cp.T)
+        Pc = P_prev @ R_cp.T + t_cp
+        front = Pc[:, 2] > 0.1
+        if np.any(front):
+            uv = self.cam.project(Pc[front])
+            inside = self.cam.in_image(uv)
+            guess[have[front][inside]] = uv[inside].astype(np.float32)
+        return guess
+
+    def _track(self, img: np.ndarray, stats: FrameStats, atlas_of) -> None:
         cfg = self.cfg
         assert self._good_img is not None
         t0 = time.perf_counter()
         prev = self._px
         R = self._R_good_cur
-        guess = _predict(self.cam, self._xn, prev, R) if R is not None else prev.copy()
+        guess = None
+        if R is not None and cfg.motion_prior == "image":
+            guess = self._image_prior(R, atlas_of)
+        if guess is None:
+            guess = _predict(self.cam, self._xn, prev, R) if R is not None else prev.copy()
+        stats.timing_ms["prior"] = 1e3 * (time.perf_counter() - t0)
+        guess0 = guess.copy()  # KLT writes its result into the guess
         cur, st, _ = cv2.calcOpticalFlowPyrLK(self._good_img, img, prev, guess,
                                               **(self._klt_gyro if R is not None else self._klt))
         cur = cur.reshape(-1, 2)
         ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
         stats.lost_klt = int(np.count_nonzero(~ok))
+        if np.any(ok):
+            stats.prediction_px = float(np.median(np.linalg.norm(cur[ok] - guess0[ok], axis=1)))
         idx = np.flatnonzero(ok)
         if len(idx):
             back, st_b, _ = cv2.calcOpticalFlowPyrLK(img, self._good_img, cur[idx], prev[idx].copy(),
