@@ -2,6 +2,7 @@
 
     python bench/bench_pipeline.py [--seconds 12] [--seed 0] [--passes 3]     (or: previo bench pipeline)
     python bench/bench_pipeline.py --accuracy [--seconds 15]                  ATE table, several sequences
+    python bench/bench_pipeline.py --reobserve [--seconds 30] [--passes 3]    re-observation off / on
 
 Speed: a rendered standstill-start sequence (752 x 480 EuRoC cam0, 20 Hz, as `previo demo`) and the real
 V1_01 tracks (../shared/data/eqvio, back-end only) run through previo.pipeline.run_dataset (which runs
@@ -149,6 +150,47 @@ def speed(args) -> None:
     print("PNG decoding, CPU ms per image (cv2.imread): " + ", ".join(f"{n} {v:.2f}" for n, v in dec))
 
 
+def compressed_copy(mav0: str, out: str) -> str:
+    """The recording with its cam0 PNGs re-encoded zlib-compressed (level 3, OpenCV's default filters), as
+    EuRoC's own files are."""
+    dst = os.path.join(out, "mav0")
+    shutil.copytree(mav0, dst)
+    for p in glob.glob(os.path.join(dst, "cam0", "data", "*.png")):
+        cv2.imwrite(p, cv2.imread(p, cv2.IMREAD_UNCHANGED), [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    return dst
+
+
+def reobserve(args) -> None:
+    """Re-observation of old landmarks in the whole pipeline (docs/frontend.md, Re-observation): the
+    figure-eight (returns to the same walls every 12 s) in a room textured with the EuRoC V1_01 cam0
+    images, PNGs compressed as EuRoC's, run by previo.pipeline.run_dataset (one OpenCV thread, prefetch)
+    with frontend.reobserve off and on; per-frame least of the passes; ATE of trajectory.txt (fixed-lag
+    smoother) against the simulator's ground truth."""
+    cv2.setNumThreads(1)
+    tex = os.path.join(EUROC_CAM0, "cam0", "data")
+    if not os.path.isdir(tex):
+        print(f"no EuRoC cam0 images at {tex}: --reobserve skipped")
+        return
+    print(f"figure-eight {args.seconds:g} s seed {args.seed}, EuRoC texture, compressed PNGs")
+    print(f"{'reobserve':>9s} {'frames':>6s} {'kf':>4s} {'front':>6s} {'whole':>6s} {'RTF run':>7s} {'RTF cpu':>7s} "
+          f"{'cpu/fr':>6s} {'ATE m':>7s}")
+    with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
+        s = scenario("figure-eight", args.seed, args.seconds)
+        raw = write_rendered_euroc(s, os.path.join(tmp, "raw"), texture_source=tex)
+        data = compressed_copy(raw, os.path.join(tmp, "data"))
+        gt = load_trajectory(os.path.join(data, "state_groundtruth_estimate0", "data.csv"))
+        for on in (False, True):
+            cfg = PipelineConfig()
+            cfg.frontend = FrontendConfig(reobserve=on)
+            out = os.path.join(tmp, f"out-{on}")
+            t, kf, cpu, wall, data_s = timed_passes(data, args.passes, out, cfg)
+            e = ate(load_trajectory(os.path.join(out, "pass0", "trajectory.txt")), gt)
+            print(f"{'on' if on else 'off':>9s} {len(t):6d} {int(kf.sum()):4d} {med(t[:, 2]):6.2f} {med(t[:, 4]):6.2f} "
+                  f"{data_s / wall:6.1f}x {data_s / cpu:6.1f}x {cpu / len(t) * 1e3:6.2f} {e.rmse:7.4f}")
+    print("front, whole: median ms per frame; RTF = sensor s / wall or process CPU s of the best whole run "
+          "(start-up and output included); cpu/fr: process CPU ms per frame. Targets: front <= 3 ms, RTF >= 10x.")
+
+
 def accuracy(args) -> None:
     cases = [("standstill-start", 0), ("standstill-start", 1), ("standstill-start", 2), ("euroc-like", 0),
              ("euroc-like", 2), ("figure-eight", 0)]
@@ -180,7 +222,13 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--passes", type=int, default=3)
     ap.add_argument("--accuracy", action="store_true", help="the ATE table instead of the speed table")
+    ap.add_argument("--reobserve", action="store_true",
+                    help="re-observation off / on: speed and ATE on a 30 s figure-eight with EuRoC texture")
     args = ap.parse_args()
+    if args.reobserve:
+        args.seconds = args.seconds or 30.0
+        reobserve(args)
+        return 0
     if args.accuracy:
         args.seconds = args.seconds or 15.0
         accuracy(args)

@@ -106,14 +106,28 @@ def metrics(out, t_ns, renderer, R_WB, p_WB, old_s: float = 10.0) -> dict:
             "n_old": len(e)}
 
 
+def perturbed(T_WC: np.ndarray, t_ns: np.ndarray, error_m: float, seed: int = 5) -> np.ndarray:
+    """Camera poses with a slowly varying error, as of a drifting estimate: per axis error_m sin(0.7 t + a)
+    [m] in position and 10 error_m [deg] sin(0.9 t + b) in attitude (0.03: 3 cm and 0.3 deg)."""
+    from previo.geometry import so3_exp
+
+    rng = np.random.default_rng(seed)
+    ph = rng.uniform(0, 2 * np.pi, 6)
+    out = T_WC.copy()
+    for k, t in enumerate(t_ns * 1e-9):
+        out[k, :3, 3] += error_m * np.sin(0.7 * t + ph[:3])
+        out[k, :3, :3] = so3_exp(np.deg2rad(10 * error_m) * np.sin(0.9 * t + ph[3:])) @ out[k, :3, :3]
+    return out
+
+
 def reobserve_tables(seconds: float, seed: int) -> None:
     from previo.frontend import camera_rotation
 
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
-    print(f"re-observation on figure-eight ({seconds:g} s, 752x480, 20 Hz, seed {seed}), true camera poses, gyro hints;"
-          " old = first seen > 10 s earlier; one OpenCV thread")
-    print(f"{'texture':>10} | {'reobserve':>9} | {'old obs %':>9} | {'old median px':>13} | {'old p95 px':>10} | "
+    print(f"re-observation on figure-eight ({seconds:g} s, 752x480, 20 Hz, seed {seed}), gyro hints; old = first seen"
+          " > 10 s earlier; one OpenCV thread; pose: true, or with an error of 3 cm / 0.3 deg per axis (slow sines)")
+    print(f"{'texture':>10} | {'reobserve':>9} | {'pose':>5} | {'old obs %':>9} | {'old median px':>13} | {'old p95 px':>10} | "
           f"{'old > 3 px %':>12} | {'re-ids':>6} | {'wrong':>5} | {'ms median':>9} | {'ms p90':>6} | {'CPU ms':>6} | "
           "reobserve + map ms")
     try:
@@ -121,17 +135,42 @@ def reobserve_tables(seconds: float, seed: int) -> None:
             frames, t_ns, T_WC, renderer, R, p = rendered("figure-eight", seconds, kind, seed)
             R_BC = Calibration.euroc_default().T_BC[:3, :3]
             hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(R[:-1], R[1:])]
-            for on in (False, True):
-                out, ms, cpu = run(frames, t_ns, T_WC, FrontendConfig(reobserve=on), hints)
+            for on, err in ((False, 0.0), (True, 0.0), (True, 0.03)):
+                poses = T_WC if err == 0 else perturbed(T_WC, t_ns, err)
+                out, ms, cpu = run(frames, t_ns, poses, FrontendConfig(reobserve=on), hints)
                 m = metrics(out, t_ns, renderer, R, p)
                 rms = np.median([f.stats.timing_ms.get("reobserve", 0.0) + f.stats.timing_ms.get("map", 0.0)
                                  for f in out[1:]])
-                print(f"{kind:>10} | {'on' if on else 'off':>9} | {100 * m['share_old']:9.2f} | {m['median']:13.3f} | "
+                print(f"{kind:>10} | {'on' if on else 'off':>9} | {'true' if err == 0 else '3 cm':>5} | "
+                      f"{100 * m['share_old']:9.2f} | {m['median']:13.3f} | "
                       f"{m['p95']:10.2f} | {100 * m['over3']:12.2f} | {m['reid']:6d} | {m['wrong']:5d} | "
                       f"{np.median(ms):9.2f} | {np.percentile(ms, 90):6.2f} | {np.median(cpu):6.2f} | {rms:.2f}")
+        motion_prior_table(seconds, seed)
         batch_ate(seconds, seed)
     finally:
         cv2.setNumThreads(threads)
+
+
+def motion_prior_table(seconds: float, seed: int) -> None:
+    """KLT's initial guess from the gyro against sparse image alignment (re-observation on, true poses for
+    the map): distance of the guesses from KLT's result (median over frames of the per-frame median),
+    tracks continued and lost per frame, time of the prior and CPU per frame."""
+    from previo.frontend import camera_rotation
+
+    frames, t_ns, T_WC, _, R, _ = rendered("figure-eight", seconds, "procedural", seed)
+    R_BC = Calibration.euroc_default().T_BC[:3, :3]
+    hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(R[:-1], R[1:])]
+    print()
+    print("KLT motion prior (figure-eight, procedural texture, re-observation on)")
+    print(f"{'prior':>5} | {'guess error median px':>21} | {'p90 px':>6} | {'tracked':>7} | {'lost':>5} | "
+          f"{'prior ms':>8} | {'CPU ms':>6}")
+    for prior in ("gyro", "image"):
+        out, _, cpu = run(frames, t_ns, T_WC, FrontendConfig(reobserve=True, motion_prior=prior), hints)
+        st = [f.stats for f in out[1:]]
+        e = np.array([s.prediction_px for s in st])
+        print(f"{prior:>5} | {np.nanmedian(e):21.2f} | {np.nanpercentile(e, 90):6.2f} | "
+              f"{np.mean([s.tracked for s in st]):7.1f} | {np.mean([s.lost_klt + s.rejected_fb for s in st]):5.2f} | "
+              f"{np.median([s.timing_ms['prior'] for s in st]):8.2f} | {np.median(cpu):6.2f}")
 
 
 def batch_ate(seconds: float, seed: int) -> None:

@@ -178,7 +178,10 @@ def _look_away_and_back():
     return SmoothTrajectory(pos, ang, 3.0, R_BASE)
 
 
-def test_rendered_look_away_and_back_refinds_old_landmarks_on_their_points():
+@pytest.fixture(scope="module")
+def away_and_back():
+    """The look-away-and-back sequence rendered for a small (376 x 240) radial-tangential camera: the
+    calibration, renderer, frames, true body attitudes and positions, gyro hints and camera poses."""
     cam = CameraModel((230.0, 230.0, 188.0, 120.0), "radial-tangential", (-0.28, 0.07, 0.0, 0.0), (376, 240))
     cal = Calibration(cam, Calibration.euroc_default().T_BC, 20.0)
     renderer = Renderer(cal, seed=4)
@@ -188,20 +191,25 @@ def test_rendered_look_away_and_back_refinds_old_landmarks_on_their_points():
     s = traj.evaluate(times)
     T_BC = np.asarray(cal.T_BC, float)
     hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+    T_WB = np.tile(np.eye(4), (len(times), 1, 1))
+    T_WB[:, :3, :3], T_WB[:, :3, 3] = s.R, s.p
+    return cal, renderer, frames, s.R, s.p, hints, T_WB @ T_BC
+
+
+def test_rendered_look_away_and_back_refinds_old_landmarks_on_their_points(away_and_back):
+    cal, renderer, frames, R_WB, p_WB, hints, T_WC = away_and_back
     fe = Frontend(cal, FrontendConfig(reobserve=True, max_features=80))
     anchors: dict[int, np.ndarray] = {}
     last: dict[int, int] = {}
     refound_err = []
     for k, ((t, img), h) in enumerate(zip(frames, hints)):
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = s.R[k], s.p[k]
-        out = fe.process(t, img, h, pose=T @ T_BC)
+        out = fe.process(t, img, h, pose=T_WC[k])
         new = [i for i, lid in enumerate(out.ids) if int(lid) not in anchors]
         if new:
-            anchors.update(zip(out.ids[new].tolist(), renderer.surface_points(s.R[k], s.p[k], out.pixels[new])))
+            anchors.update(zip(out.ids[new].tolist(), renderer.surface_points(R_WB[k], p_WB[k], out.pixels[new])))
         back = [i for i, lid in enumerate(out.ids) if int(lid) in last and last[int(lid)] < k - 5]
         if back:
-            uv, vis = renderer.project(s.R[k], s.p[k], np.array([anchors[int(out.ids[i])] for i in back]))
+            uv, vis = renderer.project(R_WB[k], p_WB[k], np.array([anchors[int(out.ids[i])] for i in back]))
             refound_err.extend(np.where(vis, np.linalg.norm(uv - out.pixels[back], axis=1), np.inf))
         last.update({int(lid): k for lid in out.ids})
     e = np.array(refound_err)
@@ -209,3 +217,19 @@ def test_rendered_look_away_and_back_refinds_old_landmarks_on_their_points():
           f"map {len(fe.map)} points")
     assert len(e) >= 20  # the first wall comes back into view: many of its landmarks keep their ids
     assert np.median(e) < 1.0 and np.mean(e > 3.0) <= 0.05
+
+
+def test_sparse_image_alignment_predicts_tracks_better_than_the_gyro(away_and_back):
+    """The sequence translates at up to 0.5 m/s: the gyro prediction (points at infinity) leaves the
+    parallax to KLT, the image alignment's motion includes it."""
+    cal, _, frames, _, _, hints, T_WC = away_and_back
+    err = {}
+    for prior in ("gyro", "image"):
+        fe = Frontend(cal, FrontendConfig(reobserve=True, max_features=80, motion_prior=prior))
+        outs = [fe.process(t, img, h, pose=T) for (t, img), h, T in zip(frames, hints, T_WC)]
+        err[prior] = np.array([o.stats.prediction_px for o in outs[1:]])
+    ran = np.flatnonzero(np.abs(err["image"] - err["gyro"]) > 1e-9)  # frames where the alignment ran
+    print(f"alignment ran in {len(ran)} frames; guess error median gyro {np.median(err['gyro'][ran]):.2f} px, "
+          f"image {np.median(err['image'][ran]):.2f} px")
+    assert len(ran) >= 20
+    assert np.median(err["image"][ran]) < 0.6 * np.median(err["gyro"][ran])
