@@ -163,7 +163,8 @@ def compressed_copy(mav0: str, out: str) -> str:
 def reobserve(args) -> None:
     """Re-observation of old landmarks in the whole pipeline (docs/frontend.md, Re-observation): the
     figure-eight (returns to the same walls every 12 s) in a room textured with the EuRoC V1_01 cam0
-    images, PNGs compressed as EuRoC's, run by previo.pipeline.run_dataset (one OpenCV thread, prefetch)
+    images, PNGs compressed as EuRoC's (cached under $PREVIO_RENDER_CACHE, default /tmp/previo_render_cache),
+    run by previo.pipeline.run_dataset (one OpenCV thread, prefetch)
     with frontend.reobserve off and on; per-frame least of the passes; ATE of trajectory.txt (fixed-lag
     smoother) against the simulator's ground truth."""
     cv2.setNumThreads(1)
@@ -176,8 +177,11 @@ def reobserve(args) -> None:
           f"{'cpu/fr':>6s} {'ATE m':>7s}")
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
         s = scenario("figure-eight", args.seed, args.seconds)
-        raw = write_rendered_euroc(s, os.path.join(tmp, "raw"), texture_source=tex)
-        data = compressed_copy(raw, os.path.join(tmp, "data"))
+        cache = os.path.join(os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache"),
+                             f"figure-eight_{args.seconds:g}_{args.seed}_euroc-texture")
+        if not os.path.isdir(os.path.join(cache, "mav0")):
+            compressed_copy(write_rendered_euroc(s, os.path.join(tmp, "raw"), texture_source=tex), cache)
+        data = os.path.join(cache, "mav0")
         gt = load_trajectory(os.path.join(data, "state_groundtruth_estimate0", "data.csv"))
         for on in (False, True):
             cfg = PipelineConfig()

@@ -16,12 +16,19 @@ from __future__ import annotations
 
 import os
 import time
+from itertools import pairwise
 
 import cv2
 import numpy as np
 from previo.datasets.calibration import Calibration
 from previo.frontend import Frontend, FrontendConfig
-from previo.sim.render import Renderer, Room, RoomTexture, procedural_face, render_frames
+from previo.sim.render import (
+    Renderer,
+    Room,
+    RoomTexture,
+    procedural_face,
+    render_frames,
+)
 from previo.sim.scenarios import scenario
 from previo.sim.simulate import truth_trajectory
 
@@ -134,7 +141,7 @@ def reobserve_tables(seconds: float, seed: int) -> None:
         for kind in ("procedural", "repeated"):
             frames, t_ns, T_WC, renderer, R, p = rendered("figure-eight", seconds, kind, seed)
             R_BC = Calibration.euroc_default().T_BC[:3, :3]
-            hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(R[:-1], R[1:])]
+            hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in pairwise(R)]
             for on, err in ((False, 0.0), (True, 0.0), (True, 0.03)):
                 poses = T_WC if err == 0 else perturbed(T_WC, t_ns, err)
                 out, ms, cpu = run(frames, t_ns, poses, FrontendConfig(reobserve=on), hints)
@@ -145,10 +152,34 @@ def reobserve_tables(seconds: float, seed: int) -> None:
                       f"{100 * m['share_old']:9.2f} | {m['median']:13.3f} | "
                       f"{m['p95']:10.2f} | {100 * m['over3']:12.2f} | {m['reid']:6d} | {m['wrong']:5d} | "
                       f"{np.median(ms):9.2f} | {np.percentile(ms, 90):6.2f} | {np.median(cpu):6.2f} | {rms:.2f}")
+        speed_table(seconds, seed)
         motion_prior_table(seconds, seed)
         batch_ate(seconds, seed)
     finally:
         cv2.setNumThreads(threads)
+
+
+def speed_table(seconds: float, seed: int, passes: int = 3) -> None:
+    """Front-end time per frame with re-observation off and on (true poses, procedural texture): per frame
+    the least of `passes` identical runs (the machines here are shared), then medians over frames."""
+    from previo.frontend import camera_rotation
+
+    frames, t_ns, T_WC, _, R, _ = rendered("figure-eight", seconds, "procedural", seed)
+    R_BC = Calibration.euroc_default().T_BC[:3, :3]
+    hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in pairwise(R)]
+    print()
+    print(f"front-end time per 752x480 frame, one OpenCV thread, least of {passes} passes per frame")
+    print(f"{'reobserve':>9} | {'median ms':>9} | {'p90 ms':>6} | {'mean ms':>7} | {'CPU median ms':>13} | "
+          f"{'reobserve + map median ms':>25} | target 3 ms")
+    for on in (False, True):
+        runs = [run(frames, t_ns, T_WC, FrontendConfig(reobserve=on), hints) for _ in range(passes)]
+        wall = np.min([r[1] for r in runs], axis=0)
+        cpu = np.min([r[2] for r in runs], axis=0)
+        stage = np.min([[f.stats.timing_ms.get("reobserve", 0.0) + f.stats.timing_ms.get("map", 0.0)
+                         for f in r[0][1:]] for r in runs], axis=0)
+        print(f"{'on' if on else 'off':>9} | {np.median(wall):9.2f} | {np.percentile(wall, 90):6.2f} | "
+              f"{np.mean(wall):7.2f} | {np.median(cpu):13.2f} | {np.median(stage):25.2f} | "
+              f"{'met' if np.median(wall) <= 3.0 else 'MISSED'}")
 
 
 def motion_prior_table(seconds: float, seed: int) -> None:
@@ -159,7 +190,7 @@ def motion_prior_table(seconds: float, seed: int) -> None:
 
     frames, t_ns, T_WC, _, R, _ = rendered("figure-eight", seconds, "procedural", seed)
     R_BC = Calibration.euroc_default().T_BC[:3, :3]
-    hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(R[:-1], R[1:])]
+    hints = [None] + [camera_rotation(R_BC, a.T @ b) for a, b in pairwise(R)]
     print()
     print("KLT motion prior (figure-eight, procedural texture, re-observation on)")
     print(f"{'prior':>5} | {'guess error median px':>21} | {'p90 px':>6} | {'tracked':>7} | {'lost':>5} | "
@@ -171,6 +202,13 @@ def motion_prior_table(seconds: float, seed: int) -> None:
         print(f"{prior:>5} | {np.nanmedian(e):21.2f} | {np.nanpercentile(e, 90):6.2f} | "
               f"{np.mean([s.tracked for s in st]):7.1f} | {np.mean([s.lost_klt + s.rejected_fb for s in st]):5.2f} | "
               f"{np.median([s.timing_ms['prior'] for s in st]):8.2f} | {np.median(cpu):6.2f}")
+
+
+def _trajectory(stamps: np.ndarray, xs: list):
+    from previo.datasets.groundtruth import GroundTruth
+    from previo.datasets.rotations import rot_to_quat
+
+    return GroundTruth(stamps, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
 def batch_ate(seconds: float, seed: int) -> None:
@@ -208,7 +246,7 @@ def batch_ate(seconds: float, seed: int) -> None:
     T_WC = np.tile(np.eye(4), (len(times), 1, 1))
     T_WC[:, :3, :3], T_WC[:, :3, 3] = s.R, s.p
     T_WC = T_WC @ T_BC
-    hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+    hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in pairwise(s.R)]
     P0 = np.diag([0.1**2, 0.1**2, 1e-6] + [1e-6] * 3 + [1.0] * 3 + [0.05**2] * 3 + [0.02**2] * 3)
     print()
     print(f"whole-run batch solve on figure-eight ({seconds:g} s, seed {seed}): keyframe tracks of the front-end"
@@ -237,12 +275,6 @@ def batch_ate(seconds: float, seed: int) -> None:
         o.max_iterations = 50
         rep = solve(p, o)
 
-        def trajectory(xs):
-            from previo.datasets.groundtruth import GroundTruth
-            from previo.datasets.rotations import rot_to_quat
-
-            return GroundTruth(stamps, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
-
-        a0, a1 = ate(trajectory(init), gt), ate(trajectory(list(p.states)), gt)
+        a0, a1 = ate(_trajectory(stamps, init), gt), ate(_trajectory(stamps, list(p.states)), gt)
         print(f"{'on' if on else 'off':>9} | {len(kf):9d} | {len(first):9d} | {100 * n_old / max(n_all, 1):22.1f} | "
               f"{a0.rmse:13.4f} | {a1.rmse:11.4f} | {rep.iterations}")

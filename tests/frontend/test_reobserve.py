@@ -12,7 +12,14 @@ from previo.datasets.calibration import Calibration
 from previo.datasets.camera import CameraModel
 from previo.frontend import CameraPoints, Frontend, FrontendConfig, camera_rotation
 from previo.frontend.map_points import LandmarkMap, triangulate
-from previo.frontend.patch_align import PyramidAtlas, affine_warps, align, patch_texture, reference_tiles, warped_templates
+from previo.frontend.patch_align import (
+    PyramidAtlas,
+    affine_warps,
+    align,
+    patch_texture,
+    reference_tiles,
+    warped_templates,
+)
 from previo.frontend.reproject import Reprojector
 from previo.sim.render import Renderer, render_frames
 from previo.sim.trajectory import Signal, SmoothTrajectory
@@ -88,9 +95,9 @@ class _Scene:
         t = reference_tiles(self.atlas.levels(), px) if tiles is None else tiles
         self.map.add([lid], X, self.kf, px, t, 0, 1)
 
-    def find(self, image=None, p_WC=np.zeros(3)):
+    def find(self, image=None):
         atlas = PyramidAtlas(self.img if image is None else image, self.cfg.reobserve_levels)
-        return Reprojector(CAM, self.cfg).find(self.map, lambda: atlas, np.eye(3), p_WC, np.zeros(0, np.int64),
+        return Reprojector(CAM, self.cfg).find(self.map, lambda: atlas, np.eye(3), np.zeros(3), np.zeros(0, np.int64),
                                                np.zeros((0, 2)), 50)
 
 

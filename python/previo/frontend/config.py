@@ -57,7 +57,7 @@ class FrontendConfig:
     reobserve_cell_px: int = 24
     reobserve_max_search: int = 40
     reobserve_levels: int = 2
-    reobserve_min_ncc: float = 0.85
+    reobserve_min_ncc: float = 0.93
     reobserve_min_texture: float = 4.0
     reobserve_max_angle_deg: float = 40.0
     reobserve_max_shift_px: float = 6.0
@@ -94,7 +94,7 @@ class FrontendConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 < v < 1):
                 raise ValueError(f"FrontendConfig.{name} must be in (0, 1), got {v!r}")
-        if not isinstance(self.reobserve, bool):
+        if type(self.reobserve) is not bool:
             raise ValueError(f"FrontendConfig.reobserve must be true or false, got {self.reobserve!r}")
         if not (isinstance(self.reobserve_min_ncc, (int, float)) and -1 < self.reobserve_min_ncc < 1):
             raise ValueError(f"FrontendConfig.reobserve_min_ncc must be in (-1, 1), got {self.reobserve_min_ncc!r}")

@@ -18,7 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo.frontend.map_points import LandmarkMap
-from previo.frontend.patch_align import PATCH, PyramidAtlas, affine_warps, align, search_levels, warped_templates
+from previo.frontend.patch_align import (
+    PATCH,
+    PyramidAtlas,
+    affine_warps,
+    align,
+    search_levels,
+    warped_templates,
+)
 
 
 @dataclass

@@ -33,7 +33,12 @@ from previo.frontend.detect import CornerDetector
 from previo.frontend.image_align import sparse_align
 from previo.frontend.keyframes import KeyframeSelector
 from previo.frontend.map_points import LandmarkMap, triangulate
-from previo.frontend.patch_align import PATCH, PyramidAtlas, patch_texture, reference_tiles
+from previo.frontend.patch_align import (
+    PATCH,
+    PyramidAtlas,
+    patch_texture,
+    reference_tiles,
+)
 from previo.frontend.reproject import Reprojector
 from previo.frontend.stereo import StereoMatcher
 
