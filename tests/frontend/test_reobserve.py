@@ -240,3 +240,16 @@ def test_sparse_image_alignment_predicts_tracks_better_than_the_gyro(away_and_ba
           f"image {np.median(err['image'][ran]):.2f} px")
     assert len(ran) >= 20
     assert np.median(err["image"][ran]) < 0.6 * np.median(err["gyro"][ran])
+
+
+def test_map_keeps_the_most_refound_then_the_newest_points_when_capped():
+    m = LandmarkMap()
+    k = m.add_keyframe(0, np.eye(3), np.zeros(3))
+    m.add(np.arange(6), np.ones((6, 3)), k, np.zeros((6, 2)), np.zeros((6, 3, 32, 32)), 0, 1)
+    m.n_found[[1, 2]] = (3, 1)
+    m.cap(4)
+    assert sorted(m.ids.tolist()) == [1, 2, 4, 5] and m.rows([1, 5, 0]).tolist()[2] == -1
+    m.remove([2])
+    assert m.ids.tolist() == [1, 4, 5] and len(m.keyframes) == 1
+    m.remove([1, 4, 5])
+    assert len(m) == 0 and len(m.keyframes) == 0  # a keyframe no point refers to is dropped

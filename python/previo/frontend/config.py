@@ -62,13 +62,15 @@ class FrontendConfig:
     reobserve_max_angle_deg: float = 40.0
     reobserve_max_shift_px: float = 6.0
     reobserve_max_failed: int = 10
+    reobserve_max_points: int = 5000  # map size at most (the most re-found, then the newest, are kept)
     # KLT's initial guess: "gyro" (the rotation hint, points at infinity) or "image" (sparse image alignment
     # on the tracked map points from the rotation hint; needs reobserve and poses, else falls back to gyro).
     motion_prior: str = "gyro"
 
     def __post_init__(self):
         positive_int = ("max_features", "grid_cols", "grid_rows", "min_distance", "klt_window", "klt_iterations",
-                        "min_ransac_points", "fast_threshold", "reobserve_cell_px", "reobserve_max_search")
+                        "min_ransac_points", "fast_threshold", "reobserve_cell_px", "reobserve_max_search",
+                        "reobserve_max_points")
         for name in positive_int:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v <= 0:

@@ -126,6 +126,15 @@ class LandmarkMap:
         if np.any(bad):
             self._keep(~bad)
 
+    def cap(self, max_points: int) -> None:
+        """Keep at most max_points: the ones re-found most often, then the newest (a point's tiles take
+        12 KB; a map that only grows would hold every landmark of a long run)."""
+        if len(self.ids) > max_points:
+            order = np.lexsort((np.arange(len(self.ids)), self.n_found))[::-1]
+            keep = np.zeros(len(self.ids), bool)
+            keep[order[:max_points]] = True
+            self._keep(keep)
+
     def _keep(self, keep: np.ndarray) -> None:
         for name in ("ids", "X", "kf", "ref_px", "ref_level", "ref_c", "n_obs", "t_first_ns", "n_found",
                      "n_failed", "tiles"):

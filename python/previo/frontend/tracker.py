@@ -448,6 +448,7 @@ class Frontend:
         tiles = reference_tiles((atlas or PyramidAtlas(img, self.cfg.reobserve_levels)).levels(), px)
         lmap.add(self._ids[cand], X, k, px, tiles, self._t0[cand], self._len[cand])
         lmap.prune(self.cfg.reobserve_max_failed)
+        lmap.cap(self.cfg.reobserve_max_points)
 
     def _ransac(self, x0: np.ndarray, x1: np.ndarray, R_prev_cur) -> tuple[np.ndarray, str]:
         """Inlier mask and model ("F" or "H") of RANSAC on normalized coordinates."""
