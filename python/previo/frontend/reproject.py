@@ -5,9 +5,11 @@ The points that no live track covers are projected with the frame's pose; those 
 below 0.1 m), outside the image (with a patch-sized margin), or seen at more than reobserve_max_angle_deg
 from their reference view are skipped. The rest compete for the cells of a reobserve_cell_px grid whose
 cells hold no live track: one candidate per cell, the best viewed (smallest angle to the reference view)
-first, and at most reobserve_max_search per frame, so the work per frame is bounded however large the map
-grows. Each candidate is aligned (patch_align.py) and accepted when it converged with a zero-mean NCC of at
-least reobserve_min_ncc, within reobserve_max_shift_px of its projection.
+first, and at most reobserve_max_search (and twice the room left below max_features) per frame, so the
+alignment work per frame is bounded however large the map grows. Each candidate is aligned
+(patch_align.py) at its search level, where that fails once more from the result one level up, and
+accepted when it converged with a zero-mean NCC of at least reobserve_min_ncc, within
+reobserve_max_shift_px of its projection.
 """
 
 from __future__ import annotations
@@ -36,8 +38,8 @@ class Refound:
     searched: int  # candidates aligned
 
 
-def _empty(searched: int = 0) -> Refound:
-    return Refound(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), searched)
+def _empty() -> Refound:
+    return Refound(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0, np.int64), 0)
 
 
 class Reprojector:
