@@ -177,3 +177,28 @@ def test_only_in_motion_starts_use_the_initial_span(name, method):
     r = p.run(track_source(ds.tracks, 4))
     assert [g.method for g in r.segments] == [method]
     assert p.options.initial_span_s == (3.5 if method == "in-motion" else 0.0)
+
+
+def test_rendered_images_with_reobservation_get_the_pipeline_pose(rendered_flight, tmp_path, monkeypatch):
+    """frontend.reobserve: from the initialization on the front-end gets the IMU-propagated pose of every
+    frame (none before), and the run stays as accurate."""
+    from previo.frontend import Frontend, FrontendConfig
+    from previo.pipeline import PipelineConfig
+
+    seen = []
+    process = Frontend.process
+
+    def spy(self, t_ns, image, rotation_hint=None, image_right=None, pose=None):
+        out = process(self, t_ns, image, rotation_hint, image_right, pose)
+        seen.append((pose is not None, out.stats.map_points))
+        return out
+
+    monkeypatch.setattr(Frontend, "process", spy)
+    cfg = PipelineConfig()
+    cfg.frontend = FrontendConfig(reobserve=True)
+    _, s = run_dataset(rendered_flight, tmp_path, cfg)
+    posed = np.array([p for p, _ in seen])
+    assert not posed[0] and posed[-1] and np.all(np.diff(posed.astype(int)) >= 0)  # none until initialized
+    assert seen[-1][1] > 50  # the map filled from the pipeline's poses
+    a = ate(load_trajectory(tmp_path / "trajectory.txt"), load_trajectory(s["groundtruth"]))
+    assert a.rmse < 0.02, a.summary()
