@@ -39,7 +39,9 @@ def sparse_align(cam, prev: PyramidAtlas, cur: PyramidAtlas, px_prev: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, int]:
     """Refined (R_cp, t_cp) (a point P in the previous camera is R_cp P + t_cp in the current one) from the
     previous pixels px_prev (K, 2) of points P_prev (K, 3) in the previous camera frame; returns the pose
-    and the number of Gauss-Newton iterations run. With fewer than 8 points the guess is returned."""
+    and the number of Gauss-Newton iterations run. At the finest level the pose with the lowest
+    photometric error among those evaluated (the guess included) is returned: a diverging alignment
+    falls back rather than misleads. With fewer than 8 points the guess is returned."""
     R, t = np.asarray(R_cp, float).copy(), np.asarray(t_cp, float).copy()
     if len(px_prev) < 8:
         return R, t, 0
@@ -70,7 +72,8 @@ def sparse_align(cam, prev: PyramidAtlas, cur: PyramidAtlas, px_prev: np.ndarray
         h, w = prev.shape[L]
         x0 = prev.x0[L]
         B, inside = bilinear(prev.image[None], np.zeros(K, np.int64), xs, ys)
-        inside &= (xs.min((1, 2)) >= x0) & (xs.max((1, 2)) <= x0 + w - 1) & (ys.max((1, 2)) <= h - 1)
+        inside &= (xs.min((1, 2)) >= x0) & (xs.max((1, 2)) <= x0 + w - 1) & (ys.min((1, 2)) >= 0) & \
+            (ys.max((1, 2)) <= h - 1)
         ref = B[:, 1:-1, 1:-1].reshape(K, -1)
         gx = 0.5 * (B[:, 1:-1, 2:] - B[:, 1:-1, :-2]).reshape(K, -1)
         gy = 0.5 * (B[:, 2:, 1:-1] - B[:, :-2, 1:-1]).reshape(K, -1)
@@ -81,18 +84,32 @@ def sparse_align(cam, prev: PyramidAtlas, cur: PyramidAtlas, px_prev: np.ndarray
             continue
         H = J.T @ J + 1e-6 * np.eye(6)
         HJ = np.linalg.solve(H, J.T).T.reshape(len(use), _P * _P, 6)  # rows of H^-1 J^T, fixed (inverse compositional)
-        for _ in range(iterations):
-            n_it += 1
+
+        def residual(R, t, L=L, use=use, ref=ref):
+            """Photometric residuals (patches, 16) at pose (R, t), 0 for patches outside; None if a point
+            falls behind the camera."""
             Pc = P_prev[use] @ R.T + t
-            front = Pc[:, 2] > 0.05
-            if not front.all():
-                break
+            if not (Pc[:, 2] > 0.05).all():
+                return None
             uv = to_level(cam.project(Pc), L)
             cx, cy = uv[:, 0, None] + _OX + cur.x0[L], uv[:, 1, None] + _OY
             hc, wc = cur.shape[L]
             I, ins = bilinear(cur.image[None], np.zeros(len(use), np.int64), cx, cy)
             ins &= (cx.min(1) >= cur.x0[L]) & (cx.max(1) <= cur.x0[L] + wc - 1) & (cy.max(1) <= hc - 1) & (cy.min(1) >= 0)
-            r = np.where(ins[:, None], I - ref[use], 0.0)
+            return np.where(ins[:, None], I - ref[use], 0.0)
+
+        # At the finest level the guess competes too: the pose returned is the best evaluated there.
+        best = None
+        if L == 1:
+            r0 = residual(R_cp, t_cp)
+            best = (np.inf if r0 is None else float(np.mean(r0 * r0)), np.asarray(R_cp, float), np.asarray(t_cp, float))
+        for _ in range(iterations):
+            n_it += 1
+            r = residual(R, t)
+            if r is None:
+                break
+            if best is not None and float(np.mean(r * r)) < best[0]:
+                best = (float(np.mean(r * r)), R.copy(), t.copy())
             # I_cur(pi(T P)) = I_prev(pi(exp(xi) P)) to first order: xi = H^-1 J^T r, and since the
             # increment acts on the previous-frame points (inverse compositional), T <- T exp(xi)^-1.
             xi = np.einsum("kni,kn->i", HJ, r)
@@ -102,4 +119,6 @@ def sparse_align(cam, prev: PyramidAtlas, cur: PyramidAtlas, px_prev: np.ndarray
             R = R @ R_inv
             if np.linalg.norm(xi) < 3e-4:
                 break
+        if best is not None:
+            R, t = best[1], best[2]
     return R, t, n_it

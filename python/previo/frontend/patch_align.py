@@ -5,9 +5,10 @@ For each point: the affine warp A = d px_cur / d px_ref of the patch between its
 current camera, from the relative pose under the fronto-parallel approximation (the patch's pixels lie on
 the plane through the point parallel to the reference image plane); the search level of the current
 pyramid where the warped patch is not magnified (det A <= 3, as SVO); the reference patch warped by A^-1
-into that level (sampled from the point's stored reference tiles, one per pyramid level); then inverse-compositional
-Gauss-Newton alignment of the 2D position with an affine brightness model (gain and offset), one level
-above the search level first, then at it. Accepted by the zero-mean NCC of the aligned patch.
+into that level (sampled from the point's stored reference tiles, one per pyramid level); then
+inverse-compositional Gauss-Newton alignment of the 2D position with an affine brightness model (gain and
+offset) at that level (reproject.py retries a failure from one level up). Accepted by the zero-mean NCC of
+the aligned patch.
 All batched over the points; any point whose patch would leave an image, or has no texture, is rejected
 (a flag), never an exception.
 """
@@ -160,10 +161,7 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     fell below 0.03 px, the template has texture: _texture at least min_texture) and the zero-mean NCC
     of the final patch with the template."""
     K = len(uv)
-    T = templates[:, 1:-1, 1:-1].reshape(K, -1)
-    gx = 0.5 * (templates[:, 1:-1, 2:] - templates[:, 1:-1, :-2]).reshape(K, -1)
-    gy = 0.5 * (templates[:, 2:, 1:-1] - templates[:, :-2, 1:-1]).reshape(K, -1)
-    J = np.stack((gx, gy, T, np.ones_like(T)), axis=2)  # (K, n, 4)
+    T, J = _jacobian(templates)
     H = np.einsum("kni,knj->kij", J, J)
     ok = _texture(H, T.shape[1]) >= min_texture
     u = np.asarray(uv, float).copy()
@@ -202,6 +200,16 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     return u, ok, zncc(I, T)
 
 
+def _jacobian(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inner pixels T (K, n) of patches P (K, S, S) with a one-pixel border, and the Jacobian (K, n, 4)
+    [dT/dx, dT/dy, T, 1] of the model (1 + a) T(x + u) + b (central differences)."""
+    K = len(P)
+    T = P[:, 1:-1, 1:-1].reshape(K, -1)
+    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(K, -1)
+    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(K, -1)
+    return T, np.stack((gx, gy, T, np.ones_like(T)), axis=2)
+
+
 def _texture(H: np.ndarray, n: int) -> np.ndarray:
     """RMS gradient [grey levels / px] along the weakest direction: the smallest eigenvalue of the
     translation block of H after the brightness parameters are eliminated (its Schur complement), per pixel."""
@@ -212,12 +220,9 @@ def _texture(H: np.ndarray, n: int) -> np.ndarray:
 
 def patch_texture(img: np.ndarray, px: np.ndarray) -> np.ndarray:
     """_texture of the level-0 patches of img centred on px (K, 2) (the test a reference patch must pass)."""
-    ox, oy = np.meshgrid(_OFF, _OFF)
+    ox, oy = _GRID
     P = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)[0]
-    T = P[:, 1:-1, 1:-1].reshape(len(px), -1)
-    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(len(px), -1)
-    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(len(px), -1)
-    J = np.stack((gx, gy, T, np.ones_like(T)), axis=2)
+    T, J = _jacobian(P)
     return _texture(np.einsum("kni,knj->kij", J, J), T.shape[1])
 
 
