@@ -45,7 +45,7 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
     if spans:
         log(f"warning: {spans}")
     pipe = Pipeline(ds.imu, ds.calibration, run.imu_params, cfg, log)
-    source_name, source = frame_source(run, cfg, pipe.bias_gyro)
+    source_name, source = frame_source(run, cfg, pipe.bias_gyro, pipe.camera_pose)
     log(f"input: {source_name}" + (" through the front-end" if source_name == "images" else
                                    f" (keyframe every {cfg.input.keyframe_every} frame(s))"))
     if progress:
