@@ -1,19 +1,20 @@
 #include "previo/imu/euler_imu_factor.h"
 
-#include <Eigen/Cholesky>
 #include <stdexcept>
 
 #include "previo/geometry/so3.h"
 
 namespace previo {
 
-EulerImuFactor::EulerImuFactor(int i, int j, const EulerPreintegratedImu& pim) : KeyframeFactor({i, j}), pim_(pim) {
+namespace {
+const EulerPreintegratedImu& nonEmpty(const EulerPreintegratedImu& pim) {
   if (!(pim.deltaT() > 0.0)) throw std::invalid_argument("EulerImuFactor: empty preintegration (delta_t = 0)");
-  Eigen::LLT<Mat9> llt(pim.covariance());
-  if (llt.info() != Eigen::Success)
-    throw std::invalid_argument("EulerImuFactor: preintegration covariance is not positive definite");
-  W_ = llt.matrixL().solve(Mat9::Identity());
+  return pim;
 }
+}  // namespace
+
+EulerImuFactor::EulerImuFactor(int i, int j, const EulerPreintegratedImu& pim)
+    : WhitenedFactor(i, j, nonEmpty(pim).covariance(), "EulerImuFactor: preintegration"), pim_(pim) {}
 
 // Liu eqs. (15)-(30) for right perturbations (docs/liu.md, "Euler factor Jacobians").
 Vec9 EulerImuFactor::evaluate(const KeyframeState& xi, const KeyframeState& xj, FactorJacobian* Ji,
@@ -48,14 +49,6 @@ Vec9 EulerImuFactor::evaluate(const KeyframeState& xi, const KeyframeState& xj, 
   }
   return r;
 }
-
-void EulerImuFactor::linearize(const KeyframeState* const* x, FactorResidual* r, FactorJacobian* J) const {
-  *r = W_ * evaluate(*x[0], *x[1], &J[0], &J[1]);
-  J[0] = W_ * J[0];
-  J[1] = W_ * J[1];
-}
-
-FactorResidual EulerImuFactor::residual(const KeyframeState* const* x) const { return W_ * evaluate(*x[0], *x[1]); }
 
 std::shared_ptr<KeyframeFactor> EulerImuFactor::cloneWithKeys(const std::vector<int>& keys) const {
   return std::make_shared<EulerImuFactor>(keys.at(0), keys.at(1), pim_);

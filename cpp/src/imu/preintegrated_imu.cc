@@ -135,11 +135,58 @@ Mat96 PreintegratedImu::biasJacobian() const {
   return J;
 }
 
-ImuDeltas PreintegratedImu::corrected(const Vec3& bias_acc, const Vec3& bias_gyro) const {
+ImuDeltas PreintegratedImu::corrected(const Vec3& bias_acc, const Vec3& bias_gyro, Mat96* J) const {
   const Vec3 dba = bias_acc - bias_acc_;
   const Vec3 dbg = bias_gyro - bias_gyro_;
-  // Delta R Exp(dR/dbg dbg) = Exp(dtheta/dbg dbg) Delta R.
-  return {expSO3(dth_dbg_ * dbg) * dR_, dv_ + dv_dba_ * dba + dv_dbg_ * dbg, dp_ + dp_dba_ * dba + dp_dbg_ * dbg};
+  const Mat3 dR_dbg = this->dR_dbg();
+  const Vec3 phi_b = dR_dbg * dbg;  // eq. (36): Delta R Exp(dR/db_g db_g)
+  if (J) {
+    J->setZero();
+    J->block<3, 3>(0, 3) = rightJacobian(phi_b) * dR_dbg;
+    J->block<3, 3>(3, 0) = dp_dba_;
+    J->block<3, 3>(3, 3) = dp_dbg_;
+    J->block<3, 3>(6, 0) = dv_dba_;
+    J->block<3, 3>(6, 3) = dv_dbg_;
+  }
+  return {dR_ * expSO3(phi_b), dv_ + dv_dba_ * dba + dv_dbg_ * dbg, dp_ + dp_dba_ * dba + dp_dbg_ * dbg};
+}
+
+// Eq. (37); Jacobians in docs/backend.md ("IMU factor"): with E = Delta R(b)^T R_i^T R_j, d r_R / d phi_j =
+// J_r^{-1}(r_R), d r_R / d phi_i = -J_r^{-1}(r_R) R_j^T R_i, and d r / d (corrected deltas) =
+// diag(-J_r^{-1}(r_R) E^T, -I, -I) times corrected()'s bias Jacobian.
+Vec9 PreintegratedImu::error(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro, const NavState& xj,
+                             Mat9x15* Ji, Mat9* Jj) const {
+  const double dt = dt_;
+  const Vec3 g = params_.gravityVector();
+  Mat96 Jb;
+  const ImuDeltas d = corrected(bias_acc, bias_gyro, Ji ? &Jb : nullptr);
+  const Mat3 RiT = xi.R.transpose();
+  const Mat3 E = d.R.transpose() * RiT * xj.R;
+  const Vec3 pv = RiT * (xj.p - xi.p - xi.v * dt - 0.5 * dt * dt * g);  // the states' Delta p_ij
+  const Vec3 vv = RiT * (xj.v - xi.v - g * dt);                         // the states' Delta v_ij
+  Vec9 r;
+  r << logSO3(E), pv - d.p, vv - d.v;
+  if (Ji || Jj) {
+    const Mat3 JrInv = rightJacobianInverse(r.head<3>());
+    if (Ji) {
+      Ji->setZero();
+      Ji->block<3, 3>(0, 0) = -JrInv * xj.R.transpose() * xi.R;
+      Ji->block<3, 3>(3, 0) = hat(pv);
+      Ji->block<3, 3>(3, 3) = -Mat3::Identity();
+      Ji->block<3, 3>(3, 6) = -RiT * dt;
+      Ji->block<3, 3>(6, 0) = hat(vv);
+      Ji->block<3, 3>(6, 6) = -RiT;
+      Ji->block<3, 6>(0, 9) = (-JrInv * E.transpose()) * Jb.topRows<3>();
+      Ji->block<6, 6>(3, 9) = -Jb.bottomRows<6>();
+    }
+    if (Jj) {
+      Jj->setZero();
+      Jj->block<3, 3>(0, 0) = JrInv;
+      Jj->block<3, 3>(3, 3) = RiT * xj.R;
+      Jj->block<3, 3>(6, 6) = RiT;
+    }
+  }
+  return r;
 }
 
 NavState PreintegratedImu::predict(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro) const {

@@ -7,18 +7,30 @@
 
 namespace previo {
 
-NaiveImuFactor::NaiveImuFactor(int k, int k1, const Vec3& acc, const Vec3& gyro, double dt, const ImuParams& params,
-                               double sigma_p)
-    : KeyframeFactor({k, k1}), acc_(acc), gyro_(gyro), dt_(dt), params_(params), sigma_p_(sigma_p) {
+namespace {
+// 1 / sigma per row of [r_w, r_a, r_p], after checking the inputs.
+Vec9 whitening(const Vec3& acc, const Vec3& gyro, double dt, const ImuParams& params, double sigma_p) {
   if (!(dt > 0.0) || !std::isfinite(dt)) throw std::invalid_argument("NaiveImuFactor: dt must be > 0");
   if (!acc.allFinite() || !gyro.allFinite()) throw std::invalid_argument("NaiveImuFactor: non-finite IMU sample");
   if (!(sigma_p > 0.0)) throw std::invalid_argument("NaiveImuFactor: sigma_p must be > 0");
   if (!(params.gyro_noise_density > 0.0) || !(params.accel_noise_density > 0.0))
     throw std::invalid_argument("NaiveImuFactor: gyro_noise_density and accel_noise_density must be > 0");
   const double s = std::sqrt(dt);
-  w_ << Vec3::Constant(s / params.gyro_noise_density), Vec3::Constant(s / params.accel_noise_density),
+  Vec9 w;
+  w << Vec3::Constant(s / params.gyro_noise_density), Vec3::Constant(s / params.accel_noise_density),
       Vec3::Constant(1.0 / sigma_p);
+  return w;
 }
+}  // namespace
+
+NaiveImuFactor::NaiveImuFactor(int k, int k1, const Vec3& acc, const Vec3& gyro, double dt, const ImuParams& params,
+                               double sigma_p)
+    : WhitenedFactor(k, k1, whitening(acc, gyro, dt, params, sigma_p)),
+      acc_(acc),
+      gyro_(gyro),
+      dt_(dt),
+      params_(params),
+      sigma_p_(sigma_p) {}
 
 // Jacobians of eqs. (31)-(33) for right perturbations (docs/liu.md, "Naive VIN"); Liu's eqs. (43)-(56)
 // are their Euler-angle counterparts.
@@ -52,16 +64,6 @@ Vec9 NaiveImuFactor::evaluate(const KeyframeState& xk, const KeyframeState& xk1,
     }
   }
   return r;
-}
-
-void NaiveImuFactor::linearize(const KeyframeState* const* x, FactorResidual* r, FactorJacobian* J) const {
-  *r = w_.asDiagonal() * evaluate(*x[0], *x[1], &J[0], &J[1]);
-  J[0] = w_.asDiagonal() * J[0];
-  J[1] = w_.asDiagonal() * J[1];
-}
-
-FactorResidual NaiveImuFactor::residual(const KeyframeState* const* x) const {
-  return w_.asDiagonal() * evaluate(*x[0], *x[1]);
 }
 
 std::shared_ptr<KeyframeFactor> NaiveImuFactor::cloneWithKeys(const std::vector<int>& keys) const {

@@ -44,8 +44,8 @@ TEST(NaiveImuFactor, JacobiansMatchCentralDifferences) {
       const double scale = std::max(1.0, Jn.cwiseAbs().maxCoeff());
       EXPECT_LT((Jn - Eigen::MatrixXd(Ju)).cwiseAbs().maxCoeff() / scale, 1e-7) << "key " << k << "\n"
                                                                                  << Jn << "\n\n" << Ju;
-      EXPECT_LT((Eigen::MatrixXd(J[k]) - f.whitening().asDiagonal() * Eigen::MatrixXd(Ju)).norm(),
-                1e-9 * Ju.norm() * f.whitening().maxCoeff());
+      EXPECT_LT((Eigen::MatrixXd(J[k]) - f.sqrtInformation() * Eigen::MatrixXd(Ju)).norm(),
+                1e-9 * Ju.norm() * f.sqrtInformation().maxCoeff());
     }
   }
 }
@@ -68,9 +68,9 @@ TEST(NaiveImuFactor, ZeroResidualOnExactSamples) {
 TEST(NaiveImuFactor, WhitensByTheDiscreteNoiseAndRejectsBadInput) {
   const double dt = 0.01;
   const NaiveImuFactor f(0, 1, Vec3::Zero(), Vec3::Zero(), dt, kParams, 2e-6);
-  EXPECT_NEAR(f.whitening()[0], std::sqrt(dt) / kParams.gyro_noise_density, 1e-9);
-  EXPECT_NEAR(f.whitening()[3], std::sqrt(dt) / kParams.accel_noise_density, 1e-9);
-  EXPECT_NEAR(f.whitening()[6], 1.0 / 2e-6, 1e-6);
+  EXPECT_NEAR(f.sqrtInformation()(0, 0), std::sqrt(dt) / kParams.gyro_noise_density, 1e-9);
+  EXPECT_NEAR(f.sqrtInformation()(3, 3), std::sqrt(dt) / kParams.accel_noise_density, 1e-9);
+  EXPECT_NEAR(f.sqrtInformation()(6, 6), 1.0 / 2e-6, 1e-6);
   EXPECT_THROW(NaiveImuFactor(0, 1, Vec3::Zero(), Vec3::Zero(), 0.0, kParams), std::invalid_argument);
   EXPECT_THROW(NaiveImuFactor(0, 1, Vec3(NAN, 0, 0), Vec3::Zero(), dt, kParams), std::invalid_argument);
   EXPECT_THROW(NaiveImuFactor(0, 1, Vec3::Zero(), Vec3::Zero(), dt, kParams, 0.0), std::invalid_argument);

@@ -20,6 +20,8 @@ struct ImuDeltas {
   Vec3 p;
 };
 
+using Mat9x15 = Eigen::Matrix<double, 9, 15>;
+
 class PreintegratedImu {
  public:
   explicit PreintegratedImu(const ImuParams& params, const Vec3& bias_acc = Vec3::Zero(),
@@ -54,8 +56,20 @@ class PreintegratedImu {
   // 9x6, rows [rot, pos, vel], columns [b_a, b_g].
   Mat96 biasJacobian() const;
 
-  // Deltas at bias (b_a, b_g) by the first-order update of eq. (36).
-  ImuDeltas corrected(const Vec3& bias_acc, const Vec3& bias_gyro) const;
+  // Deltas at bias (b_a, b_g) by the first-order update of eq. (36), the one home of that update; if J is
+  // given, d [dphi, dp, dv] / d [b_a, b_g] of the corrected deltas (9x6, dphi the right perturbation of
+  // the corrected Delta R: J_r(dR/db_g db_g) dR/db_g).
+  ImuDeltas corrected(const Vec3& bias_acc, const Vec3& bias_gyro, Mat96* J = nullptr) const;
+
+  // Residual of eq. (37) at the states x_i (with its bias) and x_j: the relative motion of the states
+  // (the left sides of eq. 33, in frame i) in local coordinates about the bias-corrected deltas,
+  //   r = [Log(Delta R(b)^T R_i^T R_j), R_i^T (p_j - p_i - v_i T - 1/2 g T^2) - Delta p(b),
+  //        R_i^T (v_j - v_i - g T) - Delta v(b)],
+  // as GTSAM's preintegration error (predict, then local coordinates). If Ji / Jj are given, the Jacobians
+  // wrt the right perturbations of [dphi, dp, dv, db_a, db_g] of x_i (9x15) and [dphi, dp, dv] of x_j
+  // (9x9): d r / d (deltas) chained with the corrected() Jacobian for the bias columns. docs/backend.md.
+  Vec9 error(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro, const NavState& xj,
+             Mat9x15* Ji = nullptr, Mat9* Jj = nullptr) const;
 
   // x_j from x_i (eq. 33 solved for x_j) with the bias-corrected deltas.
   NavState predict(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro) const;
