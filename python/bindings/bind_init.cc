@@ -23,8 +23,8 @@ namespace previo::py {
 namespace {
 using Array3 = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 
-CameraImuTransform camera(const Mat3& R_BC, const Vec3& t_BC) {
-  CameraImuTransform c;
+CameraExtrinsics camera(const Mat3& R_BC, const Vec3& t_BC) {
+  CameraExtrinsics c;
   c.R_BC = R_BC;
   c.t_BC = t_BC;
   return c;

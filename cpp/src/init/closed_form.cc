@@ -13,7 +13,7 @@ namespace previo {
 namespace {
 constexpr int kDenseResolvabilityColumns = 300;
 
-ClosedFormSolution unpack(const InitWindow& w, const CameraImuTransform& cam, const XiSystem& s,
+ClosedFormSolution unpack(const InitWindow& w, const CameraExtrinsics& cam, const XiSystem& s,
                           const Eigen::VectorXd& X, const Vec3& dbg) {
   ClosedFormSolution sol;
   sol.X = X;
@@ -32,7 +32,7 @@ ClosedFormSolution unpack(const InitWindow& w, const CameraImuTransform& cam, co
 
 // Gauss-Newton over (G on the sphere |G| = g, the other unknowns of X, dbg) on r = Xi(dbg) X - S(dbg),
 // from a closed-form stationary point; steps are halved while they do not decrease the cost.
-void refineGyroBias(const InitWindow& w, const CameraImuTransform& cam, const ClosedFormOptions& o,
+void refineGyroBias(const InitWindow& w, const CameraExtrinsics& cam, const ClosedFormOptions& o,
                     Eigen::VectorXd* X, Vec3* dbg, double* cost) {
   const bool ab = o.estimate_acc_bias;
   auto costAt = [&](const Eigen::VectorXd& x, const Vec3& db) {
@@ -70,7 +70,7 @@ void refineGyroBias(const InitWindow& w, const CameraImuTransform& cam, const Cl
 }
 }  // namespace
 
-ClosedFormResult solveClosedForm(const InitWindow& w, const CameraImuTransform& cam, const ClosedFormOptions& o) {
+ClosedFormResult solveClosedForm(const InitWindow& w, const CameraExtrinsics& cam, const ClosedFormOptions& o) {
   if (!(o.gravity > 0.0) || !std::isfinite(o.gravity))
     throw std::invalid_argument("closed-form init: gravity must be finite and > 0");
   if (!cam.R_BC.allFinite() || !cam.t_BC.allFinite() ||

@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "previo/imu/preintegrated_imu.h"
+#include "previo/imu/held_samples.h"
 
 namespace previo {
 
@@ -70,16 +70,9 @@ InitWindow preintegrateWindow(const ImuParams& params, const Eigen::VectorXd& im
   w.bias_acc = bias_acc;
   w.bias_gyro = bias_gyro;
   PreintegratedImu pim(params, bias_acc, bias_gyro);
-  Eigen::Index k = 0;  // sample whose hold interval [imu_t[k], imu_t[k+1]) contains the cursor
-  while (k + 1 < n && imu_t[k + 1] <= frame_t[0]) ++k;
-  double tau = frame_t[0];
   for (Eigen::Index j = 0; j < ni; ++j) {
-    while (tau < frame_t[j]) {
-      const double end = std::min(imu_t[k + 1], frame_t[j]);
-      if (end - tau > 1e-12) pim.integrate(acc.row(k).transpose(), gyro.row(k).transpose(), end - tau);
-      tau = end;
-      if (tau >= imu_t[k + 1] && k + 2 < n) ++k;
-    }
+    if (j > 0) integrateHeldSamples(&pim, imu_t.data(), acc.data(), gyro.data(), static_cast<std::size_t>(n), frame_t[j - 1],
+                                    frame_t[j]);
     InitFrame f;
     f.t = frame_t[j] - frame_t[0];
     if (j > 0) {

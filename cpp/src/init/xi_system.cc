@@ -17,7 +17,7 @@ struct Block {
   Vec3 mu1, muj, s;
 };
 
-Block blockOf(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias, int j, int i) {
+Block blockOf(const InitWindow& w, const CameraExtrinsics& cam, bool acc_bias, int j, int i) {
   const InitFrame& f = w.frames[j];
   const double t = f.t;
   Block b;
@@ -35,7 +35,7 @@ Block blockOf(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias,
 }
 }  // namespace
 
-ReducedXi reduceXi(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias) {
+ReducedXi reduceXi(const InitWindow& w, const CameraExtrinsics& cam, bool acc_bias) {
   validateWindow(w);
   ReducedXi red;
   XiSystem& L = red.layout;
@@ -87,7 +87,7 @@ ReducedXi reduceXi(const InitWindow& w, const CameraImuTransform& cam, bool acc_
   return red;
 }
 
-Eigen::VectorXd expandReduced(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias,
+Eigen::VectorXd expandReduced(const InitWindow& w, const CameraExtrinsics& cam, bool acc_bias,
                               const Eigen::VectorXd& y) {
   const int nj = w.numFrames(), nf = w.numFeatures(), k = acc_bias ? 9 : 6;
   Eigen::VectorXd X(k + nj * nf);
@@ -113,7 +113,7 @@ Eigen::VectorXd expandReduced(const InitWindow& w, const CameraImuTransform& cam
   return X;
 }
 
-double xiCost(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias, const Eigen::VectorXd& X) {
+double xiCost(const InitWindow& w, const CameraExtrinsics& cam, bool acc_bias, const Eigen::VectorXd& X) {
   const int nj = w.numFrames(), nf = w.numFeatures(), k = acc_bias ? 9 : 6;
   double c = 0.0;
   for (int j = 1; j < nj; ++j)
@@ -124,7 +124,7 @@ double xiCost(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias,
   return c;
 }
 
-XiSystem buildXi(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias, const Vec3& dbg) {
+XiSystem buildXi(const InitWindow& w, const CameraExtrinsics& cam, bool acc_bias, const Vec3& dbg) {
   validateWindow(w);
   XiSystem s;
   s.n_frames = w.numFrames();
@@ -157,7 +157,7 @@ XiSystem buildXi(const InitWindow& w, const CameraImuTransform& cam, bool acc_bi
 
 // r_ji = ... - lambda_j R_j(dbg) m - S_j(dbg) - (R_j(dbg) - I) t_BC; with R_j(dbg + d) ~= R_j(dbg) Exp(J_r(phi) J d),
 // phi = dR_dbg_j dbg, J = dR_dbg_j: d(R_j v)/dd = -R_j(dbg) [v]x J_r(phi) J.
-Eigen::MatrixXd xiResidualGyroBiasJacobian(const InitWindow& w, const CameraImuTransform& cam, bool acc_bias,
+Eigen::MatrixXd xiResidualGyroBiasJacobian(const InitWindow& w, const CameraExtrinsics& cam, bool acc_bias,
                                            const Eigen::VectorXd& X, const Vec3& dbg) {
   validateWindow(w);
   const int nj = w.numFrames(), nf = w.numFeatures();

@@ -15,8 +15,8 @@ namespace {
 
 using testing::AnalyticMotion;
 
-CameraImuTransform someCamera() {
-  CameraImuTransform cam;
+CameraExtrinsics someCamera() {
+  CameraExtrinsics cam;
   cam.R_BC = expSO3(Vec3(0.3, -1.2, 0.4));
   cam.t_BC = Vec3(0.05, -0.02, 0.01);
   return cam;
@@ -25,7 +25,7 @@ CameraImuTransform someCamera() {
 TEST(ClosedForm, NoiseFreeUniqueCaseRecoversTheTruthWithCameraTransform) {
   AnalyticMotion mo;
   mo.R0 = expSO3(Vec3(0.2, -0.1, 0.7));
-  const CameraImuTransform cam = someCamera();
+  const CameraExtrinsics cam = someCamera();
   const auto tr = mo.truth(2);
   const ClosedFormResult res = solveClosedForm(mo.window(6, 2, 0.1, cam), cam, {});
   EXPECT_EQ(res.resolvability.count, SolutionCount::Unique);
@@ -59,7 +59,7 @@ TEST(ClosedForm, ThreeFramesTwoFeaturesGiveTwoExactSolutions) {
 
 TEST(ClosedForm, GyroBiasJacobianMatchesCentralDifferences) {
   AnalyticMotion mo;
-  const CameraImuTransform cam = someCamera();
+  const CameraExtrinsics cam = someCamera();
   InitWindow w = mo.window(5, 3, 0.1, cam);
   for (int j = 1; j < w.numFrames(); ++j) {  // arbitrary bias Jacobians: the test is of the derivative only
     w.frames[j].dR_dbg = -j * 0.1 * expSO3(Vec3(0.1 * j, 0.3, -0.2));

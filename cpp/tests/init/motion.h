@@ -23,7 +23,7 @@ struct AnalyticMotion {
   Vec3 p(double t) const { return p0 + v0 * t + c2 * t * t + c3 * t * t * t; }
   Mat3 R(double t) const { return R0 * expSO3(w1 * t + w2 * t * t); }
 
-  InitWindow window(int n_frames, int n_features, double dt, const CameraImuTransform& cam = {}) const {
+  InitWindow window(int n_frames, int n_features, double dt, const CameraExtrinsics& cam = {}) const {
     const Vec3 gw(0, 0, -g);
     InitWindow w;
     for (int j = 0; j < n_frames; ++j) {

@@ -14,7 +14,7 @@ using testing::AnalyticMotion;
 // The reduced problem is the dense least squares with the depths minimized out, for any y.
 TEST(ReducedXi, EqualsTheDenseProblemWithDepthsEliminated) {
   AnalyticMotion mo;
-  CameraImuTransform cam;
+  CameraExtrinsics cam;
   cam.R_BC = expSO3(Vec3(0.1, 0.2, -0.3));
   cam.t_BC = Vec3(0.03, -0.01, 0.02);
   InitWindow w = mo.window(6, 3, 0.1, cam);

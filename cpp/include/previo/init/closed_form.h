@@ -45,7 +45,7 @@ struct ClosedFormResult {
 
 // Throws std::invalid_argument when the input is malformed (validateWindow), when n_i < 3, or when the
 // resolvability analysis says the problem has infinitely many solutions (the message is its reason).
-ClosedFormResult solveClosedForm(const InitWindow& window, const CameraImuTransform& cam,
+ClosedFormResult solveClosedForm(const InitWindow& window, const CameraExtrinsics& cam,
                                  const ClosedFormOptions& options = {});
 
 }  // namespace previo

@@ -7,16 +7,11 @@
 
 #include <Eigen/Core>
 
+#include "previo/geometry/camera_extrinsics.h"
 #include "previo/geometry/types.h"
 #include "previo/imu/imu_params.h"
 
 namespace previo {
-
-// Camera pose in the body frame (EuRoC T_BS): p_B = R_BC p_C + t_BC.
-struct CameraImuTransform {
-  Mat3 R_BC = Mat3::Identity();
-  Vec3 t_BC = Vec3::Zero();
-};
 
 struct InitFrame {
   double t = 0.0;                  // seconds since the first frame

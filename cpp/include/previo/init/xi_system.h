@@ -25,7 +25,7 @@ struct XiSystem {
 
 // Xi and S at gyro-bias offset dbg from the window's linearization point, first order as Forster eq. (36):
 // R_j(dbg) = R_j Exp(dR_dbg_j dbg), S_j(dbg) = S_j + dS_dbg_j dbg.
-XiSystem buildXi(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias,
+XiSystem buildXi(const InitWindow& window, const CameraExtrinsics& cam, bool acc_bias,
                  const Vec3& dbg = Vec3::Zero());
 
 // Schur-reduced form of the same least squares, for windows with many features: each lambda_j^i (j >= 2) is
@@ -39,17 +39,17 @@ struct ReducedXi {
   int no_parallax = 0;      // features whose depth column vanishes after the projection (depth free)
   XiSystem layout;          // sizes only: Xi and S are left empty
 };
-ReducedXi reduceXi(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias);
+ReducedXi reduceXi(const InitWindow& window, const CameraExtrinsics& cam, bool acc_bias);
 
 // The full X of eq. (16) from y = [G, V, (b_a)]: the depths that minimize the residual for that y.
-Eigen::VectorXd expandReduced(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias,
+Eigen::VectorXd expandReduced(const InitWindow& window, const CameraExtrinsics& cam, bool acc_bias,
                               const Eigen::VectorXd& y);
 
 // |Xi X - S|^2 block by block, without forming Xi.
-double xiCost(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias, const Eigen::VectorXd& X);
+double xiCost(const InitWindow& window, const CameraExtrinsics& cam, bool acc_bias, const Eigen::VectorXd& X);
 
 // d(Xi(dbg) X - S(dbg)) / d dbg, (rows of Xi) x 3.
-Eigen::MatrixXd xiResidualGyroBiasJacobian(const InitWindow& window, const CameraImuTransform& cam, bool acc_bias,
+Eigen::MatrixXd xiResidualGyroBiasJacobian(const InitWindow& window, const CameraExtrinsics& cam, bool acc_bias,
                                            const Eigen::VectorXd& X, const Vec3& dbg);
 
 }  // namespace previo

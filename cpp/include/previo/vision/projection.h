@@ -3,17 +3,13 @@
 // Residual r = pi(p_C) - uv; Jacobians wrt the keyframe pose [dphi, dp] (right perturbation, eq. 15)
 // and the landmark p_W (additive).
 #pragma once
+#include "previo/geometry/camera_extrinsics.h"
 #include "previo/graph/keyframe_state.h"
 
 namespace previo {
 
 using Mat23 = Eigen::Matrix<double, 2, 3>;
 using Mat26 = Eigen::Matrix<double, 2, 6>;
-
-struct CameraExtrinsics {
-  Mat3 R_BC = Mat3::Identity();
-  Vec3 t_BC = Vec3::Zero();
-};
 
 struct Projection {
   Vec2 r;          // pi(p_C) - uv
