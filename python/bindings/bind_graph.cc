@@ -55,7 +55,7 @@ nb::tuple linearizeFactor(const KeyframeFactor& f, const std::vector<KeyframeSta
   std::vector<const KeyframeState*> ptr;
   for (const auto& x : xs) ptr.push_back(&x);
   FactorResidual r;
-  FactorJacobian J[8];
+  FactorJacobian J[kFactorMaxKeys];
   f.linearize(ptr.data(), &r, J);
   nb::list js;
   for (std::size_t k = 0; k < xs.size(); ++k) js.append(Eigen::MatrixXd(J[k]));
@@ -103,7 +103,7 @@ void bindGraph(nb::module_& m) {
             return nb::make_tuple(r, Eigen::MatrixXd(Ji), Eigen::MatrixXd(Jj));
           },
           "xi"_a, "xj"_a, "Unwhitened residual [r_R, r_p, r_v] and its 9x15 Jacobians wrt x_i, x_j.")
-      .def_prop_ro("sqrt_information", &ImuFactor::sqrtInformation);
+      .def_prop_ro("sqrt_information", [](const ImuFactor& f) { return Mat9(f.sqrtInformation()); });
   nb::class_<BiasRandomWalkFactor, KeyframeFactor>(m, "BiasRandomWalkFactor", "Bias random walk, Forster eq. (40).")
       .def(nb::init<int, int, double, const ImuParams&>(), "i"_a, "j"_a, "dt"_a, "params"_a);
   nb::class_<PriorFactor, KeyframeFactor>(m, "PriorFactor", "Prior on one keyframe: r = W local(x0, x).")

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "previo/graph/block_system.h"
+#include "previo/vision/landmark_block.h"
 
 namespace previo {
 
@@ -23,7 +24,6 @@ const char* toString(SolveStatus s) {
 
 namespace {
 
-using Mat63 = Eigen::Matrix<double, 6, 3>;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Blocks of the keyframe factors and the prior (full), and of the landmarks (pose-only), except for the
@@ -81,16 +81,22 @@ class Linearizer {
     lm_.resize(lms_.size());
     std::size_t nobs = 0, npairs = 0;
     int npoints = 0;
+    std::size_t max_obs = 0;
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const std::size_t m = lms_[li]->obs.size();
+      max_obs = std::max(max_obs, m);
+      lm_[li].model = &LandmarkBlock::of(p.vision(), *lms_[li]);
       lm_[li].obs0 = nobs;
       lm_[li].pair0 = npairs;
       if (kept_[li]) lm_[li].point = npoints++;
+      if (!kept_[li] && lm_[li].model->isVariable()) variables_ = true;
       nobs += m;
       npairs += kept_[li] ? m : m * (m + 1) / 2;  // a point variable needs only its diagonal pose blocks
     }
     points_.resize(npoints);
     Hkl_.resize(nobs);
+    Hpp_.resize(max_obs);
+    gp_.resize(max_obs);
     pair_idx_.resize(npairs);
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const auto& obs = lms_[li]->obs;
@@ -107,8 +113,8 @@ class Linearizer {
     g_.setZero();
     double cost = 0.0;
     FactorResidual r;
-    FactorJacobian J[8];
-    const KeyframeState* xs[8];
+    FactorJacobian J[kFactorMaxKeys];
+    const KeyframeState* xs[kFactorMaxKeys];
     const auto& states = p_.states();
     for (const auto& f : p_.factors()) {
       const auto& keys = f->keys();
@@ -139,83 +145,78 @@ class Linearizer {
       }
     }
     const VisionOptions& vo = p_.vision();
-    const double w = 1.0 / vo.sigma;
-    Projection pr;
-    RgbdProjection rd;
     active_ = 0;
+    LandmarkBlocks blocks;
+    blocks.H_pp = Hpp_.data();
+    blocks.g_p = gp_.data();
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       Landmark& l = *lms_[li];
       LmLin& d = lm_[li];
-      d.active = activate(&l);
+      d.active = d.model->activate(vo, states, &l);
       if (!d.active && d.point >= 0)  // an inactive point variable must not couple to its poses
         std::fill(Hkl_.begin() + d.obs0, Hkl_.begin() + d.obs0 + l.obs.size(), Mat63::Zero());
       if (!d.active) continue;
       ++active_;
-      d.Hll.setZero();
-      d.gl.setZero();
+      blocks.H_pl = &Hkl_[d.obs0];
+      cost += d.model->linearize(vo, states, l, &blocks);
+      d.Hll = blocks.H_ll;
+      d.gl = blocks.g_l;
       for (std::size_t a = 0; a < l.obs.size(); ++a) {
-        const Observation& o = l.obs[a];
-        if (o.hasDepth()) {  // Liu eqs. (3)-(9): the depth row joins the landmark's rows, so the Schur step has it
-          projectRgbd(states[o.keyframe].nav, vo.camera, l.point, Vec3(o.uv.x(), o.uv.y(), o.depth), -kInf, &rd);
-          Mat3 Wd = Mat3::Zero();  // whitening of the (u, v, d) residual
-          Wd.topLeftCorner<2, 2>() = w * o.W;
-          Wd(2, 2) = 1.0 / vo.depth_sigma;
-          const Mat36 Jp = Wd * rd.J_pose;
-          const Mat3 Jl = Wd * rd.J_point;
-          cost += addObservationRows<3>(l, d, a, Wd * rd.r, Jp, Jl);
-        } else {
-          project(states[o.keyframe].nav, vo.camera, l.point, o.uv, -kInf, &pr);
-          const Mat2 Wo = w * o.W;
-          const Mat26 Jp = Wo * pr.J_pose;
-          const Mat23 Jl = Wo * pr.J_point;
-          cost += addObservationRows<2>(l, d, a, Wo * pr.r, Jp, Jl);
-        }
+        sys_.pose(pair_idx_[d.pair0 + (d.point >= 0 ? a : pairOffset(l.obs.size(), a, a))]) += Hpp_[a];
+        g_.segment<6>(15 * l.obs[a].keyframe) += gp_[a];
       }
     }
     D_ = o_.diagonal_damping ? Eigen::VectorXd(sys_.diagonal().cwiseMax(o_.min_diagonal))
                              : Eigen::VectorXd::Ones(sys_.dim());
-    if (p_.vision().model == VisionModel::kStructureless) schurIntoBlocks(0.0);
+    // Re-triangulated landmarks' Schur complements are lambda-free: into the blocks, once.
+    schur(0.0, false, &g_free_, [this](int idx) { return sys_.pose(idx); }, g_);
     return cost;
   }
 
-  // Solves the damped reduced system; writes the keyframe step, the landmark steps (kLandmark) and
-  // the decrease predicted by the quadratic model. False if the system is not positive definite.
+  // Solves the damped reduced system; writes the keyframe step, the landmark steps (point variables of
+  // the step) and the decrease predicted by the quadratic model. False if the system is not positive
+  // definite.
   bool step(double lambda, Eigen::VectorXd* dx, std::vector<Vec3>* dl, double* predicted) {
-    const bool structureless = p_.vision().model == VisionModel::kStructureless;
-    // Structureless: the blocks already hold the lambda-free reduced system (damping is added in the
-    // factorization), and schur_ is empty.
-    if (!structureless) {
+    // The blocks hold the system with the re-triangulated landmarks eliminated (lambda-free); the point
+    // variables' Schur complements at this lambda are kept apart in schur_ (empty if there are none).
+    if (variables_) {
       schur_.assign(sys_.numBlocks(), Mat6::Zero());
-      schur(lambda, &g_reduced_, [this](int idx) -> Mat6& { return schur_[idx]; });
+      schur(lambda, true, &g_reduced_, [this](int idx) -> Mat6& { return schur_[idx]; }, g_free_);
+    } else {
+      g_reduced_ = g_free_;
     }
-    // Point variables: undamped for structureless landmarks, whose point is re-triangulated, not stepped.
+    // Landmarks kept as point variables of the factorization: undamped if re-triangulated (not stepped).
     // An inactive one enters as an identity block without couplings, so its step is zero.
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
       if (d.point < 0) continue;
-      points_[d.point] = d.active ? BlockSystem::Point{structureless ? d.Hll : dampedHll(d, lambda), -d.gl, &Hkl_[d.obs0]}
+      points_[d.point] = d.active ? BlockSystem::Point{d.model->isVariable() ? dampedHll(d, lambda) : d.Hll, -d.gl,
+                                                       &Hkl_[d.obs0]}
                                   : BlockSystem::Point{Mat3::Identity(), Vec3::Zero(), &Hkl_[d.obs0]};
     }
     const Eigen::VectorXd damping = lambda * D_;
     if (!sys_.solve(damping, -g_reduced_, dx, schur_, points_, &dpoints_)) return false;
-    // Decrease of the damped quadratic model, 1/2 h^T (lambda D h - g) over h = (dx, dl) and the full
-    // gradient g = (g_x, g_l): landmarks' terms are added below; structureless landmarks are eliminated
-    // exactly, so there it is the reduced gradient's (point variables' terms added below).
-    *predicted = 0.5 * dx->dot(damping.cwiseProduct(*dx) - (structureless ? g_reduced_ : g_));
+    // Decrease of the damped quadratic model, 1/2 h^T (lambda D h - g) over h = (dx, dl) and the gradient
+    // g = (g_free, g_l) of the system with the re-triangulated landmarks eliminated exactly: point
+    // variables' terms are added below, and the re-triangulated landmarks kept as point variables
+    // (absent from g_free) add 1/2 (H_lx dx)^T H_ll^-1 g_l.
+    *predicted = 0.5 * dx->dot(damping.cwiseProduct(*dx) - g_free_);
     dl->assign(lms_.size(), Vec3::Zero());
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
-      if (!d.active || (structureless && d.point < 0)) continue;
+      const bool variable = d.model->isVariable();
+      if (!d.active || (!variable && d.point < 0)) continue;
       auto Hlx_dx = [&] {  // H_lx dx
         Vec3 v = Vec3::Zero();
         for (std::size_t a = 0; a < lms_[li]->obs.size(); ++a)
           v.noalias() += Hkl_[d.obs0 + a].transpose() * dx->segment<6>(15 * lms_[li]->obs[a].keyframe);
         return v;
       };
-      if (structureless) {  // g_reduced = g_x - H_xl H_ll^-1 g_l
+      if (!variable) {
         *predicted += 0.5 * Hlx_dx().dot(d.Hll.ldlt().solve(d.gl));
         continue;
       }
+      // Back-substitution of the Schur complement: dl = -(H_ll + lambda D_l)^-1 (g_l + H_lx dx).
       (*dl)[li] = d.point >= 0 ? dpoints_[d.point] : Vec3(-dampedHll(d, lambda).ldlt().solve(d.gl + Hlx_dx()));
       const Vec3 Dl = lambda * landmarkDamping(d);
       *predicted += 0.5 * (*dl)[li].dot(Dl.cwiseProduct((*dl)[li]) - d.gl);
@@ -223,43 +224,22 @@ class Linearizer {
     return dx->allFinite();
   }
 
-  // Cost at x [+] dx with the landmark steps (kLandmark) or re-triangulated landmarks
-  // (kStructureless), over the active set of the last linearization. Writes the new points.
+  // Cost at x [+] dx with each active landmark's point after the step (LandmarkBlock::backSubstitute),
+  // over the active set of the last linearization. Writes the new points.
   double candidate(const std::vector<KeyframeState>& xs, const std::vector<Vec3>& dl, std::vector<Vec3>* pts) {
     Problem& p = p_;
     std::vector<KeyframeState> saved = p.states();
     p.mutableStates() = xs;
     double cost = p.keyframeFactorCost() + p.priorCost();
+    p.mutableStates() = std::move(saved);
     const VisionOptions& vo = p.vision();
     pts->resize(lms_.size());
-    std::vector<const NavState*> poses;
-    std::vector<Vec2> uv;
-    std::vector<Mat2> W;
     for (std::size_t li = 0; li < lms_.size() && std::isfinite(cost); ++li) {
-      Landmark& l = *lms_[li];
-      if (!lm_[li].active) continue;
-      Vec3 pt = l.point + dl[li];
-      if (vo.model == VisionModel::kStructureless) {
-        poses.clear();
-        uv.clear();
-        W.clear();
-        for (const Observation& o : l.obs) {
-          poses.push_back(&xs[o.keyframe].nav);
-          uv.push_back(o.uv);
-          W.push_back(o.W);
-        }
-        if (!refinePoint(poses, uv, vo.camera, vo.triangulation.min_depth, 3, &pt, vo.loss, vo.sigma, &W)) {
-          cost = kInf;
-          break;
-        }
-      }
-      (*pts)[li] = pt;
-      const Vec3 old = l.point;
-      l.point = pt;
-      cost += p.visionCost(l);
-      l.point = old;
+      const LmLin& d = lm_[li];
+      if (!d.active) continue;
+      if (!d.model->backSubstitute(vo, xs, *lms_[li], dl[li], &(*pts)[li])) return kInf;
+      cost += d.model->cost(vo, xs, *lms_[li], (*pts)[li]);
     }
-    p.mutableStates() = std::move(saved);
     return cost;
   }
 
@@ -269,12 +249,11 @@ class Linearizer {
       if (lm_[li].active) lms_[li]->point = pts[li];
   }
 
-  // Reduced system without damping (for marginalization and covariances): the Schur complement is
-  // added to the blocks, so no step may follow.
+  // Reduced system without damping (for marginalization and covariances): the point variables' Schur
+  // complements are added to the blocks, so no step may follow.
   BlockSystem& reduced(Eigen::VectorXd* g) {
     if (!points_.empty()) throw std::logic_error("Linearizer::reduced: the system has point variables");
-    if (p_.vision().model != VisionModel::kStructureless) schurIntoBlocks(0.0);
-    *g = g_reduced_;
+    schur(0.0, true, g, [this](int idx) { return sys_.pose(idx); }, g_free_);
     return sys_;
   }
 
@@ -283,32 +262,13 @@ class Linearizer {
 
  private:
   struct LmLin {
+    const LandmarkBlock* model = nullptr;
     std::size_t obs0 = 0, pair0 = 0;
     int point = -1;  // index of its point variable, or -1 (eliminated first)
     bool active = false;
     Mat3 Hll;
     Vec3 gl;
   };
-
-  // Adds one observation's whitened rows (r, J_pose, J_point) under the robust loss to the keyframe
-  // blocks, the landmark's blocks and the coupling Hkl; returns its cost 1/2 rho(|r|^2).
-  template <int Rows>
-  double addObservationRows(const Landmark& l, LmLin& d, std::size_t a, const Eigen::Matrix<double, Rows, 1>& r,
-                            const Eigen::Matrix<double, Rows, 6>& Jpose, const Eigen::Matrix<double, Rows, 3>& Jpoint) {
-    const RobustLoss& loss = p_.vision().loss;
-    const double s = r.squaredNorm();
-    const double sw = std::sqrt(loss.weight(s));
-    const Eigen::Matrix<double, Rows, 6> Jp = sw * Jpose;
-    const Eigen::Matrix<double, Rows, 3> Jl = sw * Jpoint;
-    const Eigen::Matrix<double, Rows, 1> rr = sw * r;
-    sys_.pose(pair_idx_[d.pair0 + (d.point >= 0 ? a : pairOffset(l.obs.size(), a, a))]).noalias() +=
-        Jp.transpose() * Jp;
-    g_.segment<6>(15 * l.obs[a].keyframe).noalias() += Jp.transpose() * rr;
-    Hkl_[d.obs0 + a].noalias() = Jp.transpose() * Jl;
-    d.Hll.noalias() += Jl.transpose() * Jl;
-    d.gl.noalias() += Jl.transpose() * rr;
-    return 0.5 * loss.rho(s);
-  }
 
   static std::size_t pairOffset(std::size_t m, std::size_t a, std::size_t b) {
     // index of (a, b), a <= b, in the row-major upper triangle of an m x m matrix
@@ -325,64 +285,19 @@ class Linearizer {
     return H;
   }
 
-  // Decides whether a landmark takes part in this linearization (and re-triangulates it when
-  // structureless or not yet initialized).
-  bool activate(Landmark* l) {
-    const VisionOptions& vo = p_.vision();
-    const bool depth = l->hasDepth();
-    if (depth && vo.model == VisionModel::kStructureless)
-      throw std::invalid_argument("solve: a landmark has a depth observation but the vision model is structureless");
-    if (depth && !l->has_point) {  // back-project the first RGB-D observation (Liu eq. 3 inverted)
-      const Observation& o =
-          *std::find_if(l->obs.begin(), l->obs.end(), [](const Observation& q) { return q.hasDepth(); });
-      const NavState& x = p_.state(o.keyframe).nav;
-      l->point = x.R * (vo.camera.R_BC * (o.depth * Vec3(o.uv.x(), o.uv.y(), 1.0)) + vo.camera.t_BC) + x.p;
-      l->has_point = true;
-    }
-    if (vo.model == VisionModel::kStructureless || !l->has_point) return p_.triangulateLandmark(l);
-    if (l->obs.size() < 2 && !depth) {
-      l->status = LandmarkStatus::kTooFewViews;
-      return false;
-    }
-    poses_.clear();
-    uv_.clear();
-    for (const Observation& o : l->obs) {
-      if (!(pointInCamera(p_.state(o.keyframe).nav, vo.camera, l->point).z() > vo.triangulation.min_depth)) {
-        l->status = LandmarkStatus::kBehindCamera;
-        return false;
-      }
-      poses_.push_back(&p_.state(o.keyframe).nav);
-      uv_.push_back(o.uv);
-    }
-    // The same activity rule as for structureless landmarks, so both models minimize the same cost; a
-    // measured depth fixes the range without parallax.
-    if (!depth && !(hasParallax(poses_, uv_, vo.camera, vo.triangulation.min_parallax_deg) &&
-                    pointHasParallax(poses_, vo.camera, l->point, vo.triangulation.min_parallax_deg))) {
-      l->status = LandmarkStatus::kDegenerate;
-      return false;
-    }
-    l->status = LandmarkStatus::kActive;
-    return true;
-  }
-
-  // Subtracts the Schur complement from the linearization's own blocks: when it is lambda-free
-  // (structureless) or no step follows (reduced()).
-  void schurIntoBlocks(double lambda) {
-    schur(lambda, &g_reduced_, [this](int idx) { return sys_.pose(idx); });
-  }
-
-  // Subtracts each landmark's Schur complement (eqs. 45-46 for structureless landmarks, where the
-  // projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F) from the
-  // 6x6 pose blocks block(idx) and writes the reduced gradient.
+  // *g = g0 minus the Schur complements of the active eliminated landmarks whose point is (variables) or
+  // is not (re-triangulated) a variable of the step: for re-triangulated landmarks eqs. (45)-(46), where
+  // the projector Q = I - E (E^T E)^{-1} E^T gives F^T Q F = F^T F - F^T E (E^T E)^{-1} E^T F; the Hessian
+  // parts are subtracted from the 6x6 pose blocks block(idx).
   template <typename Block>
-  void schur(double lambda, Eigen::VectorXd* g, Block block) {
-    *g = g_;
+  void schur(double lambda, bool variables, Eigen::VectorXd* g, Block block, const Eigen::VectorXd& g0) {
+    *g = g0;
     for (std::size_t li = 0; li < lms_.size(); ++li) {
       const LmLin& d = lm_[li];
-      if (!d.active || d.point >= 0) continue;
+      if (!d.active || d.point >= 0 || d.model->isVariable() != variables) continue;
       const auto& obs = lms_[li]->obs;
       const std::size_t m = obs.size();
-      const Eigen::LDLT<Mat3> ldlt(dampedHll(d, lambda));
+      const Eigen::LDLT<Mat3> ldlt(variables ? dampedHll(d, lambda) : d.Hll);
       const Mat3 A = ldlt.solve(Mat3::Identity());
       const Vec3 Agl = A * d.gl;
       std::size_t q = d.pair0;
@@ -402,15 +317,17 @@ class Linearizer {
   BlockSystem sys_;
   std::vector<BlockSystem::Point> points_;
   std::vector<Vec3> dpoints_;
-  // Landmark model: per block of sys_, minus the landmarks' Schur complement at the step's lambda, kept
-  // apart from the blocks (which other lambdas reuse); empty for structureless landmarks.
+  // Per block of sys_, minus the point variables' Schur complements at the step's lambda, kept apart
+  // from the blocks (which other lambdas reuse); empty if no eliminated landmark is a point variable.
   std::vector<Mat6> schur_;
-  Eigen::VectorXd g_, g_reduced_, D_;
+  bool variables_ = false;  // some eliminated landmark is a point variable of the step
+  // Gradients: full, with the re-triangulated landmarks eliminated, and reduced at the step's lambda.
+  Eigen::VectorXd g_, g_free_, g_reduced_, D_;
   std::vector<LmLin> lm_;
-  std::vector<Mat63> Hkl_;
+  std::vector<Mat63> Hkl_;  // H_pl of every observation, landmark after landmark
+  std::vector<Mat6> Hpp_;   // one landmark's H_pp and g_p (LandmarkBlock::linearize)
+  std::vector<Vec6> gp_;
   std::vector<int> pair_idx_;
-  std::vector<const NavState*> poses_;
-  std::vector<Vec2> uv_;
   int active_ = 0;
 };
 

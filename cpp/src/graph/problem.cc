@@ -7,18 +7,9 @@
 #include <string>
 
 #include "previo/graph/prior_factor.h"
+#include "previo/vision/landmark_block.h"
 
 namespace previo {
-
-const char* toString(LandmarkStatus s) {
-  switch (s) {
-    case LandmarkStatus::kActive: return "active";
-    case LandmarkStatus::kTooFewViews: return "too few views";
-    case LandmarkStatus::kDegenerate: return "degenerate (low parallax / at infinity)";
-    case LandmarkStatus::kBehindCamera: return "behind camera";
-  }
-  return "?";
-}
 
 Problem::Problem(const VisionOptions& vision) : vision_(vision) {
   if (!(vision.sigma > 0.0)) throw std::invalid_argument("VisionOptions.sigma must be > 0");
@@ -32,6 +23,12 @@ int Problem::addKeyframe(const KeyframeState& x) {
 
 void Problem::addFactor(std::shared_ptr<KeyframeFactor> f) {
   if (!f) throw std::invalid_argument("Problem::addFactor: null factor");
+  if (f->keys().empty() || f->keys().size() > static_cast<std::size_t>(kFactorMaxKeys))
+    throw std::invalid_argument("Problem::addFactor: a factor has " + std::to_string(f->keys().size()) +
+                                " keys (1 to kFactorMaxKeys = " + std::to_string(kFactorMaxKeys) + ")");
+  if (f->dim() < 1 || f->dim() > kFactorMaxRows)
+    throw std::invalid_argument("Problem::addFactor: a factor has " + std::to_string(f->dim()) +
+                                " rows (1 to kFactorMaxRows = " + std::to_string(kFactorMaxRows) + ")");
   for (int k : f->keys())
     if (k < 0 || k >= numKeyframes())
       throw std::invalid_argument("Problem::addFactor: keyframe " + std::to_string(k) + " does not exist (" +
@@ -86,36 +83,11 @@ void Problem::setLinearPrior(const LinearPrior& p) {
   prior_ = std::make_shared<LinearPrior>(p);
 }
 
-bool Problem::triangulateLandmark(Landmark* l) const {
-  std::vector<const NavState*> poses;
-  std::vector<Vec2> uv;
-  std::vector<Mat2> W;
-  for (const Observation& o : l->obs) {
-    poses.push_back(&states_[o.keyframe].nav);
-    uv.push_back(o.uv);
-    W.push_back(o.W);
-  }
-  Vec3 p;
-  TriangulationOptions opt = vision_.triangulation;
-  if (l->has_point) opt.gauss_newton_iterations = std::min(opt.gauss_newton_iterations, 3);  // warm start
-  const TriangulationStatus s = triangulate(poses, uv, vision_.camera, opt, &p, l->has_point ? &l->point : nullptr,
-                                               vision_.loss, vision_.sigma, &W);
-  switch (s) {
-    case TriangulationStatus::kOk:
-      l->point = p;
-      l->has_point = true;
-      l->status = LandmarkStatus::kActive;
-      return true;
-    case TriangulationStatus::kTooFewViews: l->status = LandmarkStatus::kTooFewViews; break;
-    case TriangulationStatus::kDegenerate: l->status = LandmarkStatus::kDegenerate; break;
-    case TriangulationStatus::kBehindCamera: l->status = LandmarkStatus::kBehindCamera; break;
-  }
-  return false;
-}
+bool Problem::triangulateLandmark(Landmark* l) const { return previo::triangulateLandmark(vision_, states_, l); }
 
 double Problem::keyframeFactorCost() const {
   double c = 0.0;
-  const KeyframeState* xs[8];
+  const KeyframeState* xs[kFactorMaxKeys];
   for (const auto& f : factors_) {
     for (std::size_t k = 0; k < f->keys().size(); ++k) xs[k] = &states_[f->keys()[k]];
     c += 0.5 * f->residual(xs).squaredNorm();
@@ -125,24 +97,7 @@ double Problem::keyframeFactorCost() const {
 
 double Problem::visionCost(const Landmark& l) const {
   if (l.status != LandmarkStatus::kActive) return 0.0;
-  const double w = 1.0 / vision_.sigma, wd = 1.0 / vision_.depth_sigma;
-  double c = 0.0;
-  Projection pr;
-  RgbdProjection rd;
-  for (const Observation& o : l.obs) {
-    if (o.hasDepth()) {  // one robust term per observation over the whitened (u, v, d) residual
-      if (!projectRgbd(states_[o.keyframe].nav, vision_.camera, l.point, Vec3(o.uv.x(), o.uv.y(), o.depth),
-                       vision_.triangulation.min_depth, &rd))
-        return std::numeric_limits<double>::infinity();
-      c += 0.5 * vision_.loss.rho((w * w) * (o.W * rd.r.head<2>()).squaredNorm() + (wd * wd) * rd.r.z() * rd.r.z());
-      continue;
-    }
-    if (!project(states_[o.keyframe].nav, vision_.camera, l.point, o.uv, vision_.triangulation.min_depth, &pr,
-                 false))
-      return std::numeric_limits<double>::infinity();
-    c += 0.5 * vision_.loss.rho((w * w) * (o.W * pr.r).squaredNorm());
-  }
-  return c;
+  return LandmarkBlock::of(vision_, l).cost(vision_, states_, l, l.point);
 }
 
 double Problem::priorCost() const {

@@ -11,6 +11,9 @@
 namespace previo {
 
 constexpr int kFactorMaxRows = 15;
+// Keys per factor at most: the solver and the cost hold a factor's states and Jacobians in arrays of this
+// size; Problem::addFactor rejects a factor with more keys.
+constexpr int kFactorMaxKeys = 8;
 using FactorResidual = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kFactorMaxRows, 1>;
 using FactorJacobian = Eigen::Matrix<double, Eigen::Dynamic, 15, 0, kFactorMaxRows, 15>;
 

@@ -1,57 +1,16 @@
 // A MAP problem over keyframes: keyframe variables, keyframe factors (IMU, bias, priors), an optional
-// dense linear prior from marginalization, and vision tracks (landmark -> observations). Landmarks are
-// either variables eliminated by the Schur complement at every iteration (VisionModel::kLandmark) or
-// structureless, Forster et al. section VI: re-triangulated at the current poses and eliminated by the
-// null-space projection of eqs. (45)-(46) (VisionModel::kStructureless); docs/backend.md.
+// dense linear prior from marginalization, and vision tracks (landmark -> observations, vision/landmark.h).
+// Each landmark's residuals are those of its measurement model (vision/landmark_block.h: projection,
+// RGB-D or structureless); docs/backend.md.
 #pragma once
 #include <memory>
 #include <unordered_map>
 #include <vector>
 
 #include "previo/graph/factor.h"
-#include "previo/vision/projection.h"
-#include "previo/vision/rgbd_projection.h"
-#include "previo/vision/robust_loss.h"
-#include "previo/vision/triangulation.h"
+#include "previo/vision/landmark.h"
 
 namespace previo {
-
-enum class VisionModel { kLandmark, kStructureless };
-
-struct VisionOptions {
-  CameraExtrinsics camera;
-  double sigma = 1.0 / 460.0;  // std of a normalized coordinate (1 px at f = 460 px)
-  RobustLoss loss{LossKind::kCauchy, 3.0};
-  VisionModel model = VisionModel::kStructureless;
-  TriangulationOptions triangulation;
-  double depth_sigma = 0.01;  // std of a measured depth [m] (RGB-D observations, Liu eq. 6)
-};
-
-struct Observation {
-  int keyframe;
-  Vec2 uv;  // undistorted normalized image coordinates
-  // Whitening relative to VisionOptions::sigma: the residual r (normalized coordinates) enters as W r / sigma.
-  // Identity for isotropic noise in normalized coordinates; for noise that is isotropic in *pixels* of a
-  // distorted image, W = diag(fx, fy) / f J_d(uv) with J_d = d distorted / d undistorted (docs/backend.md).
-  Mat2 W = Mat2::Identity();
-  double depth = 0.0;  // measured depth z_C [m] of an RGB-D observation (Liu eqs. 3-6); 0: none
-  bool hasDepth() const { return depth > 0.0; }
-};
-
-enum class LandmarkStatus { kActive, kTooFewViews, kDegenerate, kBehindCamera };
-const char* toString(LandmarkStatus s);
-
-struct Landmark {
-  std::vector<Observation> obs;  // sorted by keyframe, one per keyframe
-  Vec3 point = Vec3::Zero();
-  bool has_point = false;
-  LandmarkStatus status = LandmarkStatus::kTooFewViews;
-  bool hasDepth() const {
-    for (const Observation& o : obs)
-      if (o.hasDepth()) return true;
-    return false;
-  }
-};
 
 // Gaussian factor over several keyframes in information form, quadratic in the tangent spaces at its
 // linearization points: with d = [local(x0_k, x_k)]_k, cost = 1/2 d^T H d + b^T d (the prior left by
@@ -105,6 +64,7 @@ class Problem {
   // camera.
   double cost() const;
   double keyframeFactorCost() const;
+  // The landmark's cost by its model (LandmarkBlock::cost) at the current states and its point.
   double visionCost(const Landmark& l) const;
   double priorCost() const;
 
