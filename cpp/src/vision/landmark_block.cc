@@ -79,7 +79,9 @@ const LandmarkBlock& LandmarkBlock::of(const VisionOptions& vo, const Landmark& 
   const bool depth = l.hasDepth();
   if (vo.model == VisionModel::kStructureless) {
     if (depth)
-      throw std::invalid_argument("solve: a landmark has a depth observation but the vision model is structureless");
+      throw std::invalid_argument(
+          "LandmarkBlock: a landmark has a depth observation but the vision model is structureless (it has no depth "
+          "row)");
     return structureless;
   }
   return depth ? static_cast<const LandmarkBlock&>(rgbd) : projection;
