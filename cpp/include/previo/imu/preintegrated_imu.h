@@ -62,12 +62,14 @@ class PreintegratedImu {
   ImuDeltas corrected(const Vec3& bias_acc, const Vec3& bias_gyro, Mat96* J = nullptr) const;
 
   // Residual of eq. (37) at the states x_i (with its bias) and x_j: the relative motion of the states
-  // (the left sides of eq. 33, in frame i) in local coordinates about the bias-corrected deltas,
+  // (the right sides of eq. 33, in frame i) in local coordinates about the bias-corrected deltas,
   //   r = [Log(Delta R(b)^T R_i^T R_j), R_i^T (p_j - p_i - v_i T - 1/2 g T^2) - Delta p(b),
   //        R_i^T (v_j - v_i - g T) - Delta v(b)],
-  // as GTSAM's preintegration error (predict, then local coordinates). If Ji / Jj are given, the Jacobians
-  // wrt the right perturbations of [dphi, dp, dv, db_a, db_g] of x_i (9x15) and [dphi, dp, dv] of x_j
-  // (9x9): d r / d (deltas) chained with the corrected() Jacobian for the bias columns. docs/backend.md.
+  // built as GTSAM's PreintegrationBase::computeErrorAndJacobians is (bias-corrected prediction, then
+  // local coordinates, Jacobians chained), in the coordinates of eq. (37) (frame i) rather than GTSAM's
+  // chart at the predicted state. If Ji / Jj are given, the Jacobians wrt the right perturbations of
+  // [dphi, dp, dv, db_a, db_g] of x_i (9x15) and [dphi, dp, dv] of x_j (9x9): d r / d (deltas) chained
+  // with the corrected() Jacobian for the bias columns. docs/backend.md, "IMU factor".
   Vec9 error(const NavState& xi, const Vec3& bias_acc, const Vec3& bias_gyro, const NavState& xj,
              Mat9x15* Ji = nullptr, Mat9* Jj = nullptr) const;
 
