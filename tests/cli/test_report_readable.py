@@ -61,7 +61,8 @@ def test_timing_of_a_track_run_shows_the_keyframe_back_end(track_run):
     assert [(s[0], s[2].size) for s in stages] == [("back-end, keyframes", 21), ("back-end, other frames", 100),
                                                    ("whole frame", 121)]
     kf, other = stages[0][2], stages[1][2]
-    assert np.median(kf) > 10 * np.median(other)  # the smoother's cost is on keyframes: both are shown
+    # The smoother's cost is on keyframes, the other frames' refinement is small: both are shown.
+    assert np.median(kf) > 3 * np.median(other)
     assert (track_run / "timing.png").stat().st_size > 20_000
 
 

@@ -18,6 +18,8 @@ def fake_run(tmp_path, with_gt=True):
     run = tmp_path / "run"
     run.mkdir()
     write_tum(run / "trajectory.txt", est)
+    wobble = 0.02 * np.c_[np.sin(7 * a), np.zeros(n), np.zeros(n)]  # the online estimate: worse
+    write_tum(run / "trajectory_causal.txt", GroundTruth(t, p + 0.01 + wobble, q, np.zeros((n, 3)), bias, bias))
     write_euroc_groundtruth(run / "states.csv", est)
     np.savetxt(run / "timing.csv", np.c_[t, np.full(n, 2.0), np.full(n, 1.0)], delimiter=",",
                header="t_ns,frontend_ms,backend_ms", comments="", fmt=["%d", "%.3f", "%.3f"])
@@ -33,7 +35,13 @@ def test_report_is_self_contained_html_with_plots(tmp_path, capsys):
     run = fake_run(tmp_path)
     assert main(["report", str(run)]) == 0
     page = (run / "report.html").read_text()
-    assert "rmse 0.00 cm" in page  # a constant offset is removed by the SE(3) alignment
+    # Online and final side by side; a constant offset is removed by the SE(3) alignment.
+    from previo.eval import ate, load_trajectory
+
+    online = ate(load_trajectory(run / "trajectory_causal.txt"), load_trajectory(tmp_path / "gt.csv"))
+    assert online.rmse > 0.01
+    assert f"<th>online (trajectory_causal.txt): the estimate of each frame when it was made</th><td>{online.rmse * 100:.2f}</td>" in page
+    assert "<th>final (trajectory.txt): after the smoother is done with it</th><td>0.00</td>" in page
     assert page.count("data:image/png;base64,") == 4
     for name in ("trajectory.png", "error.png", "timing.png", "biases.png"):
         assert (run / name).stat().st_size > 5000

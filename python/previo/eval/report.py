@@ -68,14 +68,29 @@ def _trajectory_plot(out, est, ref):
     return _save(fig, out / "trajectory.png")
 
 
-def _error_plot(out, res):
+def _error_plot(out, res, online=None):
+    """Position error of the final estimate over time, and of the online one (each aligned on its own)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(11, 3))
-    ax.plot(res.t_s, res.errors * 100, "C3-", lw=1)
+    if online is not None:
+        ax.plot(online.t_s, online.errors * 100, "C1-", lw=0.8, label=f"online (rmse {online.rmse * 100:.2f} cm)")
+    ax.plot(res.t_s, res.errors * 100, "C3-", lw=1, label=f"final (rmse {res.rmse * 100:.2f} cm)")
     ax.set_xlabel("time after first ground-truth stamp [s]")
     ax.set_ylabel("position error [cm]")
-    ax.set_title(f"position error after {res.alignment} alignment (rmse {res.rmse * 100:.2f} cm)")
+    ax.set_title(f"position error after {res.alignment} alignment")
+    ax.legend(loc="best", fontsize=8)
     return _save(fig, out / "error.png")
+
+
+def _accuracy_table(res, online) -> str:
+    """Online and final ATE side by side: each is compared with its like (an online estimate with peers'
+    online outputs, a final one with smoothers'; docs/pipeline.md)."""
+    rows = [("online (trajectory_causal.txt): the estimate of each frame when it was made", online),
+            ("final (trajectory.txt): after the smoother is done with it", res)]
+    cells = "".join(f"<tr><th>{html.escape(name)}</th><td>{r.rmse * 100:.2f}</td><td>{r.median * 100:.2f}</td>"
+                    f"<td>{r.max * 100:.2f}</td><td>{r.n}</td></tr>" for name, r in rows if r is not None)
+    return (f"<table><tr><th>ATE ({html.escape(res.alignment)} alignment)</th><th>rmse [cm]</th><th>median [cm]</th>"
+            f"<th>max [cm]</th><th>poses</th></tr>{cells}</table>")
 
 
 def _timing_stages(timing, keyframe: np.ndarray | None) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -181,9 +196,13 @@ def write_report(run_dir, groundtruth=None, align: str = "se3") -> pathlib.Path:
     t0_ns = int(ref.t_ns[0]) if ref is not None else int(est.t_ns[0])
     sections = []
     res = None
+    online = None
     if ref is not None:
         res = ate(est, ref, align=align)
-        sections.append(("Accuracy", f"<p>{html.escape(res.summary())}</p>"))
+        if (out / "trajectory_causal.txt").exists():
+            causal = load_trajectory(out / "trajectory_causal.txt")
+            online = ate(causal, ref, align=align) if len(causal.t_ns) >= 3 else None
+        sections.append(("Accuracy", _accuracy_table(res, online)))
         est_plot = align_trajectory(est, ref, align)
         ref = crop_reference(ref, est)
     else:
@@ -191,7 +210,7 @@ def write_report(run_dir, groundtruth=None, align: str = "se3") -> pathlib.Path:
         sections.append(("Accuracy", "<p>no ground truth: trajectory only</p>"))
     figs = [_trajectory_plot(out, est_plot, ref)]
     if res is not None:
-        figs.append(_error_plot(out, res))
+        figs.append(_error_plot(out, res, online))
     if (out / "timing.csv").exists():
         timing = np.atleast_1d(np.genfromtxt(out / "timing.csv", delimiter=",", names=True))
         if timing.size:
