@@ -62,7 +62,7 @@ def test_short_form_reads_values_as_yaml(tmp_path):
     ("datasets: [{path: x/a}, {path: y/a}]\n", "datasets ['a'] appear twice"),
     ("datasets: [a]\ngrid: {backend.windw: [1]}\n", "unknown key(s) ['windw'] in section 'backend'"),
     ("datasets: [a]\ngrid: {window: [1]}\n", "grid key 'window' is not section.key"),
-    ("datasets: [a]\ngrid: {backend.window: [10, 0]}\n", "backend.window must be > 0"),
+    ("datasets: [a]\ngrid: {backend.window: [10, 0]}\n", "backend.window must be in [2, 1000]"),
     ("datasets: [a]\nrepeats: 0\n", "repeats must be a positive integer"),
     ("datasets: [{path: a, window: [3, 1]}]\n", "window must be [start, end]"),
     ("datasets: [a]\neval: {align: sim4}\n", "eval.align must be one of"),

@@ -2,6 +2,7 @@
 // problems (zero-order-hold IMU, so the preintegrated factors are exact at the truth).
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <random>
 
 #include "previo/graph/block_system.h"
@@ -398,7 +399,7 @@ TEST(FrameRefinement, RecoversThePoseFromExactObservationsAndKeepsThePriorWithou
   EXPECT_EQ(r.inliers, r.used);
   EXPECT_LT((r.x.nav.p - truth.nav.p).norm(), 1e-3);  // the loose prior still pulls a little
   EXPECT_LT(logSO3(truth.nav.R.transpose() * r.x.nav.R).norm(), 1e-4);
-  EXPECT_LT(r.covariance.topLeftCorner<6, 6>().diagonal().maxCoeff(), 1e-4);
+  EXPECT_LT((r.covariance.topLeftCorner<6, 6>().diagonal().maxCoeff()), 1e-4);
   const FrameRefinement none = refineFrame(vo, pred, P, {}, {}, points);
   EXPECT_EQ(none.used, 0);
   EXPECT_LT(none.x.nav.local(pred.nav).norm(), 1e-12);
@@ -416,7 +417,7 @@ TEST(FrameRefinement, RecoversThePoseFromExactObservationsAndKeepsThePriorWithou
 TEST(FixedLag, RefinedFrameTracksTheTruthAgainstTheWindowPoints) {
   const Sim s = simulate(10, 80, 0.5);
   FixedLagOptions fo;
-  fo.window = 8;
+  fo.window = 12;  // nothing marginalized: every landmark keeps its track and point
   FixedLagSmoother f(VisionOptions(), fo);
   f.initialize(0.0, s.truth[0], priorCov(), s.obs[0]);
   for (int k = 1; k < 9; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
@@ -427,7 +428,9 @@ TEST(FixedLag, RefinedFrameTracksTheTruthAgainstTheWindowPoints) {
   Eigen::SelfAdjointEigenSolver<Mat9> es(r.covariance);
   EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
   EXPECT_LT((r.covariance - r.covariance.transpose()).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_GT(r.covariance.block<3, 3>(0, 0).trace(), 0.5 * f.latestCovariance().block<3, 3>(0, 0).trace());
+  const double rot_refined = r.covariance.block<3, 3>(0, 0).trace();
+  const double rot_keyframe = f.latestCovariance().block<3, 3>(0, 0).trace();
+  EXPECT_GT(rot_refined, 0.5 * rot_keyframe);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from previo.pipeline.config import PipelineConfig, load_config
+from previo.pipeline.config import PipelineConfig, load_config, read_yaml_file
 
 _DATASET_KEYS = {"path", "name", "groundtruth", "imu_yaml", "calib", "window"}
 _SIM_KEYS = {"scenario", "name", "seeds", "duration", "imu_noise", "camera_noise", "window"}
@@ -217,15 +217,7 @@ def spec_from_dict(d, source: str, base_dir: str = ".") -> Spec:
 
 def load_spec(path) -> Spec:
     path = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"batch spec {path} not found") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ValueError(f"{path}{where}: invalid YAML: {getattr(e, 'problem', e)}") from None
+    data = read_yaml_file(path, "batch spec")
     return spec_from_dict(data, path, os.path.dirname(os.path.abspath(path)))
 
 

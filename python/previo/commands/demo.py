@@ -59,7 +59,8 @@ def _render(out: str, params: dict, quiet: bool) -> tuple[str, bool]:
 def run(args: argparse.Namespace) -> int:
     from previo.eval import ate, load_trajectory
     from previo.eval.report import write_report
-    from previo.pipeline import load_config, open_dataset, run_dataset
+    from previo.pipeline import load_config, run_dataset
+    from previo.pipeline.session import open_input
     from previo.pipeline.output import check_run_dir, replace_run_dir
 
     start = time.perf_counter()
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         gt = os.path.join(out, "groundtruth.csv")
         shutil.copyfile(os.path.join(data, "mav0", "state_groundtruth_estimate0", "data.csv"), gt)
         replace_run_dir(run_dir, previous)
-        result, summary = run_dataset(open_dataset(data, groundtruth=gt), run_dir, config,
+        result, summary = run_dataset(open_input(data, groundtruth=gt), run_dir, config,
                                       progress=not args.quiet and sys.stderr.isatty(),
                                       echo=None if args.quiet else print)
         t_run = time.perf_counter() - start - t_render

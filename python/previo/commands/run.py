@@ -6,19 +6,21 @@ from __future__ import annotations
 import argparse
 import sys
 
-from previo.pipeline import load_config, open_dataset, run_dataset
+from previo.pipeline import load_config, run_dataset
 from previo.pipeline.output import check_run_dir, replace_run_dir
+from previo.pipeline.session import open_input
 
 
 def run(args: argparse.Namespace) -> int:
     previous = check_run_dir(args.out)  # before any work; the old run is removed once the inputs opened
     config = load_config(args.config)
-    dataset = open_dataset(args.dataset, args.imu_yaml, args.calib, args.groundtruth)
+    progress = not args.quiet and sys.stderr.isatty()
+    dataset = open_input(args.dataset, args.imu_yaml, args.calib, args.groundtruth, progress)
     if previous and not args.quiet:
         print(f"replacing the previous run in {args.out}")
     replace_run_dir(args.out, previous)
     result, summary = run_dataset(dataset, args.out, config,
-                                  progress=not args.quiet and sys.stderr.isatty(),
+                                  progress=progress,
                                   echo=None if args.quiet else print)
     c = summary["frames"]
     print(f"{c['posed']} of {c['processed']} frames posed, {summary['keyframes']} keyframes, "

@@ -208,25 +208,30 @@ def _check_section(name: str, sec, source: str) -> None:
                          f"in_motion_max_frames ({sec.in_motion_max_frames})")
 
 
-def load_config(path=None) -> PipelineConfig:
-    """The defaults, overridden by a YAML file's sections when a path is given."""
-    if path is None:
-        return PipelineConfig()
+def read_yaml_file(path, what: str = "config file"):
+    """The YAML document of a file; every failure is one error naming the file (and the line of a YAML
+    syntax error). `what` names the file's role in the messages."""
     path = os.fspath(path)
     try:
         with open(path, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
+            return yaml.safe_load(f)
     except FileNotFoundError:
-        raise FileNotFoundError(f"config file {path} not found") from None
+        raise FileNotFoundError(f"{what} {path} not found") from None
     except IsADirectoryError:
-        raise ValueError(f"config file {path} is a directory, not a YAML file") from None
+        raise ValueError(f"{what} {path} is a directory, not a YAML file") from None
     except (UnicodeDecodeError, PermissionError) as e:
-        raise ValueError(f"config file {path} cannot be read as text: {type(e).__name__}") from None
+        raise ValueError(f"{what} {path} cannot be read as text: {type(e).__name__}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise ValueError(f"{path}{where}: invalid YAML: {getattr(e, 'problem', e)}") from None
-    return PipelineConfig.from_dict(data, path)
+
+
+def load_config(path=None) -> PipelineConfig:
+    """The defaults, overridden by a YAML file's sections when a path is given."""
+    if path is None:
+        return PipelineConfig()
+    return PipelineConfig.from_dict(read_yaml_file(path), os.fspath(path))
 
 
 def write_config(path, config: PipelineConfig) -> None:

@@ -5,7 +5,7 @@ EuRoC ADIS16448 defaults) and the ground truth for the evaluation; and the frame
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from previo import ImuParams
 from previo.datasets import (
@@ -37,6 +37,7 @@ class RunInput:
     imu_params: ImuParams
     imu_source: str  # where the IMU noise came from (logged)
     groundtruth: str | None  # path of a reference trajectory file, or None
+    warnings: list = field(default_factory=list)  # the readers' repairs while opening (logged, in run.json)
 
 
 def _is_track_file(path: str) -> bool:

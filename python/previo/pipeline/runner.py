@@ -310,6 +310,8 @@ class Pipeline:
         pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
         try:
             r = sm.refine_frame(pim, fr.ids, fr.xn, self._whitening(fr.xn))
+        except ValueError as e:  # bad input (e.g. a degenerate IMU noise model), as for a keyframe
+            raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
         except RuntimeError as e:
             if not self.refine_failed:
                 self.event(fr.t_ns, "refine_skipped", f"frames are IMU-propagated until the next keyframe: {e}")

@@ -14,15 +14,23 @@ from previo.pipeline.runner import Pipeline, RunResult, smoothed_states
 from previo.pipeline.time_offset import check_time_offset
 
 
+def open_input(dataset, imu_yaml=None, calib=None, groundtruth=None, progress: bool = False) -> RunInput:
+    """Opens a dataset path for a run: its RunInput with the readers' warnings (e.g. a duplicate IMU row
+    dropped) collected in `warnings` rather than printed; read progress bars only if `progress`."""
+    with warnings.catch_warnings(record=True) as caught, progress_bars(progress):
+        warnings.simplefilter("always")
+        run = open_dataset(dataset, imu_yaml, calib, groundtruth)
+    run.warnings = list(dict.fromkeys(str(w.message) for w in caught))
+    return run
+
+
 def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, imu_yaml=None, calib=None,
                 groundtruth=None, progress: bool = False, echo=None) -> tuple[RunResult, dict]:
-    """Runs the pipeline on `dataset` (a path, or an already opened RunInput) and writes out_dir.
+    """Runs the pipeline on `dataset` (a path, or a RunInput from open_input) and writes out_dir.
     echo(line): also receives every log line (the command prints them). Returns (result, run.json dict)."""
     cfg = config if isinstance(config, PipelineConfig) else load_config(config)
-    with warnings.catch_warnings(record=True) as caught, progress_bars(progress):
-        warnings.simplefilter("always")  # the readers' repairs (e.g. a duplicate IMU row dropped) go to the log
-        run = dataset if isinstance(dataset, RunInput) else open_dataset(dataset, imu_yaml, calib, groundtruth)
-    load_warnings = list(dict.fromkeys(str(w.message) for w in caught))
+    run = dataset if isinstance(dataset, RunInput) else open_input(dataset, imu_yaml, calib, groundtruth, progress)
+    load_warnings = run.warnings
     lines: list[str] = []
 
     bar = None
