@@ -16,23 +16,24 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   endif()
 endif()
 
-if(NOT SKBUILD)
-  include(GNUInstallDirs)
-  include(CMakePackageConfigHelpers)
-  install(TARGETS previo_core EXPORT previoTargets
-          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY include/previo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(EXPORT previoTargets NAMESPACE previo::
-          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
-  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/previoConfig.cmake.in
-          ${CMAKE_CURRENT_BINARY_DIR}/previoConfig.cmake
-          INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
-  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/previoConfigVersion.cmake
-          COMPATIBILITY SameMinorVersion)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/previoConfig.cmake
-                ${CMAKE_CURRENT_BINARY_DIR}/previoConfigVersion.cmake
-          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
-endif()
+# The C++ core for projects that embed it (examples/embed): component `cpp`, which the wheel leaves out
+# (pyproject.toml install.components); `cmake --install <build> --component cpp --prefix <dir>` installs
+# it from any build, the wheel's included.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS previo_core EXPORT previoTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT cpp)
+install(DIRECTORY include/previo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT cpp)
+install(EXPORT previoTargets NAMESPACE previo::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo COMPONENT cpp)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/previoConfig.cmake.in
+        ${CMAKE_CURRENT_BINARY_DIR}/previoConfig.cmake
+        INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/previoConfigVersion.cmake
+        COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/previoConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/previoConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/previo COMPONENT cpp)
 
 if(PREVIO_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,7 +1,6 @@
 #include "previo/graph/fixed_lag_smoother.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <cmath>
 #include <set>
@@ -9,6 +8,7 @@
 #include <string>
 
 #include "previo/imu/bias_factor.h"
+#include "previo/linalg/dense_decompositions.h"
 
 namespace previo {
 
@@ -26,9 +26,9 @@ void projectPositiveSemidefinite(LinearPrior* pr) {
   const Eigen::VectorXd D = ldlt.vectorD();
   // (Eigen's LDLT reports NumericalIssue for exactly semi-definite matrices too: the pivots decide.)
   if (D.allFinite() && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(pr->H);
-  const Eigen::VectorXd& l = es.eigenvalues();
-  const Eigen::MatrixXd& U = es.eigenvectors();
+  const linalg::SymmetricEigen es = linalg::symmetricEigen(pr->H);
+  const Eigen::VectorXd& l = es.values;
+  const Eigen::MatrixXd& U = es.vectors;
   const Eigen::VectorXd keep = (l.array() > 1e-12 * l.cwiseAbs().maxCoeff()).cast<double>();
   pr->H = U * (l.cwiseProduct(keep)).asDiagonal() * U.transpose();
   pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);

@@ -1,11 +1,11 @@
 #include "previo/init/resolvability.h"
 
 #include <Eigen/Geometry>
-#include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cstdio>
 #include <string>
+
+#include "previo/linalg/dense_decompositions.h"
 
 namespace previo {
 
@@ -48,12 +48,12 @@ Resolvability analyzeResolvability(const XiSystem& s, double rel_tol) {
   Eigen::MatrixXd V;
   int rank = 0;
   if (s.Xi.rows() > 0) {
-    Eigen::BDCSVD<Eigen::MatrixXd> svd(s.Xi, Eigen::ComputeFullV);
-    out.singular_values = svd.singularValues();
+    linalg::SingularValuesAndV svd = linalg::singularValuesAndV(s.Xi);
+    out.singular_values = svd.values;
     const double smax = out.singular_values.size() ? out.singular_values[0] : 0.0;
     for (Eigen::Index k = 0; k < out.singular_values.size(); ++k)
       if (out.singular_values[k] > rel_tol * smax) ++rank;
-    V = svd.matrixV();
+    V = std::move(svd.V);
   } else {
     V = Eigen::MatrixXd::Identity(cols, cols);
   }
@@ -90,16 +90,16 @@ Resolvability analyzeReducedResolvability(const ReducedXi& red, double rel_tol) 
   const XiSystem& L = red.layout;
   const std::string shape = "reduced system of n_i = " + std::to_string(L.n_frames) + ", N_f = " +
                             std::to_string(L.n_features);
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(red.N);
+  const linalg::SymmetricEigen es = linalg::symmetricEigen(red.N);
   const Eigen::Index k = red.N.rows();
-  out.singular_values = es.eigenvalues().cwiseMax(0.0).cwiseSqrt().reverse();
+  out.singular_values = es.values.cwiseMax(0.0).cwiseSqrt().reverse();
   const double smax = out.singular_values[0];
   int rank = 0;
   // The normal equations square the condition number: null singular values come out at ~sqrt(eps) smax.
   const double tol = std::max(rel_tol, 1e-7);
   for (Eigen::Index l = 0; l < k; ++l) rank += out.singular_values[l] > tol * smax;
   const int null_y = static_cast<int>(k) - rank;
-  out.null_space = es.eigenvectors().leftCols(null_y);
+  out.null_space = es.vectors.leftCols(null_y);
   out.nullity = null_y + red.no_parallax;
   const std::string np = red.no_parallax ? "; " + std::to_string(red.no_parallax) +
                                                " feature(s) with all bearings parallel (no parallax, depth free)"

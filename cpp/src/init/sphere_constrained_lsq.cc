@@ -1,10 +1,12 @@
 #include "previo/init/sphere_constrained_lsq.h"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
+
+#include "previo/linalg/dense_decompositions.h"
 
 namespace previo {
 
@@ -19,14 +21,13 @@ std::vector<SphereStationaryPoint> sphereConstrainedStationaryPoints(const Eigen
   const Eigen::MatrixXd AY = A.rightCols(ny);
 
   // Eliminate y: y(G) = A_y^+ (b - A_G G); P = I - A_y A_y^+ applied to A_G and b.
-  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod;
+  std::optional<linalg::MinimumNormSolver> cod;
   Eigen::MatrixXd PAG = AG;
   Eigen::VectorXd Pb = b;
   if (ny > 0) {
-    cod.setThreshold(1e-12);
-    cod.compute(AY);
-    PAG -= AY * cod.solve(AG);
-    Pb -= AY * cod.solve(b);
+    cod.emplace(AY, 1e-12);
+    PAG -= AY * cod->solve(AG);
+    Pb -= AY * cod->solve(b);
   }
   const Mat3 M = PAG.transpose() * PAG;
   const Vec3 m = PAG.transpose() * Pb;
@@ -43,14 +44,14 @@ std::vector<SphereStationaryPoint> sphereConstrainedStationaryPoints(const Eigen
   // `scale` so that the identity block does not swamp a tiny M (short windows, unknown b_a), then polished
   // by Newton on phi(nu) = sum mt_k^2 / (d_k - nu)^2 - r^2.
   const Vec3 ds = d / scale, mts = mt / scale;
-  Eigen::Matrix<double, 6, 6> B = Eigen::Matrix<double, 6, 6>::Zero();
+  Mat6 B = Mat6::Zero();
   B.topLeftCorner<3, 3>() = ds.asDiagonal();
   B.topRightCorner<3, 3>() = -Mat3::Identity();
   B.bottomLeftCorner<3, 3>() = -mts * mts.transpose() / r2;
   B.bottomRightCorner<3, 3>() = ds.asDiagonal();
-  Eigen::EigenSolver<Eigen::Matrix<double, 6, 6>> qep(B, false);
+  const Eigen::Matrix<std::complex<double>, 6, 1> nus = linalg::eigenvalues6(B);
   for (int k = 0; k < 6; ++k) {
-    const std::complex<double> nu = qep.eigenvalues()[k];
+    const std::complex<double> nu = nus[k];
     if (std::abs(nu.imag()) > 1e-6) continue;
     double v = nu.real() * scale;
     if (((d.array() - v).abs() < hard_tol).any()) continue;  // handled as a hard case below
@@ -91,7 +92,7 @@ std::vector<SphereStationaryPoint> sphereConstrainedStationaryPoints(const Eigen
     SphereStationaryPoint p;
     p.x.resize(A.cols());
     p.x.head<3>() = G;
-    if (ny > 0) p.x.tail(ny) = cod.solve(b - AG * G);
+    if (ny > 0) p.x.tail(ny) = cod->solve(Eigen::VectorXd(b - AG * G));
     p.cost = (A * p.x - b).squaredNorm();
     p.multiplier = G.dot(grad) / r2;
     const auto T = sphereTangentBasis(u);

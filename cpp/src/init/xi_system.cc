@@ -1,10 +1,10 @@
 #include "previo/init/xi_system.h"
 
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <vector>
 
 #include "previo/geometry/so3.h"
+#include "previo/linalg/dense_decompositions.h"
 
 namespace previo {
 
@@ -75,11 +75,11 @@ ReducedXi reduceXi(const InitWindow& w, const CameraImuTransform& cam, bool acc_
     }
   }
   red.N = 0.5 * (N + N.transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(red.N);
-  const Eigen::VectorXd d = es.eigenvalues().cwiseMax(0.0);
+  const linalg::SymmetricEigen es = linalg::symmetricEigen(red.N);
+  const Eigen::VectorXd d = es.values.cwiseMax(0.0);
   const double dmax = d.maxCoeff();
-  red.A = d.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
-  const Eigen::VectorXd qr = es.eigenvectors().transpose() * r;
+  red.A = d.cwiseSqrt().asDiagonal() * es.vectors.transpose();
+  const Eigen::VectorXd qr = es.vectors.transpose() * r;
   red.b.setZero(k);
   for (int l = 0; l < k; ++l)
     if (d[l] > 1e-15 * dmax && d[l] > 0.0) red.b[l] = qr[l] / std::sqrt(d[l]);
