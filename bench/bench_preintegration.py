@@ -45,7 +45,7 @@ def median_ns_per_sample(fn, n_samples, repeats=9, min_time=0.2):
 
 
 def cpp_loop_ns():
-    for cand in (REPO / "build/ctest/cpp/preintegration_bench",):
+    for cand in (REPO / "build/wheel/cpp/preintegration_bench",):
         if cand.exists():
             out = subprocess.run([str(cand), "200", "5000"], capture_output=True, text=True, check=True).stdout
             return float(re.search(r"median ([0-9.]+) ns", out).group(1))
@@ -115,7 +115,7 @@ def main() -> None:
     for name, ns in rows:
         print(f"{name:52s} {ns:10.1f} {ns / base:7.2f}")
     if cpp is None:
-        print("(C++ loop not built: run scripts/test.sh, which builds build/ctest/cpp/preintegration_bench)")
+        print("(C++ loop not built: run scripts/test.sh, which builds build/wheel/cpp/preintegration_bench)")
     else:
         print(f"integrate_batch(200) / C++ loop = {base / cpp:.2f} (target <= 1.5)")
 
