@@ -1,6 +1,8 @@
 """The VIO loop (docs/pipeline.md): frames in time order -> keyframes with the IMU preintegrated between
-them -> initialization (standstill, else the closed form of previo.init) -> fixed-lag smoother ->
-camera-rate poses (IMU-propagated from the latest keyframe) and the keyframe trajectory.
+them -> initialization (standstill, else the closed form of previo.init) -> fixed-lag smoother (with
+zero-velocity keyframes at rest) -> the online estimate of every frame (a keyframe's right after its
+update, the others refined against the window's points; docs/backend.md, "The online estimate") and the
+keyframe trajectory.
 
 Tracking loss: a keyframe with fewer than tracking.min_features observations (or a black / frozen frame)
 is not given to the smoother; frames are IMU-propagated from the last keyframe for at most
