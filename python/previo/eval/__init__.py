@@ -1,4 +1,4 @@
-"""Evaluation: trajectory metrics through evo (ATE, RPE), timing summaries, reports (docs/eval.md)."""
+"""Evaluation: trajectory metrics through evo (ATE, RPE), timing summaries, reports (docs/pipeline.md, "Run directory"; README.md, "Numbers")."""
 
 from previo.eval.metrics import AteResult, RpeResult, ate, fig7_segment_lengths, load_trajectory, rpe
 

@@ -9,7 +9,7 @@
 // Euler) version of this step (no 1/2 R a dt^2, Delta A += E^{-1} w dt), and Algorithm 3's F_t, G_t its
 // linearization; the exact step is used so that noise-free data integrate exactly (docs/liu.md).
 // Algorithm 3 as printed starts from Sigma = I_15; the deltas start known, so Sigma_9 starts at 0 and the
-// bias block stays in the bias random-walk factor (graph/bias_factor.h).
+// bias block stays in the bias random-walk factor (imu/bias_factor.h).
 //
 // Gimbal lock: when |cos beta| of Delta A would fall below min_cos_beta, integrate() throws
 // GimbalLockError and leaves the preintegration at the last valid sample.
