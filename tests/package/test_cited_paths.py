@@ -54,6 +54,7 @@ def test_every_cited_path_exists():
 
 def test_a_missing_citation_is_found(tmp_path):
     f = tmp_path / "x.md"
-    f.write_text("see docs/conventions.md and graph/problem.h, not docs/nowhere.md or graph/nowhere.h;\n"
+    gone_doc, gone_header = "docs/" + "nowhere.md", "graph/" + "nowhere.h"  # not cited by this file itself
+    f.write_text(f"see docs/conventions.md and graph/problem.h, not {gone_doc} or {gone_header};\n"
                  "data: mav0/imu0/sensor.yaml, <nanobind/stl/map.h>\n")
-    assert cited_paths([f]) == {"docs/nowhere.md": ["x.md:1"], "graph/nowhere.h": ["x.md:1"]}
+    assert cited_paths([f]) == {gone_doc: ["x.md:1"], gone_header: ["x.md:1"]}
