@@ -8,7 +8,7 @@ Frames: the `euroc-like` scenario's flight rendered in the default textured room
 once to warm up, then 3 times; per frame the least of the 3 counts (the machines here are shared), and the
 table gives medians over frames: previo.frontend.Frontend with the gyro hint, at OpenCV's default thread
 count and at cv2.setNumThreads(1), with per-stage medians, beside a reference in the same process: the minimal OpenCV tracker (Shi-Tomasi corners every frame, one forward
-pyramidal KLT pass, no outlier rejection, no bookkeeping). Target (issue 7): <= 4 ms per frame; Forster et
+pyramidal KLT pass, no outlier rejection, no bookkeeping). Target (the front-end speed requirement): <= 4 ms per frame; Forster et
 al. report 3 ms for their SVO front-end on an i7 laptop. Then the renderer: ms per frame with and without
 motion blur, and the time 20 s at 20 Hz would take.
 """

@@ -1,4 +1,4 @@
-"""Whole-pipeline speed and accuracy (issue 7 items 5 and 6), in one process.
+"""Whole-pipeline speed and accuracy (the pipeline's speed and accuracy requirements), in one process.
 
     python bench/bench_pipeline.py [--seconds 12] [--seed 0] [--passes 3]     (or: previo bench pipeline)
     python bench/bench_pipeline.py --accuracy [--seconds 15]                  ATE table, several sequences

@@ -1,4 +1,4 @@
-"""Bad input: every case of issue 3 gives a DatasetError naming file, line and field, or a documented
+"""Bad input: every malformed-input case gives a DatasetError naming file, line and field, or a documented
 repair with a DatasetWarning (an exact duplicate IMU row is dropped)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The Python API of issue 2: names, shapes, errors, and the batch path equal to the sample path."""
+"""The Python preintegration API: names, shapes, errors, and the batch path equal to the sample path."""
 
 import pathlib
 import subprocess

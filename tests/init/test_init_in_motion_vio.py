@@ -1,4 +1,4 @@
-"""Issue 5 item 6: a simulated EuRoC-like flight (1 px noise, 2% gross outliers) started mid-air at 2 s is
+"""Initialization in motion: a simulated EuRoC-like flight (1 px noise, 2% gross outliers) started mid-air at 2 s is
 initialized by the closed form (with the bearing check) from 20 frames (0.95 s), refined by the
 visual-inertial MAP over those frames (previo.init.refine_window), then tracked by the fixed-lag smoother
 from the refined first state with the refinement's prior, the window's frames replayed, and no

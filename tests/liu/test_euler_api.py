@@ -110,7 +110,7 @@ def test_solver_raises_gimbal_lock_instead_of_an_estimate():
 def test_euler_deltas_and_covariance_against_gtsam():
     """gtsam has no Euler preintegration; its manifold one has the same deltas, and its covariance mapped
     to Euler coordinates (Sigma_E = T C T^T, T: [dphi, dp, dv] -> [dp, dv, E^-1 dphi]) must equal ours.
-    gtsam's manifold covariance is in NavState-local coordinates (DESIGN.md): C = D C_g D^T with
+    gtsam's manifold covariance is in NavState-local coordinates (docs/preintegration.md): C = D C_g D^T with
     D = diag(I, dR, dR) gives Forster's frame-i errors."""
     gtsam = pytest.importorskip("gtsam")
     acc, gyro, dt = samples(200, seed=4)

@@ -1,4 +1,4 @@
-"""Issue 7 item 7: black or frozen frames, dropped frames, an IMU gap of 0.5 s, a burst of fast rotation,
+"""Tracking loss and faults: black or frozen frames, dropped frames, an IMU gap of 0.5 s, a burst of fast rotation,
 a sequence that never moves, a frame that cannot be read: no crash or hang; the run continues (IMU-only
 propagation, re-initialization) or stops with a clear message, and what was estimated before is written."""
 

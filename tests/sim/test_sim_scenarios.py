@@ -1,4 +1,4 @@
-"""The scenario registry: names of issue 3, arguments, determinism, the martinelli-vi wiring."""
+"""The scenario registry: the documented names, arguments, determinism, the martinelli-vi wiring."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Trajectories: exact derivatives (central differences, on the manifold for R), piecewise exactness,
-scenario properties of issue 3 (room, speeds, rates, special motions)."""
+the documented scenario properties (room, speeds, rates, special motions)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ in the paper's global frame (first feature at the origin, z up, second feature i
 docs/conventions.md), bias random walks, and bearing updates of every feature in every camera frame.
 
 Error state (17 + 3 (N_f - 2)): [dr, dv, dtheta, dp_x, dp_z, db_a, db_g, df^3, ...] with the attitude on the
-right, R = R_hat Exp(dtheta) (DESIGN.md). A bearing z (unit, camera frame) is compared with the predicted
+right, R = R_hat Exp(dtheta) (docs/conventions.md). A bearing z (unit, camera frame) is compared with the predicted
 h = p_C / |p_C| in the tangent plane of h: y = B^T z with B an orthonormal basis orthogonal to h, so the
 residual is (to first order) the two angles between z and h, each with variance sigma^2.
 """

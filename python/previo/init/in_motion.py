@@ -1,4 +1,4 @@
-"""Closed-form initialization for a start in motion (issue 5, item 6): `initialize_in_motion` grows a
+"""Closed-form initialization for a start in motion (a start without a standstill): `initialize_in_motion` grows a
 window of camera frames from a start time until the closed form has a unique admissible solution, and
 reports 'standstill' when the IMU says the vehicle is still (the caller then uses its standstill
 initializer), 'ambiguous' while two admissible solutions fit equally well, 'insufficient' when the window

@@ -1,7 +1,7 @@
 """Numerical observability check of Martinelli's Theorems 1-2 on a simulated window: the rank and null
 space of the batch information matrix J^T J of all bearings with respect to the initial state.
 
-Parameters theta (right perturbations, DESIGN.md): [dr_0 (3), dv_0 (3), dphi_0 (3), b_a (3), b_g (3), g (1),
+Parameters theta (right perturbations, docs/conventions.md): [dr_0 (3), dv_0 (3), dphi_0 (3), b_a (3), b_g (3), g (1),
 f^1..f^Nf (3 each)] and, with `calibration=True`, [dt_BC (3), dphi_BC (3)]. The IMU samples are taken as exact
 inputs (noise-free propagation from theta, zero-order hold), so J holds the information of the camera
 through the IMU-driven motion. J is by central differences. Theory: the null space is spanned by the global

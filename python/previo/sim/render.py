@@ -1,4 +1,4 @@
-"""Rendered camera images: a textured box room seen by the calibrated camera (issue 7, item 2).
+"""Rendered camera images: a textured box room seen by the calibrated camera (the front-end's test input).
 
 The room is an axis-aligned box (default 6 x 6 x 3 m, x and y in [-3, 3], z in [0, 3]) whose six faces
 carry a texture: procedural (many grey-level rectangles and polygons at scales of 2-40 cm, i.e. many

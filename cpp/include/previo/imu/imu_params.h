@@ -1,4 +1,4 @@
-// IMU noise model and gravity (DESIGN.md conventions): continuous-time densities in SI units as in
+// IMU noise model and gravity (docs/conventions.md): continuous-time densities in SI units as in
 // Kalibr / EuRoC imu sensor.yaml; world z up, g_W = (0, 0, -gravity).
 #pragma once
 #include "previo/geometry/types.h"
