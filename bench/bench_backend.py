@@ -144,6 +144,28 @@ def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2, visi
     return np.array(times), ref.states_from_values(est, len(frames))
 
 
+def incremental_stream(params, T, imu, tracks, x0, P0, keyframe_every=2, model="landmark", options=None):
+    """previo's IncrementalSmoother (the Bayes tree, docs/incremental_smoothing.md) on the same keyframe
+    stream as isam2_stream, from the same first state and prior. Returns the update times [s] (wall time of
+    each add_keyframe), the final (smoothed) and the causal keyframe states, and the smoother."""
+    from previo.backend import IncrementalOptions, IncrementalSmoother, vision_options
+    from previo.backend.keyframes import ImuStream, frames_of
+
+    stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
+    frames = [f for f in frames_of(tracks)[::keyframe_every] if stream.t[0] <= f[0] <= stream.t[-1]]
+    s = IncrementalSmoother(vision_options(T, 1 / 458.0, model, "none"), options or IncrementalOptions())
+    t0, ids0, uv0 = frames[0]
+    s.initialize(t0 * 1e-9, x0, P0, ids0, uv0)
+    times = []
+    for (ta, _, _), (t, ids, uv) in zip(frames, frames[1:]):
+        x = s.latest.x
+        pim = stream.preintegrate(params, ta, t, x.bias_acc, x.bias_gyro)
+        t1 = time.perf_counter()
+        s.add_keyframe(t * 1e-9, pim, ids, uv)
+        times.append(time.perf_counter() - t1)
+    return np.array(times), [h.x for h in s.history()], [h.x for h in s.causal_history()], s
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)
@@ -180,14 +202,24 @@ def main(argv=None) -> int:
 
     p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark",
                             loss="none", keyframe_every=2)
-    for vision in ("projection",) if args.no_smart else ("projection", "smart"):
+    print(f"\nincremental smoothing over the whole run, per update (wall ms) on the same keyframe stream; final ATE: "
+          f"the estimate after the last update; causal: each keyframe right after its own update")
+    print(f"{'smoother':<34} {'median':>7} {'p95':>7} {'total s':>8} {'final cm':>9} {'causal cm':>9} {'ratio med':>9} {'p95':>5}")
+    for vision, model in (("projection", "landmark"), ("smart", "structureless")):
+        if vision == "smart" and args.no_smart:
+            continue
         try:
             it, est = isam2_stream(params, T, imu, d.tracks, init, p.triangulate_landmarks(), vision=vision)
-            print(f"gtsam ISAM2 ({vision} factors): update median {np.median(it) * 1e3:.2f} ms, mean "
-                  f"{it.mean() * 1e3:.2f} ms, p95 {np.percentile(it, 95) * 1e3:.2f} ms, ATE {ate(_traj(est, t_kf), gt).rmse * 100:.2f} cm"
-                  f" -> previo median {np.median(it) / np.median(ut):.1f}x faster")
+            g_ate = ate(_traj(est, t_kf), gt).rmse
+            print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} {np.median(it) * 1e3:7.2f} {np.percentile(it, 95) * 1e3:7.2f} "
+                  f"{it.sum():8.2f} {g_ate * 100:9.3f} {'':>9}")
         except RuntimeError as e:  # gtsam's "indeterminant linear system"
-            print(f"gtsam ISAM2 ({vision} factors) failed: {e}")
+            it = None
+            print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} failed: {e}")
+        ot, hist, causal, _ = incremental_stream(params, T, imu, d.tracks, x0, P0, model=model)
+        ratio = "" if it is None else f"{np.median(it) / np.median(ot):8.1f}x {np.percentile(it, 95) / np.percentile(ot, 95):4.1f}x"
+        print(f"{'previo IncrementalSmoother, ' + model:<34} {np.median(ot) * 1e3:7.2f} {np.percentile(ot, 95) * 1e3:7.2f} "
+              f"{ot.sum():8.2f} {ate(_traj(hist, t_kf), gt).rmse * 100:9.3f} {ate(_traj(causal, t_kf), gt).rmse * 100:9.3f} {ratio}")
 
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
         if vision == "smart" and args.no_smart:

@@ -1,5 +1,5 @@
 // Back-end bindings: keyframe states, factors, vision options, Problem, the LM solver, covariances and
-// the fixed-lag smoother (C++: previo/graph/, previo/imu/imu_factor.h, bias_factor.h, previo/vision/).
+// the fixed-lag and incremental smoothers (C++: previo/graph/, previo/imu/imu_factor.h, bias_factor.h, previo/vision/).
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/map.h>
@@ -16,6 +16,7 @@
 
 #include "bindings.h"
 #include "previo/graph/fixed_lag_smoother.h"
+#include "previo/graph/incremental_smoother.h"
 #include "previo/graph/prior_factor.h"
 #include "previo/imu/bias_factor.h"
 
@@ -62,6 +63,53 @@ nb::tuple linearizeFactor(const KeyframeFactor& f, const std::vector<KeyframeSta
   return nb::make_tuple(Eigen::VectorXd(r), js);
 }
 }  // namespace
+
+// The smoother API the pipeline uses, the same for the fixed-lag and the incremental smoother.
+template <typename S>
+void bindSmootherApi(nb::class_<S>& c) {
+  c.def(
+       "initialize",
+       [](S& s, double t, const KeyframeState& x0, const Mat15& cov, std::optional<IntArray> ids,
+          std::optional<UvArray> uv, std::optional<WhiteningArray> W) {
+         if (ids.has_value() != uv.has_value())
+           throw std::invalid_argument("initialize: give both landmark_ids and uv, or neither");
+         const auto obs = ids ? observationList(*ids, *uv) : std::vector<std::pair<int, Vec2>>{};
+         s.initialize(t, x0, cov, obs, whiteningList(W, obs.size()));
+       },
+       "t"_a, "x0"_a, "prior_covariance"_a, "landmark_ids"_a = nb::none(), "uv"_a = nb::none(),
+       "whitening"_a = nb::none(), "First keyframe: estimate, prior covariance (15x15) and optionally its observations.")
+      .def(
+          "add_keyframe",
+          [](S& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv,
+             std::optional<WhiteningArray> W, bool stationary) {
+            const auto obs = observationList(ids, uv);
+            return s.addKeyframe(t, pim, obs, whiteningList(W, obs.size()), stationary);
+          },
+          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(), "stationary"_a = false,
+          "Next keyframe; whitening (N, 2, 2): per-observation W (see Problem.add_observation); stationary: "
+          "a zero-velocity factor joins it (the options' zero_velocity_sigma).")
+      .def("release_stationary", &S::releaseStationary, "t"_a,
+           "Takes the zero-velocity factors off the keyframes at or after t (a late motion onset) and "
+           "re-solves; returns how many were released.")
+      .def("is_stationary", &S::isStationary, "keyframe_id"_a)
+      // A copy: a reference would change under the caller at the next keyframe.
+      .def_prop_ro("latest", [](const S& s) { return KeyframeEstimate(s.latest()); })
+      .def("history", &S::history)
+      .def("causal_history", &S::causalHistory)
+      .def("latest_covariance", &S::latestCovariance)
+      .def(
+          "refine_frame",
+          [](S& s, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv, std::optional<WhiteningArray> W) {
+            const auto obs = observationList(ids, uv);
+            return s.refineFrame(pim, obs, whiteningList(W, obs.size()));
+          },
+          "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(),
+          "Online estimate of a frame after the latest keyframe: IMU prediction `pim` from it, refined against "
+          "the frame's observations of the smoother's points (docs/backend.md, \"The online estimate\").")
+      .def_prop_ro("points", &S::points, "landmark id -> point p_W of the active landmarks near the latest keyframe")
+      .def_prop_ro("num_resets", &S::numResets);
+}
+
 
 void bindGraph(nb::module_& m) {
   nb::class_<KeyframeState>(m, "KeyframeState",
@@ -261,52 +309,42 @@ void bindGraph(nb::module_& m) {
       .def_ro("id", &KeyframeEstimate::id)
       .def_ro("t", &KeyframeEstimate::t)
       .def_ro("x", &KeyframeEstimate::x);
-  nb::class_<FixedLagSmoother>(m, "FixedLagSmoother", "Sliding-window smoother with Schur-complement marginalization.")
-      .def(nb::init<const VisionOptions&, const FixedLagOptions&>(), "vision"_a, "options"_a = FixedLagOptions())
-      .def(
-          "initialize",
-          [](FixedLagSmoother& s, double t, const KeyframeState& x0, const Mat15& cov, std::optional<IntArray> ids,
-             std::optional<UvArray> uv, std::optional<WhiteningArray> W) {
-            if (ids.has_value() != uv.has_value())
-              throw std::invalid_argument("initialize: give both landmark_ids and uv, or neither");
-            const auto obs = ids ? observationList(*ids, *uv) : std::vector<std::pair<int, Vec2>>{};
-            s.initialize(t, x0, cov, obs, whiteningList(W, obs.size()));
-          },
-          "t"_a, "x0"_a, "prior_covariance"_a, "landmark_ids"_a = nb::none(), "uv"_a = nb::none(),
-          "whitening"_a = nb::none(),
-          "First keyframe: estimate, prior covariance (15x15) and optionally its observations.")
-      .def(
-          "add_keyframe",
-          [](FixedLagSmoother& s, double t, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv,
-             std::optional<WhiteningArray> W, bool stationary) {
-            const auto obs = observationList(ids, uv);
-            return s.addKeyframe(t, pim, obs, whiteningList(W, obs.size()), stationary);
-          },
-          "t"_a, "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(), "stationary"_a = false,
-          "Next keyframe; whitening (N, 2, 2): per-observation W (see Problem.add_observation); stationary: "
-          "a zero-velocity factor joins it (FixedLagOptions.zero_velocity_sigma).")
-      .def("release_stationary", &FixedLagSmoother::releaseStationary, "t"_a,
-           "Takes the zero-velocity factors off the window keyframes at or after t (a late motion onset) and "
-           "re-solves; returns how many were released.")
-      .def("is_stationary", &FixedLagSmoother::isStationary, "keyframe_id"_a)
-      // A copy: a reference into the window would change under the caller at the next keyframe.
-      .def_prop_ro("latest", [](const FixedLagSmoother& s) { return s.latest(); })
-      .def("window", &FixedLagSmoother::window)
-      .def("history", &FixedLagSmoother::history)
-      .def("causal_history", &FixedLagSmoother::causalHistory)
-      .def("latest_covariance", &FixedLagSmoother::latestCovariance)
-      .def(
-          "refine_frame",
-          [](FixedLagSmoother& s, const PreintegratedImu& pim, const IntArray& ids, const UvArray& uv,
-             std::optional<WhiteningArray> W) {
-            const auto obs = observationList(ids, uv);
-            return s.refineFrame(pim, obs, whiteningList(W, obs.size()));
-          },
-          "pim"_a, "landmark_ids"_a, "uv"_a, "whitening"_a = nb::none(),
-          "Online estimate of a frame after the latest keyframe: IMU prediction `pim` from it, refined against "
-          "the frame's observations of the window's points (docs/backend.md, \"The online estimate\").")
-      .def_prop_ro("points", &FixedLagSmoother::points, "landmark id -> point p_W of the window's active landmarks")
-      .def_prop_ro("num_resets", &FixedLagSmoother::numResets);
+  nb::class_<FixedLagSmoother> fixed_lag(m, "FixedLagSmoother", "Sliding-window smoother with Schur-complement marginalization.");
+  fixed_lag.def(nb::init<const VisionOptions&, const FixedLagOptions&>(), "vision"_a, "options"_a = FixedLagOptions())
+      .def("window", &FixedLagSmoother::window);
+  bindSmootherApi(fixed_lag);
+
+  nb::class_<EliminationStats>(m, "EliminationStats", "What an update of the Bayes tree re-eliminated (graph/bayes_tree.h).")
+      .def_ro("cliques", &EliminationStats::cliques)
+      .def_ro("nodes", &EliminationStats::nodes)
+      .def_ro("factors", &EliminationStats::factors)
+      .def_ro("max_dim", &EliminationStats::max_dim)
+      .def_ro("regularized", &EliminationStats::regularized);
+  nb::class_<IncrementalOptions>(m, "IncrementalOptions")
+      .def(nb::init<>())
+      .def_rw("relinearize_threshold", &IncrementalOptions::relinearize_threshold)
+      .def_rw("wildfire_threshold", &IncrementalOptions::wildfire_threshold)
+      .def_rw("passes", &IncrementalOptions::passes)
+      .def_rw("zero_velocity_sigma", &IncrementalOptions::zero_velocity_sigma);
+  nb::class_<IncrementalUpdate>(m, "IncrementalUpdate")
+      .def_ro("elimination", &IncrementalUpdate::elimination)
+      .def_ro("relinearized", &IncrementalUpdate::relinearized)
+      .def_ro("solved", &IncrementalUpdate::solved)
+      .def_ro("passes", &IncrementalUpdate::passes)
+      .def_ro("time_s", &IncrementalUpdate::time_s);
+  nb::class_<IncrementalSmoother> full(m, "IncrementalSmoother",
+                                       "Incremental smoother over the whole run (Bayes tree, iSAM2-like; "
+                                       "docs/incremental_smoothing.md).");
+  full.def(nb::init<const VisionOptions&, const IncrementalOptions&>(), "vision"_a, "options"_a = IncrementalOptions())
+      .def("converge", &IncrementalSmoother::converge, "max_passes"_a = 20, "tol"_a = 1e-10,
+           "Relinearizes and re-solves the whole tree until no step exceeds tol; returns the passes made.")
+      .def("problem", &IncrementalSmoother::problem, "The same graph as a batch Problem at the current estimates.")
+      .def_prop_ro("num_keyframes", &IncrementalSmoother::numKeyframes)
+      .def_prop_ro("num_landmarks", &IncrementalSmoother::numLandmarks)
+      .def_prop_ro("num_cliques", [](const IncrementalSmoother& s) { return s.tree().numCliques(); })
+      .def_prop_ro("stored_values", [](const IncrementalSmoother& s) { return s.tree().storedValues(); },
+                   "doubles held by the Bayes tree (conditionals, cached separator information, factors)");
+  bindSmootherApi(full);
 }
 
 }  // namespace previo::py

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "previo/graph/keyframe_observations.h"
 #include "previo/graph/prior_factor.h"
 #include "previo/imu/bias_factor.h"
 #include "previo/linalg/dense_decompositions.h"
@@ -36,23 +37,8 @@ void projectPositiveSemidefinite(LinearPrior* pr) {
   pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);
 }
 
-// Throws std::invalid_argument on a non-finite uv, a landmark observed twice or a whitening list of the
-// wrong length.
 void checkObservations(const std::vector<std::pair<int, Vec2>>& obs, const std::vector<Mat2>& whitening) {
-  if (!whitening.empty() && whitening.size() != obs.size())
-    throw std::invalid_argument("FixedLagSmoother: " + std::to_string(whitening.size()) + " whitening matrices for " +
-                                std::to_string(obs.size()) + " observations");
-  for (const Mat2& W : whitening)
-    if (!W.allFinite() || !(std::abs(W.determinant()) > 1e-12))
-      throw std::invalid_argument("FixedLagSmoother: a whitening matrix is not finite and invertible");
-  std::set<int> seen;
-  for (const auto& o : obs) {
-    if (!o.second.allFinite())
-      throw std::invalid_argument("FixedLagSmoother: landmark " + std::to_string(o.first) + ": non-finite uv");
-    if (!seen.insert(o.first).second)
-      throw std::invalid_argument("FixedLagSmoother: landmark " + std::to_string(o.first) +
-                                  " observed twice in one keyframe");
-  }
+  checkKeyframeObservations("FixedLagSmoother", obs, whitening);
 }
 }  // namespace
 
@@ -275,42 +261,19 @@ FrameRefinement FixedLagSmoother::refineFrame(const PreintegratedImu& pim, const
   if (window_.empty()) throw std::logic_error("FixedLagSmoother::refineFrame before initialize()");
   if (!(pim.deltaT() > 0.0)) throw std::invalid_argument("FixedLagSmoother::refineFrame: empty preintegration");
   checkObservations(obs, whitening);
-  const KeyframeState& xi = window_.back().x;
-  const KeyframeState predicted(pim.predict(xi.nav, xi.ba, xi.bg), xi.ba, xi.bg);
-  // r(x_i, x_j) ~ J_i d_i + J_j d_j + n, n ~ N(0, Sigma_ij): at r = 0, d_j = -J_j^-1 (J_i d_i + n). The
-  // frame is refined relative to the latest keyframe and the window's map, which move together: with x_i
-  // held, the prior is the IMU noise alone, J_j^-1 Sigma_ij J_j^-T; the keyframe's own uncertainty,
-  // J_j^-1 J_i P_i J_i^T J_j^-T, is added to the result's covariance afterwards.
-  const ImuFactor imu(0, 1, pim);
-  FactorJacobian Ji, Jj;
-  imu.evaluate(xi, predicted, &Ji, &Jj);
-  const Mat9 W_inv = imu.sqrtInformation().inverse();  // Sigma_ij = W^-1 W^-T, in the residual's own order
-  const Mat9 A = Jj.leftCols<9>().inverse();
-  const Mat9 C_imu = A * W_inv * W_inv.transpose() * A.transpose();
-  const Mat9 C_kf = A * Ji * latestCovariance() * Ji.transpose() * A.transpose();
-  // Each observed point's covariance from its window observations at the window's estimates (poses
-  // held): Sigma_p = (sum_k J_p,k^T W_k^T W_k J_p,k / sigma^2)^-1.
-  std::map<int, Mat3> point_cov;
+  // Each observed point's information from its window observations at the window's estimates.
+  std::map<int, Mat3> point_info;
   const int id0 = window_.front().id;
   for (const auto& o : obs) {
     const auto pt = points_.find(o.first);
     const auto tr = tracks_.find(o.first);
     if (pt == points_.end() || tr == tracks_.end()) continue;
-    Mat3 H = Mat3::Zero();
-    for (const TrackObservation& v : tr->second) {
-      Projection pr;
-      if (!project(window_[v.keyframe_id - id0].x.nav, vision_.camera, pt->second, v.uv, 0.0, &pr)) continue;
-      const Mat23 J = v.W * pr.J_point / vision_.sigma;
-      H += J.transpose() * J;
-    }
-    const Eigen::LDLT<Mat3> ldlt(H);
-    if (ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 1e-9 * std::max(1.0, ldlt.vectorD().maxCoeff()))
-      point_cov[o.first] = ldlt.solve(Mat3::Identity());
+    Mat3& H = point_info[o.first];
+    H.setZero();
+    for (const TrackObservation& v : tr->second)
+      H += pointInformation(vision_, window_[v.keyframe_id - id0].x.nav, v.uv, v.W, pt->second);
   }
-  FrameRefinement r =
-      previo::refineFrame(vision_, predicted, 0.5 * (C_imu + C_imu.transpose()), obs, whitening, points_, 5, point_cov);
-  r.covariance += 0.5 * (C_kf + C_kf.transpose());
-  return r;
+  return refineAfterKeyframe(vision_, window_.back().x, latestCovariance(), pim, obs, whitening, points_, point_info);
 }
 
 }  // namespace previo

@@ -1,10 +1,12 @@
 #include "previo/graph/frame_refinement.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
 #include "previo/graph/prior_factor.h"
+#include "previo/imu/imu_factor.h"
 #include "previo/vision/projection.h"
 
 namespace previo {
@@ -61,6 +63,40 @@ FrameRefinement refineFrame(const VisionOptions& vision, const KeyframeState& pr
   }
   out.covariance = H.ldlt().solve(Mat9::Identity());
   return out;
+}
+
+Mat3 pointInformation(const VisionOptions& vision, const NavState& x, const Vec2& uv, const Mat2& W, const Vec3& p_W) {
+  Projection pr;
+  if (!project(x, vision.camera, p_W, uv, 0.0, &pr)) return Mat3::Zero();
+  const Mat23 J = W * pr.J_point / vision.sigma;
+  return J.transpose() * J;
+}
+
+FrameRefinement refineAfterKeyframe(const VisionOptions& vision, const KeyframeState& xi, const Mat15& P_i,
+                                    const PreintegratedImu& pim, const std::vector<std::pair<int, Vec2>>& obs,
+                                    const std::vector<Mat2>& whitening, const std::map<int, Vec3>& points,
+                                    const std::map<int, Mat3>& point_information) {
+  const KeyframeState predicted(pim.predict(xi.nav, xi.ba, xi.bg), xi.ba, xi.bg);
+  // r(x_i, x_j) ~ J_i d_i + J_j d_j + n, n ~ N(0, Sigma_ij): at r = 0, d_j = -J_j^-1 (J_i d_i + n). The
+  // frame is refined relative to the keyframe and the map, which move together: with x_i held, the prior
+  // is the IMU noise alone, J_j^-1 Sigma_ij J_j^-T; the keyframe's own uncertainty,
+  // J_j^-1 J_i P_i J_i^T J_j^-T, is added to the result's covariance afterwards.
+  const ImuFactor imu(0, 1, pim);
+  FactorJacobian Ji, Jj;
+  imu.evaluate(xi, predicted, &Ji, &Jj);
+  const Mat9 W_inv = imu.sqrtInformation().inverse();  // Sigma_ij = W^-1 W^-T, in the residual's own order
+  const Mat9 A = Jj.leftCols<9>().inverse();
+  const Mat9 C_imu = A * W_inv * W_inv.transpose() * A.transpose();
+  const Mat9 C_kf = A * Ji * P_i * Ji.transpose() * A.transpose();
+  std::map<int, Mat3> point_cov;
+  for (const auto& kv : point_information) {
+    const Eigen::LDLT<Mat3> ldlt(kv.second);
+    if (ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 1e-9 * std::max(1.0, ldlt.vectorD().maxCoeff()))
+      point_cov[kv.first] = ldlt.solve(Mat3::Identity());
+  }
+  FrameRefinement r = refineFrame(vision, predicted, 0.5 * (C_imu + C_imu.transpose()), obs, whitening, points, 5, point_cov);
+  r.covariance += 0.5 * (C_kf + C_kf.transpose());
+  return r;
 }
 
 }  // namespace previo

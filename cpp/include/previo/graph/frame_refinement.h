@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "previo/graph/problem.h"
+#include "previo/imu/preintegrated_imu.h"
 
 namespace previo {
 
@@ -30,5 +31,20 @@ FrameRefinement refineFrame(const VisionOptions& vision, const KeyframeState& pr
                             const std::vector<std::pair<int, Vec2>>& observations, const std::vector<Mat2>& whitening,
                             const std::map<int, Vec3>& points, int max_iterations = 5,
                             const std::map<int, Mat3>& point_covariances = {});
+
+// Information on a point p_W from one view, the camera state held: J_p^T W^T W J_p / sigma^2 (zero if the
+// point is not in front of the camera).
+Mat3 pointInformation(const VisionOptions& vision, const NavState& x, const Vec2& uv, const Mat2& W, const Vec3& p_W);
+
+// The online estimate of a frame after the keyframe x_i whose marginal covariance is P_i (docs/backend.md,
+// "The online estimate"): the IMU prediction `pim` from x_i refined against the frame's observations of
+// `points` relative to the keyframe and the map (the prior is the IMU noise alone), each point's
+// uncertainty from its information (`point_information`, when well determined) joining its observation
+// noise; the keyframe's uncertainty carried through the IMU factor's linearization is added to the
+// result's covariance afterwards. Throws std::invalid_argument as refineFrame().
+FrameRefinement refineAfterKeyframe(const VisionOptions& vision, const KeyframeState& x_i, const Mat15& P_i,
+                                    const PreintegratedImu& pim, const std::vector<std::pair<int, Vec2>>& observations,
+                                    const std::vector<Mat2>& whitening, const std::map<int, Vec3>& points,
+                                    const std::map<int, Mat3>& point_information);
 
 }  // namespace previo

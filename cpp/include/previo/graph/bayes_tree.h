@@ -1,0 +1,114 @@
+// Incremental elimination of a growing Gaussian factor graph into a Bayes tree (Kaess et al., "iSAM2",
+// the incremental smoother of Forster et al. section VII; docs/incremental_smoothing.md). The graph's
+// variables are nodes of small dimension (a keyframe's pose and its velocity and biases, a landmark's
+// point); its factors are Hessian factors over a few nodes. The tree knows no measurement model: the
+// nonlinear smoother (graph/incremental_smoother.h) linearizes its factors and hands them over.
+//
+// Each clique holds the Gaussian conditional of its frontal nodes given its separator, R d_f + S d_s = d,
+// and caches the information it passed to its parent (the Schur complement U, u on its separator).
+// After factors are added, replaced or removed, eliminate() removes the cliques that hold a node they
+// touch and all their ancestors (the top of the tree), re-orders and re-eliminates those nodes with the
+// cached information of the cliques left below them (the orphans), and hangs the orphans back in.
+// Everything below the top is kept as it was: the cost of an update follows what it touches.
+#pragma once
+#include <Eigen/Core>
+#include <vector>
+
+namespace previo {
+
+// cost(d) = 1/2 d^T H d + g^T d + const, d the steps of `nodes` stacked in that order (distinct nodes).
+struct HessianFactor {
+  std::vector<int> nodes;
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+};
+
+struct EliminationStats {
+  int cliques = 0;      // cliques (re-)eliminated
+  int nodes = 0;        // nodes (re-)eliminated
+  int factors = 0;      // factors assembled
+  int max_dim = 0;      // largest frontal + separator dimension
+  int regularized = 0;  // cliques whose frontal block was not positive definite (a small multiple of the
+                        // identity was added: a direction no factor determines, see the docs)
+};
+
+class BayesTree {
+ public:
+  // A new node of dimension dim (>= 1); its step is zero until a factor on it has been eliminated.
+  int addNode(int dim);
+  int numNodes() const { return static_cast<int>(dim_.size()); }
+  int dim(int node) const { return dim_.at(node); }
+
+  // Handles stay valid until the factor is removed. Throws std::invalid_argument on an unknown or
+  // repeated node, sizes that do not match the nodes, or non-finite values.
+  int addFactor(HessianFactor f);
+  void replaceFactor(int handle, HessianFactor f);
+  void removeFactor(int handle);
+  bool hasFactor(int handle) const;
+
+  // Re-eliminates the top of the tree that the changes since the last call touch, with `last` (nodes)
+  // eliminated last, in that order, so that they stay in the root (a new keyframe: the next update
+  // touches it again, and its marginal is read off the root).
+  EliminationStats eliminate(const std::vector<int>& last = {});
+  // Back-substitution from the root. Re-eliminated cliques are always solved; below them a clique is
+  // solved again only if a separator node's step changed by more than `wildfire` (any component), as
+  // iSAM2's partial back-substitution; 0 solves the whole tree. Returns the number of nodes solved.
+  int solve(double wildfire = 0.0);
+
+  // The current step of a node (the solution of the linear system the factors define).
+  const Eigen::VectorXd& step(int node) const { return step_.at(node); }
+  // Sets a node's step to zero (after its linearization point moved by the step: its factors are then
+  // replaced, which re-eliminates it).
+  void clearStep(int node) { step_.at(node).setZero(); }
+
+  // Marginal covariance of the given nodes (stacked in that order), all frontal nodes of one root
+  // clique: the inverse of the information the tree holds on them. Throws std::logic_error otherwise,
+  // or before eliminate().
+  Eigen::MatrixXd rootMarginal(const std::vector<int>& nodes) const;
+  // Whether the nodes are frontal nodes of one root clique.
+  bool inRoot(const std::vector<int>& nodes) const;
+
+  int numCliques() const;
+  // Values stored by the tree (conditionals, cached separator information and factors), for memory reports.
+  std::size_t storedValues() const;
+
+ private:
+  struct Clique {
+    std::vector<int> frontals, separator;  // nodes; frontals in elimination order
+    int parent = -1;
+    std::vector<int> children;
+    Eigen::MatrixXd R, S;  // R (upper triangular) d_f + S d_s = d
+    Eigen::VectorXd d;
+    Eigen::MatrixXd U;  // information on the separator passed to the parent: U d_s = u
+    Eigen::VectorXd u;
+    std::vector<int> factors;  // handles assembled here
+    bool fresh = true;         // re-eliminated since the last solve
+    bool alive = false;
+  };
+  struct Factor {
+    HessianFactor f;
+    int clique = -1;  // where it is assembled; -1: not yet
+    bool alive = false;
+    bool queued = false;  // in pending_
+  };
+
+  void touch(const std::vector<int>& nodes);
+  void checkFactor(const HessianFactor& f) const;
+  int newClique();
+  void eliminateClique(Clique& c, EliminationStats* stats);
+
+  std::vector<int> dim_;
+  std::vector<Eigen::VectorXd> step_;
+  std::vector<int> clique_of_;  // clique holding the node as frontal, -1 if none yet
+  std::vector<char> touched_;
+  std::vector<int> touched_list_;
+  std::vector<Factor> factors_;  // handles are not reused
+  std::vector<int> pending_;     // factors added or replaced since the last eliminate()
+  std::vector<Clique> cliques_;
+  std::vector<int> free_cliques_;
+  std::vector<int> roots_;
+  std::vector<int> order_pos_;  // scratch: elimination position of a node during eliminate()
+  std::vector<int> offset_;     // scratch: offset of a node in the clique being assembled
+};
+
+}  // namespace previo

@@ -1,0 +1,374 @@
+#include "previo/graph/bayes_tree.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace previo {
+
+int BayesTree::addNode(int dim) {
+  if (dim < 1) throw std::invalid_argument("BayesTree::addNode: dimension " + std::to_string(dim) + " < 1");
+  dim_.push_back(dim);
+  step_.push_back(Eigen::VectorXd::Zero(dim));
+  clique_of_.push_back(-1);
+  touched_.push_back(0);
+  order_pos_.push_back(-1);
+  offset_.push_back(-1);
+  return numNodes() - 1;
+}
+
+void BayesTree::checkFactor(const HessianFactor& f) const {
+  int d = 0;
+  for (std::size_t i = 0; i < f.nodes.size(); ++i) {
+    const int n = f.nodes[i];
+    if (n < 0 || n >= numNodes()) throw std::invalid_argument("BayesTree: factor on unknown node " + std::to_string(n));
+    for (std::size_t j = 0; j < i; ++j)
+      if (f.nodes[j] == n) throw std::invalid_argument("BayesTree: factor repeats node " + std::to_string(n));
+    d += dim_[n];
+  }
+  if (f.H.rows() != d || f.H.cols() != d || f.g.size() != d)
+    throw std::invalid_argument("BayesTree: factor of dimension " + std::to_string(f.H.rows()) + " on nodes of dimension " +
+                                std::to_string(d));
+  if (!f.H.allFinite() || !f.g.allFinite()) throw std::invalid_argument("BayesTree: non-finite factor");
+}
+
+void BayesTree::touch(const std::vector<int>& nodes) {
+  for (int n : nodes)
+    if (!touched_[n]) {
+      touched_[n] = 1;
+      touched_list_.push_back(n);
+    }
+}
+
+int BayesTree::addFactor(HessianFactor f) {
+  checkFactor(f);
+  touch(f.nodes);
+  factors_.push_back({std::move(f), -1, true, true});
+  pending_.push_back(static_cast<int>(factors_.size()) - 1);
+  return static_cast<int>(factors_.size()) - 1;
+}
+
+bool BayesTree::hasFactor(int handle) const {
+  return handle >= 0 && handle < static_cast<int>(factors_.size()) && factors_[handle].alive;
+}
+
+void BayesTree::replaceFactor(int handle, HessianFactor f) {
+  if (!hasFactor(handle)) throw std::invalid_argument("BayesTree::replaceFactor: no factor " + std::to_string(handle));
+  checkFactor(f);
+  Factor& old = factors_[handle];
+  touch(old.f.nodes);
+  touch(f.nodes);
+  old.f = std::move(f);
+  old.clique = -1;
+  if (!old.queued) pending_.push_back(handle);
+  old.queued = true;
+}
+
+void BayesTree::removeFactor(int handle) {
+  if (!hasFactor(handle)) throw std::invalid_argument("BayesTree::removeFactor: no factor " + std::to_string(handle));
+  Factor& old = factors_[handle];
+  touch(old.f.nodes);
+  old = Factor();
+}
+
+int BayesTree::newClique() {
+  if (!free_cliques_.empty()) {
+    const int c = free_cliques_.back();
+    free_cliques_.pop_back();
+    cliques_[c] = Clique();
+    cliques_[c].alive = true;
+    return c;
+  }
+  cliques_.emplace_back();
+  cliques_.back().alive = true;
+  return static_cast<int>(cliques_.size()) - 1;
+}
+
+int BayesTree::numCliques() const {
+  return static_cast<int>(cliques_.size() - free_cliques_.size());
+}
+
+std::size_t BayesTree::storedValues() const {
+  std::size_t n = 0;
+  for (const Clique& c : cliques_)
+    if (c.alive) n += c.R.size() + c.S.size() + c.d.size() + c.U.size() + c.u.size();
+  for (const Factor& f : factors_) n += f.f.H.size() + f.f.g.size();
+  return n;
+}
+
+EliminationStats BayesTree::eliminate(const std::vector<int>& last) {
+  for (int n : last)
+    if (n < 0 || n >= numNodes()) throw std::invalid_argument("BayesTree::eliminate: unknown node " + std::to_string(n));
+  touch(last);
+  EliminationStats stats;
+  // The top of the tree: the cliques of the touched nodes and their ancestors.
+  std::vector<char> affected(cliques_.size(), 0);
+  std::vector<int> top;
+  for (int n : touched_list_)
+    for (int c = clique_of_[n]; c >= 0 && !affected[c]; c = cliques_[c].parent) {
+      affected[c] = 1;
+      top.push_back(c);
+    }
+  std::vector<int> V, F, orphans;
+  for (int c : top) {
+    V.insert(V.end(), cliques_[c].frontals.begin(), cliques_[c].frontals.end());
+    for (int h : cliques_[c].factors)
+      if (factors_[h].alive && factors_[h].clique == c) F.push_back(h);
+    for (int ch : cliques_[c].children)
+      if (!affected[ch]) orphans.push_back(ch);
+  }
+  for (int n : touched_list_)
+    if (clique_of_[n] < 0) V.push_back(n);
+  for (int h : pending_) {
+    if (factors_[h].alive && factors_[h].clique == -1) F.push_back(h);
+    factors_[h].queued = false;
+  }
+  pending_.clear();
+  for (int n : touched_list_) touched_[n] = 0;
+  touched_list_.clear();
+  if (!top.empty())
+    roots_.erase(std::remove_if(roots_.begin(), roots_.end(), [&](int c) { return affected[c] != 0; }), roots_.end());
+  for (int c : top) {
+    cliques_[c] = Clique();
+    free_cliques_.push_back(c);
+  }
+  if (V.empty()) return stats;
+
+  // Local graph of the top's nodes: the factors' and the orphans' separators' couplings.
+  const int n = static_cast<int>(V.size());
+  for (int i = 0; i < n; ++i) order_pos_[V[i]] = i;  // local index for now
+  std::vector<std::vector<int>> adj(n);
+  auto couple = [&](const std::vector<int>& nodes) {
+    for (int a : nodes)
+      for (int b : nodes)
+        if (a != b) adj[order_pos_[a]].push_back(order_pos_[b]);
+  };
+  for (int h : F) couple(factors_[h].f.nodes);
+  for (int o : orphans) couple(cliques_[o].separator);
+  for (auto& a : adj) {
+    std::sort(a.begin(), a.end());
+    a.erase(std::unique(a.begin(), a.end()), a.end());
+  }
+
+  // Minimum degree (in scalar dimensions) on the elimination graph, the `last` nodes at the end in
+  // their order. The elimination graph also gives each node's structure (its later neighbours).
+  std::vector<char> done(n, 0), constrained(n, 0);
+  for (int v : last) constrained[order_pos_[v]] = 1;
+  std::vector<long long> degree(n, 0);
+  auto degreeOf = [&](int i) {
+    long long d = 0;
+    for (int j : adj[i]) d += dim_[V[j]];
+    return d;
+  };
+  for (int i = 0; i < n; ++i) degree[i] = degreeOf(i);
+  std::vector<int> order;
+  std::vector<std::vector<int>> structure(n);
+  order.reserve(n);
+  std::size_t next_last = 0;
+  std::vector<int> merged;
+  for (int step = 0; step < n; ++step) {
+    int pick = -1;
+    for (int i = 0; i < n; ++i)
+      if (!done[i] && !constrained[i] && (pick < 0 || degree[i] < degree[pick])) pick = i;
+    if (pick < 0) pick = order_pos_[last[next_last++]];
+    done[pick] = 1;
+    order.push_back(pick);
+    structure[pick] = adj[pick];
+    for (int u : adj[pick]) {
+      merged.clear();
+      std::set_union(adj[u].begin(), adj[u].end(), adj[pick].begin(), adj[pick].end(), std::back_inserter(merged));
+      merged.erase(std::remove_if(merged.begin(), merged.end(), [&](int w) { return w == u || w == pick; }), merged.end());
+      adj[u].swap(merged);
+      degree[u] = degreeOf(u);
+    }
+    adj[pick].clear();
+  }
+  std::vector<int> pos(n);
+  for (int p = 0; p < n; ++p) pos[order[p]] = p;
+  for (int i = 0; i < n; ++i) order_pos_[V[i]] = pos[i];
+
+  // Cliques: a node joins its predecessor's clique when that adds no fill (its structure is the
+  // predecessor's without it: fundamental supernodes).
+  std::vector<int> fresh;
+  for (int p = 0; p < n; ++p) {
+    const int i = order[p];
+    std::vector<int>& s = structure[i];
+    std::sort(s.begin(), s.end(), [&](int a, int b) { return pos[a] < pos[b]; });
+    const int node = V[i];
+    bool join = false;
+    if (p > 0) {
+      const std::vector<int>& sp = structure[order[p - 1]];
+      join = !sp.empty() && sp.front() == i && sp.size() == s.size() + 1;
+    }
+    if (join) {
+      Clique& c = cliques_[clique_of_[V[order[p - 1]]]];
+      c.frontals.push_back(node);
+      c.separator.clear();
+    } else {
+      fresh.push_back(newClique());
+    }
+    Clique& c = cliques_[fresh.back()];
+    if (!join) c.frontals = {node};
+    c.separator.clear();
+    for (int j : s) c.separator.push_back(V[j]);
+    clique_of_[node] = fresh.back();
+  }
+  for (int c : fresh) {
+    Clique& q = cliques_[c];
+    if (q.separator.empty()) {
+      roots_.push_back(c);
+    } else {
+      q.parent = clique_of_[q.separator.front()];
+      cliques_[q.parent].children.push_back(c);
+    }
+  }
+  for (int o : orphans) {
+    Clique& q = cliques_[o];
+    int first = q.separator.front();
+    for (int s : q.separator)
+      if (order_pos_[s] < order_pos_[first]) first = s;
+    q.parent = clique_of_[first];
+    cliques_[q.parent].children.push_back(o);
+  }
+  for (int h : F) {
+    int first = factors_[h].f.nodes.front();
+    for (int v : factors_[h].f.nodes)
+      if (order_pos_[v] < order_pos_[first]) first = v;
+    factors_[h].clique = clique_of_[first];
+    cliques_[clique_of_[first]].factors.push_back(h);
+  }
+  for (int v : V) order_pos_[v] = -1;
+
+  // Numeric: children before parents (the cliques were made in elimination order).
+  for (int c : fresh) eliminateClique(cliques_[c], &stats);
+  stats.cliques = static_cast<int>(fresh.size());
+  stats.nodes = n;
+  stats.factors = static_cast<int>(F.size());
+  return stats;
+}
+
+// Assembles the clique's factors and its children's separator information, and eliminates the frontal
+// nodes: F_ff = R^T R, S = R^-T F_fs, d = R^-T b_f, U = F_ss - S^T S, u = b_s - S^T d (b = -g).
+void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
+  int D = 0;
+  for (int v : c.frontals) offset_[v] = D, D += dim_[v];
+  const int nf = D;
+  for (int v : c.separator) offset_[v] = D, D += dim_[v];
+  const int ns = D - nf;
+  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(D, D);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(D);
+  auto scatter = [&](const std::vector<int>& nodes, const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs) {
+    int fi = 0;
+    for (int a : nodes) {
+      int fj = 0;
+      for (int bnode : nodes) {
+        F.block(offset_[a], offset_[bnode], dim_[a], dim_[bnode]) += H.block(fi, fj, dim_[a], dim_[bnode]);
+        fj += dim_[bnode];
+      }
+      b.segment(offset_[a], dim_[a]) += rhs.segment(fi, dim_[a]);
+      fi += dim_[a];
+    }
+  };
+  for (int h : c.factors) scatter(factors_[h].f.nodes, factors_[h].f.H, -factors_[h].f.g);
+  for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u);
+  for (int v : c.frontals) offset_[v] = -1;
+  for (int v : c.separator) offset_[v] = -1;
+
+  Eigen::MatrixXd Fff = F.topLeftCorner(nf, nf);
+  Eigen::LLT<Eigen::MatrixXd> llt(Fff);
+  if (llt.info() != Eigen::Success) {
+    // A direction that no factor determines (e.g. a node whose factors were all removed): the smallest
+    // regularization that makes the block definite, from 1e-9 of its scale up.
+    ++stats->regularized;
+    const double scale = std::max(1.0, Fff.diagonal().cwiseAbs().maxCoeff());
+    for (double eps = 1e-9 * scale; llt.info() != Eigen::Success; eps *= 100.0) {
+      if (eps > 1e3 * scale || !Fff.allFinite()) throw std::runtime_error("BayesTree: a clique's information is not finite");
+      Fff.diagonal().array() += eps;
+      llt.compute(Fff);
+    }
+  }
+  const auto L = llt.matrixL();
+  c.R = L.transpose();
+  c.S = L.solve(F.topRightCorner(nf, ns));
+  c.d = L.solve(b.head(nf));
+  c.U = F.bottomRightCorner(ns, ns);
+  c.U.noalias() -= c.S.transpose() * c.S;
+  c.u = b.tail(ns);
+  c.u.noalias() -= c.S.transpose() * c.d;
+  c.fresh = true;
+  stats->max_dim = std::max(stats->max_dim, D);
+}
+
+int BayesTree::solve(double wildfire) {
+  std::vector<char> changed(numNodes(), 0);
+  std::vector<int> stack(roots_.begin(), roots_.end());
+  int solved = 0;
+  Eigen::VectorXd ds;
+  while (!stack.empty()) {
+    Clique& c = cliques_[stack.back()];
+    stack.pop_back();
+    bool need = c.fresh || wildfire <= 0.0;
+    for (std::size_t k = 0; k < c.separator.size() && !need; ++k) need = changed[c.separator[k]] != 0;
+    if (!need) continue;
+    ds.resize(c.S.cols());
+    int o = 0;
+    for (int s : c.separator) ds.segment(o, dim_[s]) = step_[s], o += dim_[s];
+    Eigen::VectorXd rhs = c.d;
+    rhs.noalias() -= c.S * ds;
+    const Eigen::VectorXd df = c.R.triangularView<Eigen::Upper>().solve(rhs);
+    o = 0;
+    for (int v : c.frontals) {
+      const auto nv = df.segment(o, dim_[v]);
+      changed[v] = (nv - step_[v]).cwiseAbs().maxCoeff() > wildfire;
+      step_[v] = nv;
+      o += dim_[v];
+      ++solved;
+    }
+    c.fresh = false;
+    stack.insert(stack.end(), c.children.begin(), c.children.end());
+  }
+  return solved;
+}
+
+bool BayesTree::inRoot(const std::vector<int>& nodes) const {
+  if (nodes.empty()) return false;
+  const int c = clique_of_.at(nodes.front());
+  if (c < 0 || cliques_[c].parent >= 0) return false;
+  for (int v : nodes)
+    if (clique_of_.at(v) != c) return false;
+  return true;
+}
+
+Eigen::MatrixXd BayesTree::rootMarginal(const std::vector<int>& nodes) const {
+  if (!inRoot(nodes)) throw std::logic_error("BayesTree::rootMarginal: the nodes are not frontal nodes of one root clique");
+  const Clique& c = cliques_[clique_of_[nodes.front()]];
+  const int nf = static_cast<int>(c.R.rows());
+  const Eigen::MatrixXd Rinv = c.R.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(nf, nf));
+  const Eigen::MatrixXd cov = Rinv * Rinv.transpose();
+  std::vector<int> at;
+  int d = 0;
+  for (int v : nodes) {
+    int o = 0;
+    for (int f : c.frontals) {
+      if (f == v) break;
+      o += dim_[f];
+    }
+    at.push_back(o);
+    d += dim_[v];
+  }
+  Eigen::MatrixXd out(d, d);
+  int oi = 0;
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    int oj = 0;
+    for (std::size_t j = 0; j < nodes.size(); ++j) {
+      out.block(oi, oj, dim_[nodes[i]], dim_[nodes[j]]) = cov.block(at[i], at[j], dim_[nodes[i]], dim_[nodes[j]]);
+      oj += dim_[nodes[j]];
+    }
+    oi += dim_[nodes[i]];
+  }
+  return out;
+}
+
+}  // namespace previo

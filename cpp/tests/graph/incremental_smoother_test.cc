@@ -1,0 +1,293 @@
+// The Bayes tree against dense linear algebra, and the incremental smoother against the batch solver
+// on the same graph (docs/incremental_smoothing.md): equal estimates and marginals once converged, a
+// partial re-elimination per update, landmark identity over the run, weak data that must not stop it.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <random>
+#include <set>
+
+#include "../testing/hover_sim.h"
+#include "previo/graph/bayes_tree.h"
+#include "previo/graph/incremental_smoother.h"
+#include "previo/graph/prior_factor.h"
+
+namespace previo {
+namespace {
+
+using testing::priorCov;
+using testing::Sim;
+using testing::simulate;
+
+// Random factor J^T J, J^T r over the nodes (dims from the tree), with rows = its dimension (definite
+// on its nodes).
+HessianFactor randomFactor(const BayesTree& t, std::vector<int> nodes, std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  int d = 0;
+  for (int v : nodes) d += t.dim(v);
+  Eigen::MatrixXd J(d, d);
+  Eigen::VectorXd r(d);
+  for (int i = 0; i < d; ++i) {
+    r[i] = n(rng);
+    for (int j = 0; j < d; ++j) J(i, j) = n(rng);
+  }
+  return {std::move(nodes), J.transpose() * J, J.transpose() * r};
+}
+
+struct Dense {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  std::vector<int> off;
+};
+
+Dense assemble(const BayesTree& t, const std::vector<HessianFactor>& fs, const std::vector<bool>& alive) {
+  Dense D;
+  int d = 0;
+  for (int v = 0; v < t.numNodes(); ++v) D.off.push_back(d), d += t.dim(v);
+  D.H = Eigen::MatrixXd::Zero(d, d);
+  D.g = Eigen::VectorXd::Zero(d);
+  for (std::size_t i = 0; i < fs.size(); ++i) {
+    if (!alive[i]) continue;
+    int fi = 0;
+    for (int a : fs[i].nodes) {
+      int fj = 0;
+      for (int b : fs[i].nodes) {
+        D.H.block(D.off[a], D.off[b], t.dim(a), t.dim(b)) += fs[i].H.block(fi, fj, t.dim(a), t.dim(b));
+        fj += t.dim(b);
+      }
+      D.g.segment(D.off[a], t.dim(a)) += fs[i].g.segment(fi, t.dim(a));
+      fi += t.dim(a);
+    }
+  }
+  return D;
+}
+
+// A growing chain of 6- and 9-dim nodes with 3-dim "points" that couple nodes far apart, factors
+// replaced and removed on the way: after every update the steps solve the dense system and the
+// newest node's marginal is the dense inverse's block.
+TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemovals) {
+  std::mt19937 rng(7);
+  BayesTree t;
+  std::vector<HessianFactor> fs;
+  std::vector<bool> alive;
+  std::vector<int> handles, chain, points;
+  auto add = [&](std::vector<int> nodes) {
+    fs.push_back(randomFactor(t, std::move(nodes), rng));
+    alive.push_back(true);
+    handles.push_back(t.addFactor(fs.back()));
+  };
+  int partial = 0;
+  for (int k = 0; k < 40; ++k) {
+    chain.push_back(t.addNode(k % 2 ? 9 : 6));
+    if (k == 0) add({chain[0]});
+    else add({chain[k - 1], chain[k]});
+    if (k % 5 == 0) points.push_back(t.addNode(3));
+    add({chain[k], points.back()});
+    if (k % 7 == 3) add({chain[k], points[(k * 3) % points.size()]});  // an old point seen again
+    if (k % 6 == 5) {                                                   // a factor relinearized
+      const int i = static_cast<int>(fs.size()) - 4;
+      fs[i] = randomFactor(t, fs[i].nodes, rng);
+      t.replaceFactor(handles[i], fs[i]);
+    }
+    if (k % 9 == 8) {  // a factor removed (of an older point: every node stays determined)
+      for (int i = static_cast<int>(fs.size()) - 1; i >= 0; --i)
+        if (alive[i] && fs[i].nodes.size() == 2 && t.dim(fs[i].nodes[1]) == 3 && fs[i].nodes[1] != points.back() && i % 2 == 0) {
+          alive[i] = false;
+          t.removeFactor(handles[i]);
+          break;
+        }
+    }
+    const EliminationStats st = t.eliminate({chain[k]});
+    partial += st.nodes < t.numNodes();
+    EXPECT_EQ(st.regularized, 0);
+    t.solve(0.0);
+    const Dense D = assemble(t, fs, alive);
+    const Eigen::LLT<Eigen::MatrixXd> llt(D.H);
+    ASSERT_EQ(llt.info(), Eigen::Success);
+    const Eigen::VectorXd x = llt.solve(-D.g);
+    double err = 0.0;
+    for (int v = 0; v < t.numNodes(); ++v) err = std::max(err, (t.step(v) - x.segment(D.off[v], t.dim(v))).cwiseAbs().maxCoeff());
+    EXPECT_LT(err, 1e-8 * std::max(1.0, x.cwiseAbs().maxCoeff())) << "after update " << k;
+    ASSERT_TRUE(t.inRoot({chain[k]}));
+    const Eigen::MatrixXd cov = llt.solve(Eigen::MatrixXd::Identity(D.H.rows(), D.H.cols()));
+    const int dk = t.dim(chain[k]);
+    EXPECT_LT((t.rootMarginal({chain[k]}) - cov.block(D.off[chain[k]], D.off[chain[k]], dk, dk)).norm(),
+              1e-8 * cov.block(D.off[chain[k]], D.off[chain[k]], dk, dk).norm());
+  }
+  EXPECT_GT(partial, 30);  // most updates re-eliminate only the top of the tree
+}
+
+TEST(BayesTree, RejectsBadFactorsAndRegularizesAnUndeterminedNode) {
+  BayesTree t;
+  const int a = t.addNode(2), b = t.addNode(3);
+  EXPECT_THROW(t.addFactor({{a, a}, Eigen::MatrixXd::Identity(4, 4), Eigen::VectorXd::Zero(4)}), std::invalid_argument);
+  EXPECT_THROW(t.addFactor({{a, 7}, Eigen::MatrixXd::Identity(5, 5), Eigen::VectorXd::Zero(5)}), std::invalid_argument);
+  EXPECT_THROW(t.addFactor({{a}, Eigen::MatrixXd::Identity(3, 3), Eigen::VectorXd::Zero(3)}), std::invalid_argument);
+  Eigen::MatrixXd bad = Eigen::MatrixXd::Identity(2, 2);
+  bad(0, 0) = std::nan("");
+  EXPECT_THROW(t.addFactor({{a}, bad, Eigen::VectorXd::Zero(2)}), std::invalid_argument);
+  const int h = t.addFactor({{a}, Eigen::MatrixXd::Identity(2, 2), Eigen::VectorXd::Ones(2)});
+  t.addFactor({{a, b}, Eigen::MatrixXd::Zero(5, 5), Eigen::VectorXd::Zero(5)});  // b: no information
+  const EliminationStats st = t.eliminate({b});
+  EXPECT_EQ(st.regularized, 1);
+  t.solve();
+  EXPECT_TRUE(t.step(a).isApprox(-Eigen::VectorXd::Ones(2), 1e-6));  // up to the regularization
+  EXPECT_TRUE(t.step(b).allFinite());
+  t.removeFactor(h);
+  EXPECT_THROW(t.removeFactor(h), std::invalid_argument);
+}
+
+// The observations of a hover simulation restricted to a band of landmarks that moves with the
+// keyframes and wraps around: each landmark is seen for `span` keyframes, and again `L / per` keyframes
+// later (a revisit).
+std::vector<std::vector<std::pair<int, Vec2>>> banded(const Sim& s, int L, int per, int span) {
+  std::vector<std::vector<std::pair<int, Vec2>>> out(s.obs.size());
+  for (std::size_t k = 0; k < s.obs.size(); ++k)
+    for (const auto& o : s.obs[k]) {
+      const int first = (per * static_cast<int>(k)) % L, rel = (o.first - first + L) % L;
+      if (rel < per * span) out[k].push_back(o);
+    }
+  return out;
+}
+
+void expectEqualsBatch(IncrementalSmoother& f, double pos_tol, double cov_tol) {
+  const int passes = f.converge(60, 1e-9);
+  Problem p = f.problem();
+  const std::vector<KeyframeEstimate>& causal = f.causalHistory();
+  for (int k = 0; k < p.numKeyframes(); ++k) p.setState(k, causal[k].x);  // the batch starts from the online estimates
+  SolverOptions o;
+  o.max_iterations = 100;
+  o.relative_cost_tol = 1e-14;
+  o.step_tol = 1e-12;
+  const SolveReport r = solve(p, o);
+  ASSERT_NE(r.status, SolveStatus::kFailed) << r.message;
+  const std::vector<KeyframeEstimate> h = f.history();
+  double err = 0.0;
+  for (int k = 0; k < p.numKeyframes(); ++k) err = std::max(err, (h[k].x.nav.p - p.state(k).nav.p).norm());
+  EXPECT_LT(passes, 60) << "not converged";
+  EXPECT_LT(err, pos_tol) << "keyframes " << p.numKeyframes();
+  const Mat15 batch = marginalCovariance(p, {p.numKeyframes() - 1});
+  EXPECT_LT((f.latestCovariance() - batch).norm(), cov_tol * batch.norm()) << "keyframes " << p.numKeyframes();
+}
+
+TEST(IncrementalSmoother, ConvergedEstimateAndMarginalEqualTheBatchSolveForBothVisionModels) {
+  const int K = 30, L = 200;
+  const Sim s = simulate(K, L, 1.0);
+  const auto obs = banded(s, L, 8, 8);
+  for (VisionModel m : {VisionModel::kLandmark, VisionModel::kStructureless}) {
+    VisionOptions vo;
+    vo.model = m;
+    IncrementalSmoother f(vo);
+    f.initialize(0.0, s.truth[0], priorCov(), obs[0]);
+    for (int k = 1; k < K; ++k) {
+      f.addKeyframe(0.1 * k, s.pims[k - 1], obs[k]);
+      if (k == 8 || k == 19 || k == K - 1) expectEqualsBatch(f, 1e-5, 1e-4);
+    }
+    for (const KeyframeEstimate& e : f.history()) EXPECT_LT((e.x.nav.p - s.truth[e.id].nav.p).norm(), 0.05) << e.id;
+  }
+}
+
+// Landmarks seen for 15 keyframes each and never again: an update re-eliminates the few keyframes and
+// points that its factors touch, as many at the end of the run as near its start.
+TEST(IncrementalSmoother, AnUpdateReEliminatesWhatItTouchesNotTheRun) {
+  const int K = 150, L = 4 * K + 80;
+  const Sim s = simulate(K, L, 1.0);
+  const auto obs = banded(s, L, 4, 15);
+  VisionOptions vo;
+  vo.model = VisionModel::kLandmark;
+  IncrementalSmoother f(vo);
+  f.initialize(0.0, s.truth[0], priorCov(), obs[0]);
+  int early = 0, late = 0;
+  for (int k = 1; k < K; ++k) {
+    const IncrementalUpdate u = f.addKeyframe(0.1 * k, s.pims[k - 1], obs[k]);
+    const int per_pass = u.elimination.nodes / u.passes;
+    if (k >= 20 && k < 40) early = std::max(early, per_pass);
+    if (k >= K - 20) late = std::max(late, per_pass);
+  }
+  EXPECT_LT(late, f.tree().numNodes() / 4);
+  EXPECT_LE(late, 2 * early);
+  double err = 0.0;
+  for (const KeyframeEstimate& e : f.history()) err = std::max(err, (e.x.nav.p - s.truth[e.id].nav.p).norm());
+  EXPECT_LT(err, 0.05);
+}
+
+// Each landmark seen for 6 keyframes and again every 40 keyframes (a revisit): the old ids join their
+// landmarks, and the estimate stays the batch solution of the whole graph.
+TEST(IncrementalSmoother, AnOldLandmarkIdJoinsItsOldVariable) {
+  const int K = 100, L = 160;
+  const Sim s = simulate(K, L, 1.0);
+  const auto obs = banded(s, L, 4, 6);
+  std::set<int> ids;
+  for (const auto& o : obs)
+    for (const auto& v : o) ids.insert(v.first);
+  for (VisionModel m : {VisionModel::kLandmark, VisionModel::kStructureless}) {
+    VisionOptions vo;
+    vo.model = m;
+    IncrementalSmoother f(vo);
+    f.initialize(0.0, s.truth[0], priorCov(), obs[0]);
+    for (int k = 1; k < K; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], obs[k]);
+    EXPECT_EQ(f.numLandmarks(), static_cast<int>(ids.size()));
+    double err = 0.0;
+    for (const KeyframeEstimate& e : f.history()) err = std::max(err, (e.x.nav.p - s.truth[e.id].nav.p).norm());
+    EXPECT_LT(err, 0.05);
+    expectEqualsBatch(f, 1e-5, 1e-4);
+  }
+}
+
+TEST(IncrementalSmoother, KeepsGoingThroughAnImuOnlyStretchAStandstillAndLittleParallax) {
+  const Sim s = simulate(40, 60, 1.0);
+  const ImuParams& params = s.params;
+  PreintegratedImu rest(params);
+  for (int j = 0; j < 20; ++j) rest.integrate(-params.gravityVector(), Vec3::Zero(), 0.005);
+  for (VisionModel m : {VisionModel::kLandmark, VisionModel::kStructureless}) {
+    VisionOptions vo;
+    vo.model = m;
+    IncrementalSmoother f(vo);
+    f.initialize(0.0, s.truth[0], priorCov(), s.obs[0]);
+    for (int k = 1; k < 15; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
+    for (int k = 15; k < 30; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], {});  // IMU only
+    for (int k = 30; k < 40; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], s.obs[k]);
+    double err = 0.0;
+    for (const KeyframeEstimate& e : f.history()) err = std::max(err, (e.x.nav.p - s.truth[e.id].nav.p).norm());
+    EXPECT_LT(err, 0.1);
+    // At rest (level, where the IMU at rest reads -g): the same view again and again (no parallax),
+    // zero-velocity factors, then the last five of them released.
+    KeyframeState x0;
+    x0.nav.p = f.latest().x.nav.p;
+    std::vector<std::pair<int, Vec2>> still;
+    for (int l = 0; l < 20; ++l) {
+      const Vec3 p_W = x0.nav.p + Vec3(0.3 * (l % 5 - 2), 0.3 * (l / 5 - 2), 4.0);
+      const Vec3 pc = pointInCamera(x0.nav, vo.camera, p_W);
+      still.emplace_back(1000 + l, Vec2(pc.x() / pc.z(), pc.y() / pc.z()));
+    }
+    f.initialize(4.0, x0, priorCov(), still);
+    for (int k = 1; k <= 15; ++k) {
+      IncrementalUpdate u;
+      ASSERT_NO_THROW(u = f.addKeyframe(4.0 + 0.1 * k, rest, still, {}, true));
+      EXPECT_EQ(u.elimination.regularized, 0);
+    }
+    EXPECT_LT((f.latest().x.nav.p - x0.nav.p).norm(), 0.01);
+    EXPECT_LT(f.latest().x.nav.v.norm(), 0.01);
+    EXPECT_EQ(f.releaseStationary(5.05), 5);  // keyframes at 5.1 ... 5.5 s
+    EXPECT_TRUE(f.latest().x.nav.p.allFinite());
+    EXPECT_TRUE(f.latestCovariance().allFinite());
+  }
+}
+
+TEST(IncrementalSmoother, RejectsBadInputAsTheFixedLagSmootherDoes) {
+  const Sim s = simulate(4, 20, 0.0);
+  IncrementalSmoother f{VisionOptions()};
+  EXPECT_THROW(f.addKeyframe(0.1, s.pims[0], {}), std::logic_error);
+  Mat15 bad = priorCov();
+  bad(0, 0) = -1.0;
+  EXPECT_THROW(f.initialize(0.0, s.truth[0], bad), std::invalid_argument);
+  f.initialize(0.0, s.truth[0], priorCov(), s.obs[0]);
+  EXPECT_THROW(f.addKeyframe(0.0, s.pims[0], s.obs[1]), std::invalid_argument);  // time not after
+  std::vector<std::pair<int, Vec2>> twice{{1, Vec2(0.1, 0.1)}, {1, Vec2(0.2, 0.1)}};
+  EXPECT_THROW(f.addKeyframe(0.1, s.pims[0], twice), std::invalid_argument);
+  EXPECT_NO_THROW(f.addKeyframe(0.1, s.pims[0], s.obs[1]));
+  EXPECT_EQ(f.numKeyframes(), 2);
+}
+
+}  // namespace
+}  // namespace previo
