@@ -27,7 +27,7 @@ from previo import sim
 from previo.backend import KeyframeState, SolverOptions, Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
 from previo.datasets import GroundTruth
-from previo.datasets.rotations import quat_to_rot, rot_to_quat
+from previo.geometry.rotations import quat_to_rot, rot_to_quat
 from previo.eval.metrics import ate
 
 P0 = np.diag([1e-6] * 6 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)

@@ -20,7 +20,7 @@ from previo._core import PriorFactor, SolverOptions, solve
 from previo.backend import batch_problem
 from previo.backend.standstill import detect_standstill, standstill_init
 from previo.datasets.groundtruth import GroundTruth
-from previo.datasets.rotations import rot_to_quat
+from previo.geometry.rotations import rot_to_quat
 from previo.eval.metrics import ate, load_trajectory
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.inputs import frame_source, open_dataset

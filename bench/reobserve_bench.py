@@ -206,7 +206,7 @@ def motion_prior_table(seconds: float, seed: int) -> None:
 
 def _trajectory(stamps: np.ndarray, xs: list):
     from previo.datasets.groundtruth import GroundTruth
-    from previo.datasets.rotations import rot_to_quat
+    from previo.geometry.rotations import rot_to_quat
 
     return GroundTruth(stamps, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
@@ -221,7 +221,7 @@ def batch_ate(seconds: float, seed: int) -> None:
 
     from previo.backend import KeyframeState, SolverOptions, batch_problem, solve
     from previo.datasets import load_euroc
-    from previo.datasets.rotations import quat_to_rot
+    from previo.geometry.rotations import quat_to_rot
     from previo.eval import ate, load_trajectory
     from previo.frontend import camera_rotation
     from previo.pipeline import run_dataset

@@ -8,7 +8,7 @@ import numpy as np
 
 import previo.sim as sim
 from previo.backend import KeyframeState
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 
 # Prior at the first keyframe: gauge (position, yaw) tight, velocity and biases loose.
 P0 = np.diag([1e-6] * 3 + [1e-6] * 3 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)

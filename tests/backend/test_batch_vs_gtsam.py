@@ -12,7 +12,7 @@ import pytest
 from previo.backend import Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
 from previo.datasets import GroundTruth
-from previo.datasets.rotations import rot_to_quat
+from previo.geometry.rotations import rot_to_quat
 from previo.eval.metrics import ate
 
 from simdata import P0, simulate, truth_state

@@ -32,7 +32,7 @@ def test_standstill_init_on_v101(v101):
     # Gyro bias vs the dataset's own estimate (not truth: the README says so), and gravity direction vs
     # the ground-truth attitude at the first frame.
     assert np.linalg.norm(init.state.bias_gyro - gt.b_g[0]) < 2e-3
-    from previo.datasets.rotations import quat_to_rot
+    from previo.geometry.rotations import quat_to_rot
 
     up_true = quat_to_rot(gt.q[0]).T @ [0, 0, 1]
     up_est = init.state.R.T @ [0, 0, 1]

@@ -29,7 +29,7 @@ def _window(exact: bool, frames: int):
     fr = [f for f in frames_of(d.tracks) if f[0] >= t0][:frames]
     gt = d.ground_truth
     k = int(np.searchsorted(gt.t_ns, fr[0][0]))
-    from previo.datasets.rotations import quat_to_rot
+    from previo.geometry.rotations import quat_to_rot
 
     R0 = quat_to_rot(gt.q[k]) @ so3_exp(np.radians([1.0, 0.0, 0.0]))
     xs = [KeyframeState(R0, gt.p[k], gt.v[k] + 0.1, np.zeros(3), np.zeros(3))]

@@ -13,7 +13,7 @@ from previo.datasets import (
 )
 from previo.datasets.calibration import write_camera_yaml, write_imu_yaml
 from previo.datasets.camera import EUROC_CAM0, EUROC_T_BC
-from previo.datasets.rotations import so3_exp
+from previo.geometry.rotations import so3_exp
 
 # TUM-VI style camchain (intrinsics and distortion of its cam0, rounded; an exact rigid T_cam_imu)
 T_CAM_IMU = np.eye(4)

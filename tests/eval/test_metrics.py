@@ -3,7 +3,7 @@ import pytest
 
 from previo.cli import main
 from previo.datasets import GroundTruth, write_tum
-from previo.datasets.rotations import quat_to_rot, rot_to_quat
+from previo.geometry.rotations import quat_to_rot, rot_to_quat
 from previo.eval import ate, fig7_segment_lengths, load_trajectory, rpe
 from previo.eval.metrics import align_trajectory
 

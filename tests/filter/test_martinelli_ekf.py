@@ -4,7 +4,7 @@ noise-free data, NIS consistency on the section VI noise, and the global frame o
 import numpy as np
 import previo
 import pytest
-from previo.datasets.rotations import so3_exp, so3_log
+from previo.geometry.rotations import so3_exp, so3_log
 from previo.filter import (
     EkfState,
     MartinelliEkf,

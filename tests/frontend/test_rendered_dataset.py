@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 from previo.datasets.euroc import load_euroc
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.datasets.tracks import read_tracks, write_tracks
 from previo.frontend.run import track_dataset
 from previo.sim.render import Renderer, Room, RoomTexture

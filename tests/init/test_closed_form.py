@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 from previo.datasets.imu import ImuData
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.init import (
     closed_form,
     solve_window,

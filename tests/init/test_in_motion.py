@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from previo import NavState
 from previo.datasets.imu import ImuData
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.datasets.tracks import Tracks
 from previo.geometry import so3_exp
 from previo.init import (

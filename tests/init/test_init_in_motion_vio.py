@@ -8,7 +8,7 @@ smoother started from the ground-truth state. docs/martinelli.md section 9 has t
 import numpy as np
 import pytest
 from previo.backend import KeyframeState, Vio
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.eval.metrics import ate
 from previo.init import initialize_in_motion, refine_window
 from previo.sim import scenario, simulate

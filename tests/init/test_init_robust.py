@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.init import camera_transform, initialize_in_motion, window_from_measurements
 from previo.init.robust import refine_bearings
 from previo.sim import scenario, simulate

@@ -7,7 +7,7 @@ import types
 
 import numpy as np
 import pytest
-from previo.datasets.rotations import so3_exp
+from previo.geometry.rotations import so3_exp
 from previo.sim import SCENARIOS, PiecewiseTrajectory, scenario, simulate
 from previo.sim.scenarios import martinelli_imu_params
 

@@ -13,7 +13,7 @@ from previo._core import (BiasRandomWalkFactor, FixedLagOptions, FixedLagSmoothe
                           PriorFactor, Problem)
 from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.datasets.groundtruth import GroundTruth
-from previo.datasets.rotations import rot_to_quat
+from previo.geometry.rotations import rot_to_quat
 
 
 @dataclass

@@ -11,7 +11,7 @@ import numpy as np
 
 from previo.datasets.csvio import read_table, read_text, write_table
 from previo.datasets.errors import DatasetError, short_repr
-from previo.datasets.rotations import quat_to_rot, slerp
+from previo.geometry.rotations import quat_to_rot, slerp
 
 EUROC_GT_FIELDS = ["timestamp", "p_x", "p_y", "p_z", "q_w", "q_x", "q_y", "q_z", "v_x", "v_y", "v_z",
                    "b_w_x", "b_w_y", "b_w_z", "b_a_x", "b_a_y", "b_a_z"]

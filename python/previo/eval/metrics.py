@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from previo.datasets import GroundTruth, read_euroc_groundtruth, read_tum
-from previo.datasets.rotations import quat_to_rot, rot_to_quat
+from previo.geometry.rotations import quat_to_rot, rot_to_quat
 
 ALIGNMENTS = ("se3", "sim3", "posyaw", "none")
 

@@ -21,7 +21,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from previo.datasets.rotations import so3_exp
+from previo.geometry.rotations import so3_exp
 from previo.experiments.martinelli_common import closed_form_start
 from previo.filter import EkfState, attitude_error_deg, run_ekf
 from previo.sim.martinelli_vi import martinelli_vi_run

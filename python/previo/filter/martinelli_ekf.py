@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.rotations import hat, so3_exp, so3_log
+from previo.geometry.rotations import hat, so3_exp, so3_log
 
 _RJ_SMALL = 1e-8
 

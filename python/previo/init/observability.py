@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.rotations import so3_exp
+from previo.geometry.rotations import so3_exp
 
 
 @dataclass

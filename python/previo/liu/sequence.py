@@ -18,7 +18,7 @@ from previo._core import (
     VisionModel,
     VisionOptions,
 )
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.sim import scenario, simulate
 
 

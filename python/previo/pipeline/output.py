@@ -21,7 +21,7 @@ import os
 import numpy as np
 
 from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
-from previo.datasets.rotations import rot_to_quat
+from previo.geometry.rotations import rot_to_quat
 from previo.pipeline.config import PipelineConfig, write_config
 from previo.pipeline.runner import RunResult
 

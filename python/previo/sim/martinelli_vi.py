@@ -62,7 +62,7 @@ class MartinelliRun:
 def martinelli_vi_run(seed: int, duration: float | None = None, imu_noise: bool = True,
                       camera_noise: bool = True) -> MartinelliRun:
     """Simulates the `martinelli-vi` scenario (previo.sim.scenarios) and orders its bearings by feature."""
-    from previo.datasets.rotations import quat_to_rot
+    from previo.geometry.rotations import quat_to_rot
     from previo.sim.scenarios import scenario
     from previo.sim.simulate import simulate
 

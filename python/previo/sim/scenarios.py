@@ -21,7 +21,7 @@ from previo.datasets.camera import (
     EUROC_T_BC,
     CameraModel,
 )
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.sim.trajectory import Signal, SmoothTrajectory, Trajectory
 from previo.sim.vision import VisionConfig, room_landmarks
 

@@ -9,7 +9,7 @@ from previo.datasets.calibration import Calibration
 from previo.datasets.dataset import Dataset
 from previo.datasets.frames import Frames
 from previo.datasets.groundtruth import GroundTruth
-from previo.datasets.rotations import rot_to_quat
+from previo.geometry.rotations import rot_to_quat
 from previo.sim.imu import synthesize_imu
 from previo.sim.scenarios import Scenario, streams
 from previo.sim.trajectory import PiecewiseTrajectory, discretize

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.rotations import so3_exp, so3_log
+from previo.geometry.rotations import so3_exp, so3_log
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import numpy as np
 from tqdm import tqdm
 
 from previo.datasets.camera import CameraModel
-from previo.datasets.rotations import so3_exp
+from previo.geometry.rotations import so3_exp
 from previo.datasets.tracks import Landmarks, Tracks
 from previo.sim.trajectory import Trajectory
 

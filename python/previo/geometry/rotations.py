@@ -1,7 +1,7 @@
 """Batched rotation helpers in numpy: SO(3) Exp/Log (Forster eqs. 3-4) and Hamilton quaternions (w, x, y, z).
 
-These are the vectorized counterparts of previo.geometry (one rotation per call, C++) for whole streams;
-tests check them against previo.geometry.
+The vectorized counterparts of previo.geometry's per-rotation C++ maps, for whole streams;
+tests/geometry/test_rotations.py checks them against those.
 """
 
 from __future__ import annotations
