@@ -156,6 +156,7 @@ def euroc_warp_table() -> None:
     import glob
     import os
 
+    from previo.datasets import CameraModel
     from previo.frontend import CameraPoints
     from previo.geometry import so3_exp
 
@@ -166,7 +167,7 @@ def euroc_warp_table() -> None:
         print("no EuRoC cam0 image in ../shared/data: --euroc-warp skipped")
         return
     img0 = cv2.imread(files[0], cv2.IMREAD_GRAYSCALE).astype(np.float32)
-    cam = CameraPoints((458.654, 457.296, 367.215, 248.375), "none", (), (752, 480))
+    cam = CameraPoints(CameraModel((458.654, 457.296, 367.215, 248.375), resolution=(752, 480)))
     K, Kinv = cam.K, np.linalg.inv(cam.K)
     axis = np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2])
     old = FrontendConfig(klt_window=15, klt_levels=3, gyro_levels=3, fb_levels=1)

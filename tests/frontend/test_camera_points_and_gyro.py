@@ -1,5 +1,6 @@
-"""The front-end's OpenCV undistortion against the project's camera model (an independent numpy
-implementation), the gyro rotation hint against closed forms, and keyframe selection."""
+"""The front-end's OpenCV adapter against the camera model it adapts (an independent numpy
+implementation), the one table of model names, the gyro rotation hint against closed forms, and keyframe
+selection."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 from frontend_scene import equidistant_calibration
 from previo.datasets.calibration import Calibration
+from previo.datasets.camera import DISTORTION_ALIASES, DISTORTION_MODELS, CameraModel
 from previo.frontend import CameraPoints, FrontendConfig, body_rotation, camera_rotation
 from previo.frontend.keyframes import KeyframeSelector
 from previo.geometry import so3_exp
@@ -20,10 +22,16 @@ def test_undistortion_matches_the_camera_model(calibration):
     w, h = model.resolution
     px = np.random.default_rng(0).uniform((0, 0), (w - 1, h - 1), (2000, 2))
     px = np.r_[px, [[0, 0], [w - 1, h - 1], [0, h - 1], [w - 1, 0]]]  # the corners: strongest distortion
-    xn = cam.undistort(px)
+    xn = cam.pixel_to_normalized(px)
     np.testing.assert_allclose(xn, model.pixel_to_normalized(px), atol=1e-10)
-    np.testing.assert_allclose(cam.distort(xn), px, atol=1e-8)
-    np.testing.assert_allclose(cam.distort(xn), model.normalized_to_pixel(xn), atol=1e-8)
+    np.testing.assert_allclose(cam.normalized_to_pixel(xn), px, atol=1e-8)
+    np.testing.assert_allclose(cam.normalized_to_pixel(xn), model.normalized_to_pixel(xn), atol=1e-8)
+    P = np.c_[xn, np.ones(len(xn))] * np.random.default_rng(1).uniform(0.5, 20.0, (len(xn), 1))
+    uv, front = model.project(P)
+    assert front.all()
+    np.testing.assert_allclose(cam.project(P), uv, atol=1e-8)
+    np.testing.assert_array_equal(cam.in_image(px, 3.0), model.in_image(px, 3.0))
+    assert cam.model is model and cam.K is not model.K and np.array_equal(cam.K, model.K)
 
 
 @pytest.mark.parametrize("calibration", [Calibration.euroc_default(), equidistant_calibration()],
@@ -34,24 +42,35 @@ def test_pixel_jacobian_matches_central_differences(calibration):
     cam = CameraPoints.from_calibration(calibration)
     w, h = cam.resolution
     px = np.r_[np.random.default_rng(2).uniform((0, 0), (w - 1, h - 1), (200, 2)), [[0, 0], [w - 1, h - 1]]]
-    xn = cam.undistort(px)
+    xn = cam.pixel_to_normalized(px)
     step = 1e-6
-    J_num = np.stack([(cam.distort(xn + step * e) - cam.distort(xn - step * e)) / (2 * step) for e in np.eye(2)], axis=2)
+    J_num = np.stack([(cam.normalized_to_pixel(xn + step * e) - cam.normalized_to_pixel(xn - step * e)) / (2 * step)
+                      for e in np.eye(2)], axis=2)
     np.testing.assert_allclose(cam.pixel_jacobian(xn), J_num, rtol=0, atol=1e-5)
 
 
 def test_camera_points_from_sensor_yaml_fields():
+    """A dict of sensor.yaml fields becomes the one CameraModel (aliases mapped by its table), and its
+    checks are the model's."""
     cam = CameraPoints.from_calibration({"intrinsics": [458.654, 457.296, 367.215, 248.375],
-                                         "distortion_model": "radial-tangential",
+                                         "distortion_model": "radtan",
                                          "distortion_coefficients": [-0.28, 0.07, 0.0002, 0.00002],
                                          "resolution": [752, 480]})
-    assert cam.distortion_model == "radtan" and cam.resolution == (752, 480)
-    with pytest.raises(ValueError, match="4 finite numbers"):
-        CameraPoints((1, 1, 0), "none", (), (10, 10))
-    with pytest.raises(ValueError, match="must be 4 finite"):
-        CameraPoints((1, 1, 0, 0), "radtan", (0.1, 0.2), (10, 10))
+    assert isinstance(cam.model, CameraModel)
+    assert cam.model.distortion_model == "radial-tangential" and cam.resolution == (752, 480)
+    assert CameraModel((1, 1, 0, 0), "Fisheye", (0, 0, 0, 0)).distortion_model == "equidistant"
+    assert set(DISTORTION_ALIASES.values()) <= set(DISTORTION_MODELS)
+    with pytest.raises(ValueError, match="must be \\[fx, fy, cx, cy\\]"):
+        CameraPoints(CameraModel((1, 1, 0), "none", (), (10, 10)))
+    with pytest.raises(ValueError, match="needs 4 coefficients, got 2"):
+        CameraPoints.from_calibration({"intrinsics": [1, 1, 0, 0], "distortion_model": "radtan",
+                                       "distortion": [0.1, 0.2], "resolution": [10, 10]})
+    with pytest.raises(ValueError, match="'fov' is not supported"):
+        CameraModel((1, 1, 0, 0), "fov", (0.1,))
     with pytest.raises(ValueError, match="no field 'resolution'"):
         CameraPoints.from_calibration({"intrinsics": [1, 1, 0, 0], "distortion_model": "none", "distortion": []})
+    with pytest.raises(ValueError, match="needs the camera's resolution"):
+        CameraPoints(CameraModel((1, 1, 0, 0)))
 
 
 def test_body_rotation_integrates_the_gyro_with_zero_order_hold():

@@ -25,7 +25,7 @@ from previo.sim.render import Renderer, render_frames
 from previo.sim.trajectory import Signal, SmoothTrajectory
 
 W, H, F = 320, 240, 250.0
-CAM = CameraPoints((F, F, 160.0, 120.0), "none", (), (W, H))
+CAM = CameraPoints(CameraModel((F, F, 160.0, 120.0), resolution=(W, H)))
 
 
 def textured(seed: int = 0, size=(H, W)) -> np.ndarray:
@@ -91,7 +91,7 @@ class _Scene:
     def add(self, lid: int, px, depth: float = 3.0, X=None, tiles=None) -> None:
         px = np.asarray(px, float).reshape(1, 2)
         if X is None:
-            X = np.c_[CAM.undistort(px), [1.0]] * depth
+            X = np.c_[CAM.pixel_to_normalized(px), [1.0]] * depth
         t = reference_tiles(self.atlas.levels(), px) if tiles is None else tiles
         self.map.add([lid], X, self.kf, px, t, 0, 1)
 

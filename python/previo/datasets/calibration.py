@@ -19,6 +19,7 @@ from previo.datasets.camera import (
     EUROC_CAMERA_RATE_HZ,
     EUROC_T_BC,
     CameraModel,
+    distortion_model_name,
 )
 from previo.datasets.csvio import read_text
 from previo.datasets.errors import DatasetError, short_repr
@@ -142,8 +143,6 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
     d = read_yaml(path)
     model = _field(d, path, "camera_model")
     dist_model = d.get("distortion_model", "none")
-    if dist_model == "radtan":  # Kalibr's name
-        dist_model = "radial-tangential"
     coeffs = d.get("distortion_coefficients", [])
     try:
         cam = CameraModel(
@@ -158,9 +157,6 @@ def read_camera_yaml(path) -> tuple[CameraModel, np.ndarray, float | None]:
             raise
         raise DatasetError(path, str(e), field="camera_model/distortion_model") from None
     return cam, _matrix(d, path, "T_BS"), _rate(d, path)
-
-
-KALIBR_DISTORTION = {"radtan": "radial-tangential", "equidistant": "equidistant", "none": "none"}
 
 
 def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndarray]:
@@ -182,12 +178,13 @@ def read_camchain_yaml(path, camera: str = "cam0") -> tuple[CameraModel, np.ndar
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise DatasetError(path, "not a rigid transform", field=f"{camera}.T_cam_imu")
     dist = _field(c, path, "distortion_model")
-    if not isinstance(dist, str) or dist not in KALIBR_DISTORTION:
-        raise DatasetError(path, f"distortion model {short_repr(dist)} not supported ({', '.join(KALIBR_DISTORTION)})",
-                           field=f"{camera}.distortion_model")
+    try:
+        dist = distortion_model_name(dist)
+    except ValueError as e:
+        raise DatasetError(path, str(e), field=f"{camera}.distortion_model") from None
     coeffs = c.get("distortion_coeffs", [])
     try:
-        cam = CameraModel(_field(c, path, "intrinsics", 4), KALIBR_DISTORTION[dist],
+        cam = CameraModel(_field(c, path, "intrinsics", 4), dist,
                           tuple(_field(c, path, "distortion_coeffs", len(coeffs))) if coeffs else (),
                           tuple(_field(c, path, "resolution", 2)), _field(c, path, "camera_model"))
     except ValueError as e:

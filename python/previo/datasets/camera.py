@@ -1,5 +1,7 @@
-"""Camera models (Kalibr / EuRoC sensor.yaml conventions): pinhole projection with radial-tangential
+"""The camera model (Kalibr / EuRoC sensor.yaml conventions): pinhole projection with radial-tangential
 (`radial-tangential`, k1 k2 p1 p2) or equidistant (`equidistant`, Kannala-Brandt k1..k4) distortion, or none.
+DISTORTION_MODELS is the one table of model names (other names files use: DISTORTION_ALIASES); the
+front-end's CameraPoints (previo.frontend.camera_points) is an OpenCV adapter of this model.
 
 Coordinates: a point P_C = (X, Y, Z) in the camera frame (z forward, x right, y down) has normalized
 undistorted coordinates x_n = (X/Z, Y/Z); distortion maps x_n to x_d; pixels are u = fx x_d + cx,
@@ -14,7 +16,18 @@ import numpy as np
 
 from previo.datasets.errors import short_repr
 
-DISTORTION_MODELS = {"none": 0, "radial-tangential": 4, "equidistant": 4}
+DISTORTION_MODELS = {"none": 0, "radial-tangential": 4, "equidistant": 4}  # name -> number of coefficients
+DISTORTION_ALIASES = {"radtan": "radial-tangential", "fisheye": "equidistant"}  # Kalibr's and OpenCV's names
+
+
+def distortion_model_name(name) -> str:
+    """The table's name of a distortion model given by its name or an alias (any case); ValueError otherwise."""
+    key = name.lower() if isinstance(name, str) else None
+    key = DISTORTION_ALIASES.get(key, key)
+    if key not in DISTORTION_MODELS:
+        raise ValueError(f"distortion_model {short_repr(name)} is not supported "
+                         f"({', '.join(DISTORTION_MODELS)}; aliases {', '.join(DISTORTION_ALIASES)})")
+    return key
 
 
 @dataclass
@@ -36,9 +49,7 @@ class CameraModel:
             raise ValueError(f"camera intrinsics [fx, fy, cx, cy] must be finite with fx, fy > 0, got {self.intrinsics}")
         if not isinstance(self.model, str) or self.model != "pinhole":
             raise ValueError(f"camera model {short_repr(self.model)} is not supported (pinhole only)")
-        if not isinstance(self.distortion_model, str) or self.distortion_model not in DISTORTION_MODELS:
-            raise ValueError(f"distortion model {short_repr(self.distortion_model)} is not supported "
-                             f"({', '.join(DISTORTION_MODELS)})")
+        self.distortion_model = distortion_model_name(self.distortion_model)
         if self.distortion_model == "none" and not self.distortion:
             self.distortion = ()
         self.distortion = tuple(float(x) for x in self.distortion)

@@ -1,11 +1,10 @@
-"""Pixel <-> undistorted normalized coordinates for the front-end (thin layer over OpenCV).
+"""The front-end's camera: an OpenCV adapter of the one camera model, previo.datasets.CameraModel.
 
-Models, named as Kalibr / EuRoC sensor.yaml names them:
-- ``radial-tangential`` (alias ``radtan``): pinhole with k1, k2, p1, p2 (OpenCV's 4-coefficient model);
-- ``equidistant`` (alias ``fisheye``): Kannala-Brandt k1..k4 (OpenCV's fisheye model);
-- ``none``: undistorted pinhole.
-Undistortion iterates to 1e-14 (OpenCV's default 5 iterations leave ~0.3 px at the corners of the EuRoC
-cam0 image, too much for a tracker whose errors are a tenth of a pixel).
+CameraPoints holds a CameraModel (its names and checks: DISTORTION_MODELS in datasets/camera.py) with a
+known resolution, and computes the same maps with OpenCV, which is faster on the tracker's batches:
+radial-tangential is OpenCV's 4-coefficient model, equidistant its fisheye model. Undistortion iterates to
+1e-14 (OpenCV's default 5 iterations leave ~0.3 px at the corners of the EuRoC cam0 image, too much for a
+tracker whose errors are a tenth of a pixel).
 """
 
 from __future__ import annotations
@@ -15,15 +14,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-_ALIASES = {
-    "radial-tangential": "radtan",
-    "radtan": "radtan",
-    "equidistant": "equidistant",
-    "fisheye": "equidistant",
-    "none": "none",
-    "pinhole": "none",
-}
-_N_COEFFS = {"radtan": 4, "equidistant": 4, "none": 0}
+from previo.datasets.camera import CameraModel
+
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
 
 
@@ -34,84 +26,76 @@ def homogeneous(x: np.ndarray) -> np.ndarray:
     return h
 
 
-def _field(cal, name):
-    if isinstance(cal, dict):
-        if name not in cal:
-            raise ValueError(f"camera calibration has no field '{name}'")
-        return cal[name]
-    if not hasattr(cal, name):
-        raise ValueError(f"camera calibration {type(cal).__name__} has no field '{name}'")
-    return getattr(cal, name)
+def _field(cal, name, *alternatives):
+    """A calibration field from a dict or an object (the first of name and alternatives it has)."""
+    has = (lambda n: n in cal) if isinstance(cal, dict) else (lambda n: hasattr(cal, n))
+    for n in (name, *alternatives):
+        if has(n):
+            return cal[n] if isinstance(cal, dict) else getattr(cal, n)
+    kind = "camera calibration" if isinstance(cal, dict) else f"camera calibration {type(cal).__name__}"
+    raise ValueError(f"{kind} has no field '{name}'")
 
 
 @dataclass(frozen=True)
 class CameraPoints:
-    """Intrinsics (fu, fv, cu, cv), distortion model and coefficients, image size (width, height)."""
+    """OpenCV adapter of a CameraModel whose resolution is known (the tracker needs the image size)."""
 
-    intrinsics: tuple
-    distortion_model: str
-    distortion_coefficients: tuple
-    resolution: tuple
+    model: CameraModel
 
     def __post_init__(self):
-        intr = np.asarray(self.intrinsics, dtype=float).ravel()
-        if intr.size != 4 or not np.all(np.isfinite(intr)) or intr[0] <= 0 or intr[1] <= 0:
-            raise ValueError(f"intrinsics must be 4 finite numbers fu, fv, cu, cv with fu, fv > 0, got {self.intrinsics}")
-        model = _ALIASES.get(str(self.distortion_model).lower())
-        if model is None:
-            raise ValueError(
-                f"distortion_model '{self.distortion_model}' is not supported (use radial-tangential or equidistant)")
-        coeffs = np.asarray(self.distortion_coefficients, dtype=float).ravel()
-        if coeffs.size != _N_COEFFS[model] or not np.all(np.isfinite(coeffs)):
-            raise ValueError(f"distortion_coefficients for {self.distortion_model} must be {_N_COEFFS[model]} "
-                             f"finite numbers, got {list(coeffs)}")
-        res = tuple(int(r) for r in self.resolution)
-        if len(res) != 2 or min(res) <= 0:
-            raise ValueError(f"resolution must be (width, height) > 0, got {self.resolution}")
-        object.__setattr__(self, "intrinsics", tuple(intr))
-        object.__setattr__(self, "distortion_model", model)
-        object.__setattr__(self, "distortion_coefficients", tuple(coeffs))
-        object.__setattr__(self, "resolution", res)
+        if not isinstance(self.model, CameraModel):
+            raise ValueError(f"CameraPoints adapts a CameraModel, got {type(self.model).__name__}")
+        if self.model.resolution is None:
+            raise ValueError("the front-end needs the camera's resolution (width, height); the calibration has none")
 
     @classmethod
     def from_calibration(cls, cal) -> CameraPoints:
-        """From a previo.datasets CameraModel or Calibration (its .camera), or any object or dict with
-        intrinsics, distortion_model, distortion (or distortion_coefficients, as in sensor.yaml), resolution."""
+        """From a CameraModel, a Calibration (its .camera), a CameraPoints, or any object or dict with the
+        fields of a camera sensor.yaml: intrinsics, distortion_model, distortion_coefficients (or
+        distortion), resolution."""
         if isinstance(cal, CameraPoints):
             return cal
         if hasattr(cal, "camera") and not isinstance(cal, dict):
             cal = cal.camera
-        has = (lambda n: n in cal) if isinstance(cal, dict) else (lambda n: hasattr(cal, n))
-        coeffs = "distortion_coefficients" if has("distortion_coefficients") else "distortion"
-        return cls(_field(cal, "intrinsics"), _field(cal, "distortion_model"), _field(cal, coeffs),
-                   _field(cal, "resolution"))
+        if not isinstance(cal, CameraModel):
+            cal = CameraModel(intrinsics=_field(cal, "intrinsics"), distortion_model=_field(cal, "distortion_model"),
+                              distortion=_field(cal, "distortion_coefficients", "distortion"),
+                              resolution=_field(cal, "resolution"))
+        return cls(cal)
+
+    @property
+    def intrinsics(self) -> tuple:
+        return self.model.intrinsics
+
+    @property
+    def resolution(self) -> tuple:
+        return self.model.resolution
 
     @property
     def K(self) -> np.ndarray:
-        fu, fv, cu, cv = self.intrinsics
-        return np.array([[fu, 0.0, cu], [0.0, fv, cv], [0.0, 0.0, 1.0]])
+        return self.model.K
 
     @property
     def focal(self) -> float:
         """Mean focal length [px]: converts pixel thresholds to normalized units."""
         return 0.5 * (self.intrinsics[0] + self.intrinsics[1])
 
-    def undistort(self, pixels) -> np.ndarray:
+    def pixel_to_normalized(self, pixels) -> np.ndarray:
         """Distorted pixels (N, 2) -> undistorted normalized coordinates (N, 2) (x/z, y/z)."""
         px = np.ascontiguousarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
         if px.shape[0] == 0:
             return np.zeros((0, 2))
-        D = np.asarray(self.distortion_coefficients)
-        if self.distortion_model == "equidistant":
+        D = np.asarray(self.model.distortion)
+        if self.model.distortion_model == "equidistant":
             out = cv2.fisheye.undistortPoints(px, self.K, D, criteria=_CRITERIA)
-        elif self.distortion_model == "radtan":
+        elif self.model.distortion_model == "radial-tangential":
             out = cv2.undistortPoints(px, self.K, D, criteria=_CRITERIA)
         else:
             fu, fv, cu, cv = self.intrinsics
             return (px.reshape(-1, 2) - (cu, cv)) / (fu, fv)
         return out.reshape(-1, 2)
 
-    def distort(self, normalized) -> np.ndarray:
+    def normalized_to_pixel(self, normalized) -> np.ndarray:
         """Undistorted normalized coordinates (N, 2) -> distorted pixels (N, 2)."""
         xn = np.ascontiguousarray(normalized, dtype=np.float64).reshape(-1, 2)
         if xn.shape[0] == 0:
@@ -119,13 +103,14 @@ class CameraPoints:
         return self.project(homogeneous(xn))
 
     def project(self, points_c) -> np.ndarray:
-        """Points in the camera frame (N, 3), z > 0 -> distorted pixels (N, 2)."""
+        """Points in the camera frame (N, 3), z > 0 -> distorted pixels (N, 2) (the caller keeps the points
+        in front; CameraModel.project also returns that mask)."""
         P = np.ascontiguousarray(points_c, dtype=np.float64).reshape(-1, 1, 3)
         if P.shape[0] == 0:
             return np.zeros((0, 2))
-        D = np.asarray(self.distortion_coefficients)
+        D = np.asarray(self.model.distortion)
         zero = np.zeros(3)
-        if self.distortion_model == "equidistant":
+        if self.model.distortion_model == "equidistant":
             out, _ = cv2.fisheye.projectPoints(P, zero, zero, self.K, D)
         else:
             out, _ = cv2.projectPoints(P, zero, zero, self.K, D if D.size else None)
@@ -137,9 +122,9 @@ class CameraPoints:
         the derivative with respect to the point."""
         xn = np.ascontiguousarray(normalized, dtype=np.float64).reshape(-1, 2)
         P = homogeneous(xn).reshape(-1, 1, 3)
-        D = np.asarray(self.distortion_coefficients)
+        D = np.asarray(self.model.distortion)
         zero = np.zeros(3)
-        if self.distortion_model == "equidistant":  # columns: f (2), c (2), k (4), rvec (3), tvec (3), skew
+        if self.model.distortion_model == "equidistant":  # columns: f (2), c (2), k (4), rvec (3), tvec (3), skew
             _, jac = cv2.fisheye.projectPoints(P, zero, zero, self.K, D)
             cols = slice(11, 13)
         else:  # columns: rvec (3), tvec (3), f (2), c (2), distortion
@@ -149,7 +134,4 @@ class CameraPoints:
 
     def in_image(self, pixels, border: float = 0.0) -> np.ndarray:
         """Boolean mask of pixels at least `border` px inside the image."""
-        px = np.asarray(pixels).reshape(-1, 2)
-        w, h = self.resolution
-        return ((px[:, 0] >= border) & (px[:, 0] <= w - 1 - border) & (px[:, 1] >= border)
-                & (px[:, 1] <= h - 1 - border))
+        return self.model.in_image(pixels, border)

@@ -76,7 +76,7 @@ def affine_warps(cam, R_ref: np.ndarray, p_ref: np.ndarray, ref_px: np.ndarray, 
     and projected. Rows where a neighbour falls behind the current camera are NaN."""
     K = len(ref_px)
     pts = np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step)))
-    xn = cam.undistort(pts)
+    xn = cam.pixel_to_normalized(pts)
     Xr = np.c_[xn, np.ones(3 * K)] * np.tile(z_ref, 3)[:, None]
     R_ref = np.broadcast_to(R_ref, (K, 3, 3))
     p_ref = np.broadcast_to(p_ref, (K, 3))

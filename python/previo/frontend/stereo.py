@@ -72,7 +72,7 @@ class StereoMatcher:
             rejected_fb = int(np.count_nonzero(~fb))
             idx = idx[fb]
         if len(idx):
-            x1 = self.right.undistort(cur[idx])
+            x1 = self.right.pixel_to_normalized(cur[idx])
             lines = homogeneous(xn_left[idx]) @ self.E.T
             dist = np.abs(np.sum(homogeneous(x1) * lines, axis=1)) / np.linalg.norm(lines[:, :2], axis=1)
             epi = dist * self.right.focal <= cfg.stereo_epipolar_px

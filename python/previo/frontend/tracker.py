@@ -128,8 +128,8 @@ def _line_distance_px(lines: np.ndarray, h: np.ndarray, J: np.ndarray) -> np.nda
 class Frontend:
     """Monocular feature tracker. `process(t_ns, image, rotation_hint)` returns a FrameTracks.
 
-    calibration: any object or dict with intrinsics, distortion_model, distortion_coefficients, resolution
-    (a Kalibr / EuRoC camera sensor.yaml's fields), or a CameraPoints.
+    calibration: a CameraModel, a Calibration, a CameraPoints, or any object or dict with intrinsics,
+    distortion_model, distortion_coefficients, resolution (a Kalibr / EuRoC camera sensor.yaml's fields).
     rotation_hint: R_{C_prev C_cur}, the rotation of this frame's camera relative to the previous frame
     given to process() (from the gyro: see gyro.camera_rotation); it is used to predict feature positions
     and to compensate the parallax of keyframe selection and of the RANSAC model choice.
@@ -254,7 +254,7 @@ class Frontend:
 
     def _append(self, ids, px, lengths, t0) -> None:
         n = len(ids)
-        new = {"_ids": np.asarray(ids, np.int64), "_px": np.asarray(px, np.float32), "_xn": self.cam.undistort(px),
+        new = {"_ids": np.asarray(ids, np.int64), "_px": np.asarray(px, np.float32), "_xn": self.cam.pixel_to_normalized(px),
                "_len": np.asarray(lengths, int), "_t0": np.asarray(t0, np.int64), "_f_ok": np.zeros(n, bool),
                "_f_xn": np.zeros((n, 2)), "_f_R": np.zeros((n, 3, 3)), "_f_p": np.zeros((n, 3))}
         for name in self._TRACK_ARRAYS:
@@ -413,7 +413,7 @@ class Frontend:
             idx = idx[fb]
         t1 = time.perf_counter()
         stats.timing_ms["klt"] = 1e3 * (t1 - t0)
-        xn_cur = self.cam.undistort(cur[idx])
+        xn_cur = self.cam.pixel_to_normalized(cur[idx])
         if len(idx) >= cfg.min_ransac_points:
             inl, model = self._ransac(self._xn[idx], xn_cur, R)
             stats.ransac_model = model
