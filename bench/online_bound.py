@@ -18,7 +18,7 @@ import numpy as np
 
 from previo._core import PriorFactor, SolverOptions, solve
 from previo.backend import batch_problem
-from previo.backend.standstill import detect_standstill, standstill_init
+from previo.init.standstill import detect_standstill, standstill_init
 from previo.datasets.groundtruth import GroundTruth
 from previo.geometry.rotations import rot_to_quat
 from previo.eval.metrics import ate, load_trajectory

@@ -17,7 +17,8 @@ import time
 import numpy as np
 
 from previo import ImuParams
-from previo.backend import Vio, standstill_init
+from previo.backend import Vio
+from previo.init import standstill_init
 from previo.datasets import load_track_file, read_euroc_groundtruth
 from previo.eval.metrics import ate, load_trajectory
 

@@ -11,7 +11,6 @@ from previo.datasets.tracks import Tracks
 from previo.geometry import so3_exp
 from previo.init import (
     InMotionInit,
-    gravity_aligned_rotation,
     initialize_in_motion,
     refine_window,
 )
@@ -96,10 +95,9 @@ def test_still_imu_reports_standstill():
     still = ImuData(d.imu.t_ns, np.zeros((n, 3)), np.tile([0.0, 0.0, 9.81], (n, 1)))
     r = initialize_in_motion(still, d.tracks, d.calibration)
     assert r.status == "standstill"
-
-
-def test_gravity_aligned_rotation():
-    for G in ([0, 0, -9.81], [0, 0, 9.81], [3.0, -4.0, -8.0], [9.81, 0, 0]):
-        R = gravity_aligned_rotation(G)
-        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
-        np.testing.assert_allclose(R @ np.asarray(G, float), [0, 0, -np.linalg.norm(G)], atol=1e-12)
+    # A vibrating standstill (0.3 m/s^2 rms at 60 Hz, as a standing MAV): the same window-mean test as the
+    # standstill initializer's says still, where per-sample spreads would not.
+    t = (d.imu.t_ns - d.imu.t_ns[0]) * 1e-9
+    shake = 0.3 * np.sqrt(2) * np.sin(2 * np.pi * 60 * t)[:, None] * [1.0, 0.5, 0.7]
+    r = initialize_in_motion(ImuData(d.imu.t_ns, still.gyro, still.acc + shake), d.tracks, d.calibration)
+    assert r.status == "standstill", r.reason

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from previo.backend.standstill import interval_at_rest, median_disparity
+from previo.init.standstill import interval_at_rest, median_disparity
 from previo.eval import ate
 from previo.pipeline import Pipeline, PipelineConfig, smoothed_states, track_source
 from previo.pipeline.output import _gt

@@ -1,5 +1,6 @@
 """Back-end (docs/backend.md): factors, manifold least squares (Levenberg-Marquardt with Schur /
-structureless landmarks), batch and fixed-lag smoothing, the standstill initializer and `Vio`.
+structureless landmarks), batch and fixed-lag smoothing and `Vio` (the standstill initializer is in
+previo.init, the layer above, which starts it).
 
 The compiled pieces are re-exported from previo._core (C++: previo/graph, previo/imu/imu_factor.h,
 bias_factor.h, previo/vision)."""
@@ -8,13 +9,11 @@ from previo._core import (BiasRandomWalkFactor, CameraExtrinsics, FixedLagOption
                           ImuFactor, KeyframeFactor, KeyframeState, LossKind, PriorFactor, Problem, SolveReport, SolverOptions,
                           SolveStatus, VisionModel, VisionOptions, marginal_covariance, solve)
 from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
-from previo.backend.standstill import StandstillResult, detect_standstill, standstill_init
 from previo.backend.vio import OnlineEstimate, Vio, VioResult, batch_problem
 
 __all__ = [
     "BiasRandomWalkFactor", "CameraExtrinsics", "FixedLagOptions", "FixedLagSmoother", "FrameRefinement", "ImuFactor",
     "ImuStream", "KeyframeFactor", "KeyframeState", "LossKind", "OnlineEstimate", "PriorFactor", "Problem", "SolveReport",
-    "SolveStatus", "SolverOptions", "StandstillResult", "Vio", "VioResult", "VisionModel", "VisionOptions", "batch_problem",
-    "detect_standstill", "frames_of", "marginal_covariance", "pixel_whitening", "solve", "standstill_init",
-    "vision_options",
+    "SolveStatus", "SolverOptions", "Vio", "VioResult", "VisionModel", "VisionOptions", "batch_problem",
+    "frames_of", "marginal_covariance", "pixel_whitening", "solve", "vision_options",
 ]

@@ -64,7 +64,7 @@ class EkfState:
 def global_frame_state(G, V, features, bias_acc=None, bias_gyro=None) -> EkfState:
     """The section VI state at T_in from the closed form's G, V and F^i (body frame at T_in, N_f >= 2):
     R_WB takes G to (0, 0, -g) and the yaw puts F^2 - F^1 in the xz-plane with p_x > 0; r = -R_WB F^1."""
-    from previo.init.in_motion import gravity_aligned_rotation
+    from previo.init.gravity import gravity_aligned_rotation
 
     F = np.asarray(features, float)
     if F.shape[0] < 2:

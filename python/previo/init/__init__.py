@@ -3,7 +3,8 @@
 closed_form / solve_window: every admissible solution of min |Xi X - S|^2 s.t. |G| = g; resolvability:
 null space of Xi and the case of Theorem 3; initialize_in_motion: the pipeline's entry point for a start in
 motion; refine_window: the visual-inertial MAP over its window that follows it; observability: numerical
-rank of the batch information matrix (Theorems 1-2).
+rank of the batch information matrix (Theorems 1-2). standstill: the IMU at rest and the standstill
+initializer; gravity: the attitude from gravity with the one yaw convention (docs/conventions.md).
 """
 
 from previo._core import (
@@ -14,13 +15,17 @@ from previo._core import (
     init_build_xi,
 )
 from previo.init.closed_form import closed_form, resolvability, solve_window
-from previo.init.in_motion import (
-    InMotionInit,
-    gravity_aligned_rotation,
-    initialize_in_motion,
-    is_standstill,
-)
+from previo.init.gravity import gravity_aligned_rotation, yaw_alignment
+from previo.init.in_motion import InMotionInit, initialize_in_motion
 from previo.init.refine import WindowRefinement, gauge_prior, refine_window
+from previo.init.standstill import (
+    StandstillResult,
+    detect_standstill,
+    interval_at_rest,
+    is_standstill,
+    median_disparity,
+    standstill_init,
+)
 from previo.init.window import (
     camera_transform,
     window_from_measurements,
@@ -30,8 +35,9 @@ from previo.init.window import (
 build_xi = init_build_xi
 
 __all__ = [
-    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "WindowRefinement",
-    "build_xi", "camera_transform", "closed_form", "gauge_prior", "gravity_aligned_rotation", "initialize_in_motion",
-    "is_standstill", "refine_window", "resolvability", "solve_window", "window_from_measurements",
-    "window_from_trajectory",
+    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "StandstillResult",
+    "WindowRefinement", "build_xi", "camera_transform", "closed_form", "detect_standstill", "gauge_prior",
+    "gravity_aligned_rotation", "initialize_in_motion", "interval_at_rest", "is_standstill", "median_disparity",
+    "refine_window", "resolvability", "solve_window", "standstill_init", "window_from_measurements",
+    "window_from_trajectory", "yaw_alignment",
 ]

@@ -14,7 +14,9 @@ import numpy as np
 from previo import NavState
 from previo.datasets.imu import ImuData
 from previo.init.closed_form import closed_form
+from previo.init.gravity import gravity_aligned_rotation
 from previo.init.robust import robust_solution
+from previo.init.standstill import is_standstill
 from previo.init.window import camera_transform, window_from_measurements
 
 STATUSES = ("unique", "ambiguous", "insufficient", "standstill")
@@ -24,8 +26,8 @@ STATUSES = ("unique", "ambiguous", "insufficient", "standstill")
 class InMotionInit:
     """status: one of STATUSES; reason: why. When a solution exists (unique or ambiguous, best first):
     t_ns: stamp of the first frame of the window (the time of `state`); gravity, velocity: G and V in the
-    body frame at t_ns; state: NavState with R_WB the minimal rotation taking G to (0, 0, -g) (yaw is
-    unobservable and arbitrary), p = 0, v = R_WB V; biases; feature_ids and features (body frame at t_ns);
+    body frame at t_ns; state: NavState with R_WB = gravity_aligned_rotation(G) (R_WB G = (0, 0, -g),
+    yaw zero as docs/conventions.md defines it; yaw is unobservable), p = 0, v = R_WB V; biases; feature_ids and features (body frame at t_ns);
     frames_used; solutions: every admissible previo._core.ClosedFormSolution; resolvability of the last
     window tried."""
 
@@ -42,36 +44,6 @@ class InMotionInit:
     frames_used: int = 0
     solutions: list = field(default_factory=list)
     resolvability: object = None
-
-
-def gravity_aligned_rotation(G) -> np.ndarray:
-    """R_WB with R_WB G = (0, 0, -|G|): the minimal rotation from the direction of G to -z."""
-    u = np.asarray(G, float) / np.linalg.norm(G)
-    down = np.array([0.0, 0.0, -1.0])
-    axis = np.cross(u, down)
-    s, c = np.linalg.norm(axis), float(u @ down)
-    if s < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    from previo.geometry import so3_exp
-
-    return np.asarray(so3_exp(axis / s * np.arctan2(s, c)))
-
-
-def is_standstill(imu: ImuData, t0_ns: int, t1_ns: int, imu_params=None, gyro_tol=None, acc_tol=None) -> bool:
-    """True when gyro and accelerometer samples in [t0, t1] vary no more than the sensor noise (3 sigma of
-    the discrete noise when imu_params is given, else 0.01 rad/s and 0.1 m/s^2) and |mean acc| ~ g."""
-    m = (imu.t_ns >= t0_ns) & (imu.t_ns <= t1_ns)
-    if m.sum() < 3:
-        return False
-    dt = float(np.median(np.diff(imu.t_ns[m]))) * 1e-9
-    if gyro_tol is None:
-        gyro_tol = 3 * imu_params.gyro_noise_density / np.sqrt(dt) + 1e-3 if imu_params is not None else 0.01
-    if acc_tol is None:
-        acc_tol = 3 * imu_params.accel_noise_density / np.sqrt(dt) + 1e-2 if imu_params is not None else 0.1
-    g = imu_params.gravity if imu_params is not None else 9.81
-    gyro, acc = imu.gyro[m], imu.acc[m]
-    return bool(np.all(gyro.std(0) < gyro_tol) and np.all(acc.std(0) < acc_tol)
-                and abs(np.linalg.norm(acc.mean(0)) - g) < 3 * acc_tol)
 
 
 def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int | None = None, min_frames: int = 4,
@@ -103,7 +75,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
     if start >= len(ft):
         return InMotionInit("insufficient", "no camera frame inside the IMU stream after the start time")
     last = min(start + max_frames, len(ft), int(np.searchsorted(ft, imu.t_ns[-1], side="right")))
-    if is_standstill(imu, int(ft[start]), int(ft[last - 1]), imu_params):
+    if is_standstill(imu, int(ft[start]), int(ft[last - 1]), g):
         return InMotionInit("standstill", "the IMU shows no motion over the window: use the standstill initializer",
                             t_ns=int(ft[start]))
     out = InMotionInit("insufficient", f"fewer than {min_frames} frames available", t_ns=int(ft[start]))

@@ -52,7 +52,7 @@ class BackendConfig:
 
 @dataclass
 class InitConfig:
-    # Standstill test on the IMU (previo.backend.detect_standstill): consecutive windows of
+    # Standstill test on the IMU (previo.init.detect_standstill): consecutive windows of
     # `standstill_window_s` whose mean accelerometer and gyro stay within these deviations of the first
     # window's means (window means, because a standing MAV's rotors vibrate: |acc| std 0.12-0.34 m/s^2 in
     # V1_01's first 3.5 s).

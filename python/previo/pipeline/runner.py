@@ -29,10 +29,17 @@ from previo.backend import (
     pixel_whitening,
     vision_options,
 )
-from previo.backend.standstill import detect_standstill, interval_at_rest, median_disparity, standstill_init
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
-from previo.init import initialize_in_motion, refine_window
+from previo.init import (
+    detect_standstill,
+    initialize_in_motion,
+    interval_at_rest,
+    median_disparity,
+    refine_window,
+    standstill_init,
+    yaw_alignment,
+)
 from previo.pipeline.config import PipelineConfig
 from previo.pipeline.imu_screen import prepare_imu
 from previo.pipeline.monitor import ConsistencyMonitor
@@ -96,14 +103,6 @@ class RunResult:
 def _copy(x) -> KeyframeState:
     """A KeyframeState detached from the smoother (`latest` is a view into its window, which changes)."""
     return KeyframeState(np.array(x.R), np.array(x.p), np.array(x.v), np.array(x.bias_acc), np.array(x.bias_gyro))
-
-
-def _yaw_alignment(R_ref: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """The rotation about world z closest to taking R to R_ref (2-D Procrustes of R_ref R^T)."""
-    M = R_ref @ R.T
-    a = np.arctan2(M[1, 0] - M[0, 1], M[0, 0] + M[1, 1])
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class Pipeline:
@@ -432,7 +431,7 @@ class Pipeline:
                                 sigma_acc_bias=ini.sigma_acc_bias)
             x0 = r.state
             if carried is not None:
-                A = _yaw_alignment(carried.state.R, x0.R)
+                A = yaw_alignment(carried.state.R, x0.R)
                 x0 = KeyframeState(A @ x0.R, x0.p, x0.v, x0.bias_acc, x0.bias_gyro)
                 self.event(fr.t_ns, "reinit_reference", carried.message)
             self._start(fr, x0, r.covariance, f"{re}standstill",
@@ -468,7 +467,7 @@ class Pipeline:
             return "uninitialized"
         x0, P0 = ref.states[0], ref.prior_covariance
         if carried is not None:  # yaw and position of the reference; v <- v + dv is in world axes
-            A = _yaw_alignment(carried.state.R, np.asarray(x0.R))
+            A = yaw_alignment(carried.state.R, np.asarray(x0.R))
             x0 = KeyframeState(A @ x0.R, A @ x0.p + carried.state.p, A @ x0.v, x0.bias_acc, x0.bias_gyro)
             T = np.eye(15)
             T[6:9, 6:9] = A

@@ -1,11 +1,14 @@
-"""Standstill initializer: gravity direction, gyro bias and v = 0 from a still interval at the start of a
-sequence (EuRoC's recordings start with the MAV standing still).
+"""Standstill: the one home of telling the IMU at rest, and the standstill initializer (gravity direction,
+gyro bias and v = 0 from a still interval at the start of a sequence; EuRoC's recordings start with the
+MAV standing still).
 
 At rest the accelerometer measures the specific force f_B = R_WB^T (0, 0, g) + b_a and the gyroscope
-measures b_g (the Earth rate is below the noise of MEMS gyros). The mean gyro is the gyro bias; the mean
-accelerometer direction gives roll and pitch (yaw is unobservable and set to 0: a gauge freedom of VIO);
-the part of b_a along gravity is |f| - g, the tilt absorbs the rest (it is not separable from the
-attitude at rest).
+measures b_g (the Earth rate is below the noise of MEMS gyros). Still means: the means of consecutive
+windows stay within gyro_dev_max / acc_dev_max of the first window's. Window means, not per-sample
+spreads, because a standing MAV vibrates (EuRoC V1_01: accelerometer std ~0.3 m/s^2 while still). The
+mean gyro is the gyro bias; the mean accelerometer direction gives roll and pitch (yaw is unobservable,
+a gauge freedom of VIO, and set to zero: gravity_aligned_rotation); the part of b_a along gravity is
+|f| - g, the tilt absorbs the rest (it is not separable from the attitude at rest).
 """
 
 from __future__ import annotations
@@ -15,6 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo._core import KeyframeState
+from previo.datasets.imu import ImuData
+from previo.init.gravity import gravity_aligned_rotation
+
+WINDOW_S = 0.5        # still-test window [s]
+GYRO_DEV_MAX = 0.01   # largest deviation of a window's mean rate from the first window's [rad/s]
+ACC_DEV_MAX = 0.15    # the same for the specific force [m/s^2]
 
 
 @dataclass
@@ -25,28 +34,49 @@ class StandstillResult:
     samples: int
 
 
-def detect_standstill(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, window_s: float = 0.5,
-                      gyro_dev_max: float = 0.01, acc_dev_max: float = 0.15) -> int:
-    """End stamp (ns) of the still interval at the start: consecutive windows of `window_s` whose mean
-    gyro and accelerometer stay within the thresholds of the first window's means. Window means, not
-    per-sample spreads, because a standing MAV vibrates (EuRoC V1_01: accelerometer std ~0.3 m/s^2
-    while still). Raises ValueError if the first two windows already differ."""
-    t_ns = np.asarray(t_ns, dtype=np.int64)
-    acc, gyro = np.asarray(acc, float).reshape(-1, 3), np.asarray(gyro, float).reshape(-1, 3)
-    if t_ns.size < 4:
-        raise ValueError("detect_standstill: need at least 4 IMU samples")
-    step = max(2, int(round(window_s / (np.median(np.diff(t_ns)) * 1e-9))))
+def _still_until(acc: np.ndarray, gyro: np.ndarray, step: int, gyro_dev_max: float, acc_dev_max: float) -> int:
+    """Index of the last sample of the consecutive windows of `step` samples from the first whose means stay
+    within the thresholds of the first window's; 0 when the second window already differs."""
     a0, g0 = acc[:step].mean(axis=0), gyro[:step].mean(axis=0)
     end = 0
-    for k in range(step, t_ns.size - step + 1, step):
+    for k in range(step, acc.shape[0] - step + 1, step):
         da = np.linalg.norm(acc[k:k + step].mean(axis=0) - a0)
         dg = np.linalg.norm(gyro[k:k + step].mean(axis=0) - g0)
         if da > acc_dev_max or dg > gyro_dev_max:
             break
         end = k + step - 1
+    return end
+
+
+def detect_standstill(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, window_s: float = WINDOW_S,
+                      gyro_dev_max: float = GYRO_DEV_MAX, acc_dev_max: float = ACC_DEV_MAX) -> int:
+    """End stamp (ns) of the still interval at the start (windows of `window_s`, module docstring). Raises
+    ValueError if the first two windows already differ."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    acc, gyro = np.asarray(acc, float).reshape(-1, 3), np.asarray(gyro, float).reshape(-1, 3)
+    if t_ns.size < 4:
+        raise ValueError("detect_standstill: need at least 4 IMU samples")
+    step = max(2, int(round(window_s / (np.median(np.diff(t_ns)) * 1e-9))))
+    end = _still_until(acc, gyro, step, gyro_dev_max, acc_dev_max)
     if end == 0:
         raise ValueError(f"detect_standstill: the IMU moves within the first {2 * window_s} s (no still start)")
     return int(t_ns[end])
+
+
+def is_standstill(imu: ImuData, t0_ns: int, t1_ns: int, gravity: float = 9.81, window_s: float = WINDOW_S,
+                  gyro_dev_max: float = GYRO_DEV_MAX, acc_dev_max: float = ACC_DEV_MAX) -> bool:
+    """Whether the IMU is still over all of [t0, t1] by the same test as detect_standstill, with windows
+    of at most half the interval (so that a short interval still has two), and |mean acc| within
+    3 acc_dev_max of g."""
+    m = (imu.t_ns >= t0_ns) & (imu.t_ns <= t1_ns)
+    n = int(m.sum())
+    if n < 4:
+        return False
+    acc, gyro = imu.acc[m], imu.gyro[m]
+    dt = float(np.median(np.diff(imu.t_ns[m]))) * 1e-9
+    step = max(2, min(int(round(window_s / dt)), n // 2))
+    end = _still_until(acc, gyro, step, gyro_dev_max, acc_dev_max)
+    return bool(end >= n - step and abs(np.linalg.norm(acc.mean(axis=0)) - gravity) <= 3 * acc_dev_max)
 
 
 def standstill_init(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, t_end_ns: int | None = None,
@@ -69,7 +99,7 @@ def standstill_init(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, t_end_n
     fn = np.linalg.norm(f)
     if not 0.5 * gravity < fn < 1.5 * gravity:
         raise ValueError(f"standstill_init: mean specific force {fn:.3f} m/s^2 is not near g = {gravity}")
-    R = _rotation_to_up(f / fn)
+    R = gravity_aligned_rotation(-f)
     ba = (fn - gravity) * f / fn
     state = KeyframeState(R, np.asarray(position, float), np.zeros(3), ba, bg)
     sigma_bg = gyro[sel].std(axis=0).max() / np.sqrt(n / 20.0) + 1e-6  # vibration is correlated over ~20 samples
@@ -86,20 +116,8 @@ def standstill_init(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, t_end_n
     return StandstillResult(state, C, int(t_ns[sel][-1]), n)
 
 
-def _rotation_to_up(u: np.ndarray) -> np.ndarray:
-    """R_WB with R u = e_z and zero yaw (the body x axis projected on the world xy plane is along +x,
-    or, when body x is vertical, body z is projected instead)."""
-    # Rows of R are the world axes in body coordinates: row 2 is u.
-    ref = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
-    x_B = ref - u * (u @ ref)
-    x_B /= np.linalg.norm(x_B)
-    y_B = np.cross(u, x_B)
-    R = np.vstack([x_B, y_B, u])
-    return R
-
-
 def interval_at_rest(acc: np.ndarray, gyro: np.ndarray, R_WB: np.ndarray, bias_acc, bias_gyro, gravity: float,
-                     acc_dev_max: float = 0.15, gyro_dev_max: float = 0.01) -> bool:
+                     acc_dev_max: float = ACC_DEV_MAX, gyro_dev_max: float = GYRO_DEV_MAX) -> bool:
     """Whether the IMU samples of an interval look at rest for the estimated attitude and biases: the
     mean specific force within acc_dev_max [m/s^2] of R_WB^T (0, 0, g) + b_a and the mean rate within
     gyro_dev_max [rad/s] of b_g (means, as detect_standstill, because a standing MAV vibrates). A constant
