@@ -10,6 +10,7 @@ from previo.geometry.rotations import quat_to_rot
 from previo.datasets.tracks import Tracks
 from previo.geometry import so3_exp
 from previo.init import (
+    InitStatus,
     InMotionInit,
     initialize_in_motion,
     refine_window,
@@ -26,7 +27,7 @@ def _data(duration=1.0):
 def test_unique_start_in_motion_gives_the_true_gravity_and_velocity():
     d = _data()
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, min_frames=5)
-    assert r.status == "unique", r.reason
+    assert r.status is InitStatus.UNIQUE, r.reason
     assert r.frames_used == 5
     R1 = quat_to_rot(d.ground_truth.q[0])
     assert np.abs(r.gravity - R1.T @ [0, 0, -9.81]).max() < 1e-9
@@ -39,10 +40,10 @@ def test_unique_start_in_motion_gives_the_true_gravity_and_velocity():
 def test_three_frames_are_ambiguous_and_more_frames_resolve_it():
     d = _data()
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, min_frames=3, max_frames=3)
-    assert r.status == "ambiguous", r.reason
+    assert r.status is InitStatus.AMBIGUOUS, r.reason
     assert len(r.solutions) >= 2
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, min_frames=3, max_frames=8)
-    assert r.status == "unique" and r.frames_used == 4  # grows the window until the solution is unique
+    assert r.status is InitStatus.UNIQUE and r.frames_used == 4  # grows the window until the solution is unique
 
 
 def test_refined_window_of_exact_data_stays_at_the_truth():
@@ -74,19 +75,22 @@ def test_refined_window_of_exact_data_stays_at_the_truth():
 
 def test_refine_window_needs_a_unique_start():
     with pytest.raises(ValueError, match="needs a unique in-motion initialization, got 'ambiguous'"):
-        refine_window(None, None, None, InMotionInit("ambiguous", "two solutions"), None)
+        refine_window(None, None, None, InMotionInit(InitStatus.AMBIGUOUS, "two solutions"), None)
+    assert InMotionInit("unique", "a value string").status is InitStatus.UNIQUE
+    with pytest.raises(ValueError, match="'solved' is not a valid InitStatus"):
+        InMotionInit("solved", "a status that does not exist")
 
 
 def test_insufficient_windows_say_why():
     d = _data()
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, min_frames=2, max_frames=2)
-    assert r.status == "insufficient" and "n_i <= 2" in r.reason
+    assert r.status is InitStatus.INSUFFICIENT and "n_i <= 2" in r.reason
     tr = d.tracks
     disjoint = Tracks(tr.frame_t_ns, tr.frame, tr.track_id + 1000 * tr.frame, tr.xn, bearing=tr.bearing)
     r = initialize_in_motion(d.imu, disjoint, d.calibration)
-    assert r.status == "insufficient" and "no feature tracked" in r.reason
+    assert r.status is InitStatus.INSUFFICIENT and "no feature tracked" in r.reason
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, t_start_ns=int(d.imu.t_ns[-1]) + 1)
-    assert r.status == "insufficient"
+    assert r.status is InitStatus.INSUFFICIENT
 
 
 def test_still_imu_reports_standstill():
@@ -94,10 +98,10 @@ def test_still_imu_reports_standstill():
     n = len(d.imu)
     still = ImuData(d.imu.t_ns, np.zeros((n, 3)), np.tile([0.0, 0.0, 9.81], (n, 1)))
     r = initialize_in_motion(still, d.tracks, d.calibration)
-    assert r.status == "standstill"
+    assert r.status is InitStatus.STANDSTILL
     # A vibrating standstill (0.3 m/s^2 rms at 60 Hz, as a standing MAV): the same window-mean test as the
     # standstill initializer's says still, where per-sample spreads would not.
     t = (d.imu.t_ns - d.imu.t_ns[0]) * 1e-9
     shake = 0.3 * np.sqrt(2) * np.sin(2 * np.pi * 60 * t)[:, None] * [1.0, 0.5, 0.7]
     r = initialize_in_motion(ImuData(d.imu.t_ns, still.gyro, still.acc + shake), d.tracks, d.calibration)
-    assert r.status == "standstill", r.reason
+    assert r.status is InitStatus.STANDSTILL, r.reason

@@ -10,7 +10,7 @@ import pytest
 from previo.backend import KeyframeState, Vio
 from previo.geometry.rotations import quat_to_rot
 from previo.eval.metrics import ate
-from previo.init import initialize_in_motion, refine_window
+from previo.init import InitStatus, initialize_in_motion, refine_window
 from previo.sim import scenario, simulate
 
 SEEDS = (0, 1, 2, 3)
@@ -36,7 +36,7 @@ def _run(seed, bearing_check=True, track=True):
     t_start = int(d.imu.t_ns[0] + START_S * 1e9)
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, t_start_ns=t_start, min_frames=20, max_frames=20,
                              imu_params=d.calibration.imu, bearing_check=bearing_check)
-    assert r.status == "unique", r.reason
+    assert r.status is InitStatus.UNIQUE, r.reason
     assert r.t_ns - t_start < 1e8 and r.frames_used == 20  # the 20 frames span 0.95 s
     ref = refine_window(d.imu, d.tracks, d.calibration, r, d.calibration.imu)
     gt = d.ground_truth

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 from previo.geometry.rotations import quat_to_rot
-from previo.init import camera_transform, initialize_in_motion, window_from_measurements
+from previo.init import InitStatus, camera_transform, initialize_in_motion, window_from_measurements
 from previo.init.robust import refine_bearings
 from previo.sim import scenario, simulate
 
@@ -93,6 +93,6 @@ def test_gate_finds_corrupted_features_on_exact_data():
 def test_sanity_check_demotes_to_insufficient_with_the_reason():
     d = _flight(1)
     r = _init(d, (10, 11), max_speed=0.05)
-    assert r.status == "insufficient" and "|V|" in r.reason and r.state is None
+    assert r.status is InitStatus.INSUFFICIENT and "|V|" in r.reason and r.state is None
     r = _init(d, (10, 11), bearing_sigma=1e-6)  # 0.0005 px: no solution has a bearing RMS consistent with it
-    assert r.status == "insufficient" and "bearing" in r.reason
+    assert r.status is InitStatus.INSUFFICIENT and "bearing" in r.reason

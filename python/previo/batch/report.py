@@ -8,6 +8,7 @@ import os
 import pathlib
 
 from previo.batch.results import collect, flat, write_tables
+from previo.batch.status import FINISHED, TaskStatus
 from previo.batch.summary import HEADER, fmt, groups, summary_rows
 from previo.eval.report import _img, _plt, _save
 
@@ -29,7 +30,7 @@ def _boxes(ax, data: list[list[float]], labels: list[str], colors: list[str], le
 
 
 def _values(rows, key, scale=1.0):
-    return [r[key] * scale for r in rows if r[key] is not None and r["status"] != "failed"]
+    return [r[key] * scale for r in rows if r[key] is not None and r["status"] != TaskStatus.FAILED]
 
 
 def _ate_plot(out: pathlib.Path, grouped) -> str | None:
@@ -78,12 +79,12 @@ def write_batch_report(batch_dir) -> pathlib.Path:
     write_tables(out, (meta, rows))  # also after an interrupted batch
     flats = [flat(r) for r in rows]
     grouped = groups(rows)
-    counts = {s: sum(f["status"] == s for f in flats) for s in ("ok", "stopped", "failed", "not run")}
-    ran = any(f["status"] in ("ok", "stopped") for f in flats)
+    counts = {s.value: sum(f["status"] == s for f in flats) for s in TaskStatus}
+    ran = any(f["status"] in FINISHED for f in flats)
     figs = [f for f in (_ate_plot(out, grouped), _timing_plot(out, grouped)) if f] if ran else []
     cm = lambda v: "-" if v is None else f"{v * 100:.2f}"
     failed = [(html.escape(f["id"]), f["attempts"] or "-", f"<code>{html.escape(str(f['error']))}</code>")
-              for f in flats if f["status"] in ("failed", "stopped")]
+              for f in flats if f["status"] in (TaskStatus.FAILED, TaskStatus.STOPPED)]
     tasks = [(html.escape(f["id"]), f["status"], cm(f["ate_final_m"]), cm(f["ate_online_m"]), fmt(f["rpe_final_pct"]),
               fmt(f["total_ms_per_frame"]), fmt(f["task_wall_s"]),
               _links(out, f["run_dir"])) for f in flats]

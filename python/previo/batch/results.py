@@ -7,9 +7,8 @@ import csv
 import json
 import os
 
+from previo.batch.status import TaskStatus
 from previo.batch.tasks import write_json
-
-FINISHED = ("ok", "stopped")  # a rerun skips these; "failed" and never-finished tasks run again
 
 COLUMNS = ["id", "dataset", "group", "seed", "setting", "repeat", "status", "error",
            "ate_final_m", "ate_online_m", "rpe_final_pct", "rpe_online_pct", "poses",
@@ -33,9 +32,9 @@ def collect(out) -> tuple[dict, list[dict]]:
             with open(os.path.join(out, "tasks", t["id"], "result.json"), encoding="utf-8") as f:
                 rec = json.load(f)
         except (FileNotFoundError, ValueError):
-            rec = {"status": "not run", "error": None}
+            rec = {"status": TaskStatus.NOT_RUN, "error": None}
         if rec.get("key", t["key"]) != t["key"]:
-            rec = {"status": "not run", "error": "the record in the task directory is of another spec"}
+            rec = {"status": TaskStatus.NOT_RUN, "error": "the record in the task directory is of another spec"}
         rows.append({**rec, **t, "run_dir": os.path.join("tasks", t["id"], "run")})
     return meta, rows
 

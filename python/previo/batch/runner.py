@@ -15,8 +15,9 @@ from collections.abc import Callable
 from typing import Any
 
 from previo.batch.executors import make_executor
-from previo.batch.results import FINISHED, collect, write_tables
+from previo.batch.results import collect, write_tables
 from previo.batch.spec import Spec, setting_label
+from previo.batch.status import FINISHED, TaskStatus
 from previo.batch.tasks import run_task, simulate_dataset, task_key, write_json
 
 
@@ -54,7 +55,7 @@ def _finished(task: dict) -> bool:
 
 
 def _line(rec: dict) -> str:
-    if rec["status"] == "failed":
+    if rec["status"] == TaskStatus.FAILED:
         return f"failed {rec['id']}: {rec['error']}"
     final = rec.get("final")
     ate = f"ATE {final['ate']['rmse'] * 100:.2f} cm" if final else "no ground truth"
@@ -127,7 +128,7 @@ def _run(ex, todo: list[dict], counts: dict, progress: bool, say, tqdm) -> None:
     def done(i, rec, crash):
         t = todo[i]
         if rec is None:
-            rec = {"id": t["id"], "key": t["key"], "status": "failed", "error": crash, "attempts": 2}
+            rec = {"id": t["id"], "key": t["key"], "status": TaskStatus.FAILED, "error": crash, "attempts": 2}
         write_json(os.path.join(t["dir"], "result.json"), rec)
         counts[rec["status"]] += 1
         bar.set_postfix_str(f"{counts['failed']} failed", refresh=False)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import statistics
 
 from previo.batch.results import flat
+from previo.batch.status import FINISHED, TaskStatus
 
 HEADER = ("dataset", "setting", "ok", "failed", "ATE final [cm]", "ATE online [cm]", "RPE final [%]",
           "ms / frame", "task [s]")
@@ -28,8 +29,8 @@ def _median(rows, key, scale=1.0):
 def summary_rows(rows: list[dict]) -> list[tuple]:
     out = []
     for (group, setting), rs in groups(rows).items():
-        ok = [r for r in rs if r["status"] in ("ok", "stopped")]
-        out.append((group, setting, len(ok), sum(r["status"] == "failed" for r in rs),
+        ok = [r for r in rs if r["status"] in FINISHED]
+        out.append((group, setting, len(ok), sum(r["status"] == TaskStatus.FAILED for r in rs),
                     _median(ok, "ate_final_m", 100), _median(ok, "ate_online_m", 100), _median(ok, "rpe_final_pct"),
                     _median(ok, "total_ms_per_frame"), _median(ok, "task_wall_s")))
     return out

@@ -14,6 +14,8 @@ import socket
 import time
 import traceback
 
+from previo.batch.status import TaskStatus
+
 # Each worker runs one task at a time on one core: no thread pools in numpy's BLAS, OpenMP or OpenCV.
 SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -114,7 +116,7 @@ def run_task(task: dict) -> dict:
     start = time.perf_counter()
     from previo import __version__
 
-    rec = {"id": task["id"], "key": task["key"], "status": "failed", "error": None, "traceback": None,
+    rec = {"id": task["id"], "key": task["key"], "status": TaskStatus.FAILED, "error": None, "traceback": None,
            "attempts": _note_attempt(task["dir"]), "host": socket.gethostname(), "pid": os.getpid(),
            "previo_version": __version__, "run": None, "final": None, "online": None}
     try:
@@ -133,7 +135,7 @@ def run_task(task: dict) -> dict:
         rec["run"] = _run_numbers(summary)
         if summary.get("groundtruth"):
             rec.update(_evaluate(run_dir, summary["groundtruth"], task))
-        rec["status"] = "stopped" if result.stopped else "ok"
+        rec["status"] = TaskStatus.STOPPED if result.stopped else TaskStatus.OK
         rec["error"] = f"run stopped early: {result.stopped}" if result.stopped else None
     except Exception as e:  # noqa: BLE001 - the batch goes on; the error is in the record
         rec.update(_error(e))

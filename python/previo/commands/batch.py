@@ -11,6 +11,7 @@ import sys
 def run(args: argparse.Namespace) -> int:
     from previo.batch import load_spec, run_batch, spec_from_args
     from previo.batch.results import collect
+    from previo.batch.status import TaskStatus
     from previo.batch.summary import summary_table
 
     if args.workers is not None and args.workers < 1:
@@ -36,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     rows = collect(args.out)[1]
     if not args.quiet:
         print(summary_table(rows))
-    n = {s: sum(r["status"] == s for r in rows) for s in ("ok", "stopped", "failed")}
+    n = {s.value: sum(r["status"] == s for r in rows) for s in (TaskStatus.OK, TaskStatus.STOPPED, TaskStatus.FAILED)}
     print(f"{c['tasks']} tasks: {n['ok']} ok, {n['stopped']} stopped early, {n['failed']} failed "
           f"({c['tasks'] - c['skipped']} run now in {c['wall_s']:.1f} s, {c['skipped']} finished before); "
           f"results: {os.path.join(args.out, 'results.csv')} (`previo report {args.out}` for the page)")

@@ -16,7 +16,7 @@ from previo._core import (
 )
 from previo.init.closed_form import closed_form, resolvability, solve_window
 from previo.init.gravity import gravity_aligned_rotation, yaw_alignment
-from previo.init.in_motion import InMotionInit, initialize_in_motion
+from previo.init.in_motion import InitStatus, InMotionInit, initialize_in_motion
 from previo.init.refine import WindowRefinement, gauge_prior, refine_window
 from previo.init.standstill import (
     StandstillResult,
@@ -35,9 +35,9 @@ from previo.init.window import (
 build_xi = init_build_xi
 
 __all__ = [
-    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitWindow", "Resolvability", "StandstillResult",
-    "WindowRefinement", "build_xi", "camera_transform", "closed_form", "detect_standstill", "gauge_prior",
-    "gravity_aligned_rotation", "initialize_in_motion", "interval_at_rest", "is_standstill", "median_disparity",
-    "refine_window", "resolvability", "solve_window", "standstill_init", "window_from_measurements",
-    "window_from_trajectory", "yaw_alignment",
+    "ClosedFormResult", "ClosedFormSolution", "InMotionInit", "InitStatus", "InitWindow", "Resolvability",
+    "StandstillResult", "WindowRefinement", "build_xi", "camera_transform", "closed_form",
+    "detect_standstill", "gauge_prior", "gravity_aligned_rotation", "initialize_in_motion",
+    "interval_at_rest", "is_standstill", "median_disparity", "refine_window", "resolvability", "solve_window",
+    "standstill_init", "window_from_measurements", "window_from_trajectory", "yaw_alignment",
 ]

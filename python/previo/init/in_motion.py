@@ -8,6 +8,7 @@ is not resolvable (Theorem 3) or too few features are tracked.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 
@@ -19,19 +20,29 @@ from previo.init.robust import robust_solution
 from previo.init.standstill import is_standstill
 from previo.init.window import camera_transform, window_from_measurements
 
-STATUSES = ("unique", "ambiguous", "insufficient", "standstill")
+class InitStatus(str, Enum):
+    """The outcome of initialize_in_motion (module docstring). A str, so that it prints and serializes as
+    its value."""
+
+    UNIQUE = "unique"
+    AMBIGUOUS = "ambiguous"
+    INSUFFICIENT = "insufficient"
+    STANDSTILL = "standstill"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 @dataclass
 class InMotionInit:
-    """status: one of STATUSES; reason: why. When a solution exists (unique or ambiguous, best first):
+    """status: an InitStatus; reason: why. When a solution exists (unique or ambiguous, best first):
     t_ns: stamp of the first frame of the window (the time of `state`); gravity, velocity: G and V in the
     body frame at t_ns; state: NavState with R_WB = gravity_aligned_rotation(G) (R_WB G = (0, 0, -g),
     yaw zero as docs/conventions.md defines it; yaw is unobservable), p = 0, v = R_WB V; biases; feature_ids and features (body frame at t_ns);
     frames_used; solutions: every admissible previo._core.ClosedFormSolution; resolvability of the last
     window tried."""
 
-    status: str
+    status: InitStatus
     reason: str
     t_ns: int | None = None
     gravity: np.ndarray | None = None
@@ -44,6 +55,9 @@ class InMotionInit:
     frames_used: int = 0
     solutions: list = field(default_factory=list)
     resolvability: object = None
+
+    def __post_init__(self):
+        self.status = InitStatus(self.status)  # a value string is accepted; another raises ValueError
 
 
 def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int | None = None, min_frames: int = 4,
@@ -73,29 +87,29 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
     start = 0 if t_start_ns is None else int(np.searchsorted(ft, t_start_ns))
     start = max(start, int(np.searchsorted(ft, imu.t_ns[0])))
     if start >= len(ft):
-        return InMotionInit("insufficient", "no camera frame inside the IMU stream after the start time")
+        return InMotionInit(InitStatus.INSUFFICIENT, "no camera frame inside the IMU stream after the start time")
     last = min(start + max_frames, len(ft), int(np.searchsorted(ft, imu.t_ns[-1], side="right")))
     if is_standstill(imu, int(ft[start]), int(ft[last - 1]), g):
-        return InMotionInit("standstill", "the IMU shows no motion over the window: use the standstill initializer",
+        return InMotionInit(InitStatus.STANDSTILL, "the IMU shows no motion over the window: use the standstill initializer",
                             t_ns=int(ft[start]))
-    out = InMotionInit("insufficient", f"fewer than {min_frames} frames available", t_ns=int(ft[start]))
+    out = InMotionInit(InitStatus.INSUFFICIENT, f"fewer than {min_frames} frames available", t_ns=int(ft[start]))
     for n in range(max(min_frames, 2), last - start + 1):
         obs = [frames[start + j] for j in range(n)]
         ids = obs[0].ids
         for o in obs[1:]:
             ids = np.intersect1d(ids, o.ids)
         if ids.size == 0:
-            return InMotionInit("insufficient", f"no feature tracked through all {n} frames", t_ns=int(ft[start]),
+            return InMotionInit(InitStatus.INSUFFICIENT, f"no feature tracked through all {n} frames", t_ns=int(ft[start]),
                                 frames_used=n)
         bearings = np.stack([o.bearings[np.searchsorted(o.ids, ids)] for o in obs])
         try:
             res = closed_form(imu, ft[start:start + n], bearings, calibration, g, estimate_acc_bias, refine_gyro_bias)
         except ValueError as e:
-            out = InMotionInit("insufficient", str(e), t_ns=int(ft[start]), frames_used=n)
+            out = InMotionInit(InitStatus.INSUFFICIENT, str(e), t_ns=int(ft[start]), frames_used=n)
             continue
         good = [s for s in res.solutions if s.positive_depths] or list(res.solutions)
         if not good:
-            out = InMotionInit("insufficient", "no admissible solution", t_ns=int(ft[start]), frames_used=n)
+            out = InMotionInit(InitStatus.INSUFFICIENT, "no admissible solution", t_ns=int(ft[start]), frames_used=n)
             continue
         best = good[0]
         ambiguous = len(good) > 1 and good[1].cost <= ambiguity_ratio * best.cost + 1e-12
@@ -108,7 +122,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
             fit, why = robust_solution(make_window, bearings, [(s.G, s.V) for s in good], R_BC, t_BC, bearing_sigma,
                                        g, best.bias_gyro if refine_gyro_bias else None, max_speed, max_gyro_bias)
             if fit is None:
-                out = InMotionInit("insufficient", f"{why} over {n} frames, {ids.size} features", t_ns=int(ft[start]),
+                out = InMotionInit(InitStatus.INSUFFICIENT, f"{why} over {n} frames, {ids.size} features", t_ns=int(ft[start]),
                                    frames_used=n, solutions=good, resolvability=res.resolvability)
                 continue
             G, V, bg, F, ids_used = fit.G, fit.V, fit.bias_gyro, fit.features[fit.inliers], ids[fit.inliers]
@@ -116,7 +130,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
                    f"{fit.rms_inliers / bearing_sigma:.2f} sigma")
         R = gravity_aligned_rotation(G)
         out = InMotionInit(
-            "ambiguous" if ambiguous else "unique",
+            InitStatus.AMBIGUOUS if ambiguous else InitStatus.UNIQUE,
             (f"two admissible solutions with costs {best.cost:.3g} and {good[1].cost:.3g} m^2" if ambiguous else how)
             + f" over {n} frames, {ids.size} features",
             t_ns=int(ft[start]), gravity=np.asarray(G), velocity=np.asarray(V),

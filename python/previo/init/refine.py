@@ -24,6 +24,7 @@ from previo._core import (
 )
 from previo.backend.keyframes import ImuStream, frames_of
 from previo.backend.vio import batch_problem
+from previo.init.in_motion import InitStatus
 from previo.init.window import camera_transform
 
 
@@ -63,7 +64,7 @@ def refine_window(imu, tracks, calibration, init, imu_params, sigma_tilt: float 
     preintegration noise. Sigmas: the prior on the first frame (radians, metres, m/s, m/s^2, rad/s);
     sigma_acc_bias and sigma_gyro_bias should be the sensor's turn-on bias spread, since 1 s of data hardly
     separates b_a from tilt (sigma_tilt ~ sigma_acc_bias / g in the result)."""
-    if init.status != "unique" or init.state is None or init.bias_acc is None or init.bias_gyro is None:
+    if init.status != InitStatus.UNIQUE or init.state is None or init.bias_acc is None or init.bias_gyro is None:
         raise ValueError(f"refine_window: needs a unique in-motion initialization, got '{init.status}': {init.reason}")
     camera = getattr(calibration, "camera", None)
     if camera is None:
