@@ -71,6 +71,8 @@ def test_camera_points_from_sensor_yaml_fields():
         CameraPoints.from_calibration({"intrinsics": [1, 1, 0, 0], "distortion_model": "none", "distortion": []})
     with pytest.raises(ValueError, match="needs the camera's resolution"):
         CameraPoints(CameraModel((1, 1, 0, 0)))
+    with pytest.raises(TypeError, match="adapts a CameraModel, got dict"):
+        CameraPoints({"intrinsics": [1, 1, 0, 0]})
 
 
 def test_body_rotation_integrates_the_gyro_with_zero_order_hold():

@@ -5,9 +5,26 @@ previo.init, the layer above, which starts it).
 The compiled pieces are re-exported from previo._core (C++: previo/graph, previo/imu/imu_factor.h,
 bias_factor.h, previo/vision)."""
 
-from previo._core import (BiasRandomWalkFactor, CameraExtrinsics, FixedLagOptions, FixedLagSmoother, FrameRefinement,
-                          ImuFactor, KeyframeFactor, KeyframeState, LossKind, PriorFactor, Problem, SolveReport, SolverOptions,
-                          SolveStatus, VisionModel, VisionOptions, marginal_covariance, solve)
+from previo._core import (
+    BiasRandomWalkFactor,
+    CameraExtrinsics,
+    FixedLagOptions,
+    FixedLagSmoother,
+    FrameRefinement,
+    ImuFactor,
+    KeyframeFactor,
+    KeyframeState,
+    LossKind,
+    PriorFactor,
+    Problem,
+    SolveReport,
+    SolverOptions,
+    SolveStatus,
+    VisionModel,
+    VisionOptions,
+    marginal_covariance,
+    solve,
+)
 from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.backend.vio import OnlineEstimate, Vio, VioResult, batch_problem
 

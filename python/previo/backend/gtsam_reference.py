@@ -81,7 +81,7 @@ def build_graph(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial: 
     if vision == "smart":
         sp = g.SmartProjectionParams()
         sp.setDegeneracyMode(g.DegeneracyMode.ZERO_ON_DEGENERACY)
-        smart = {}
+        smart: dict = {}
         for k, (_, ids, uv) in enumerate(frames):
             for lid, z in zip(ids, uv):
                 f = smart.get(int(lid))

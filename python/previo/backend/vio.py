@@ -9,8 +9,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from previo._core import (BiasRandomWalkFactor, FixedLagOptions, FixedLagSmoother, ImuFactor, KeyframeState,
-                          PriorFactor, Problem)
+from previo._core import (
+    BiasRandomWalkFactor,
+    FixedLagOptions,
+    FixedLagSmoother,
+    ImuFactor,
+    KeyframeState,
+    PriorFactor,
+    Problem,
+)
 from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.datasets.groundtruth import GroundTruth
 from previo.geometry.rotations import rot_to_quat

@@ -60,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
     from previo.eval import ate, load_trajectory
     from previo.eval.report import write_report
     from previo.pipeline import load_config, run_dataset
-    from previo.pipeline.session import open_input
     from previo.pipeline.output import check_run_dir, replace_run_dir
+    from previo.pipeline.session import open_input
 
     start = time.perf_counter()
     out = os.path.abspath(args.out)

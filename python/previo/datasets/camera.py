@@ -22,8 +22,7 @@ DISTORTION_ALIASES = {"radtan": "radial-tangential", "fisheye": "equidistant"}  
 
 def distortion_model_name(name) -> str:
     """The table's name of a distortion model given by its name or an alias (any case); ValueError otherwise."""
-    key = name.lower() if isinstance(name, str) else None
-    key = DISTORTION_ALIASES.get(key, key)
+    key = DISTORTION_ALIASES.get(name.lower(), name.lower()) if isinstance(name, str) else None
     if key not in DISTORTION_MODELS:
         raise ValueError(f"distortion_model {short_repr(name)} is not supported "
                          f"({', '.join(DISTORTION_MODELS)}; aliases {', '.join(DISTORTION_ALIASES)})")

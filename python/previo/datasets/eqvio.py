@@ -21,8 +21,8 @@ from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError, short_repr
 from previo.datasets.groundtruth import _seconds_to_ns
 from previo.datasets.imu import ImuData, check_imu
-from previo.geometry.rotations import quat_to_rot
 from previo.datasets.tracks import Tracks
+from previo.geometry.rotations import quat_to_rot
 
 _IMU_COLS = ["gx", "gy", "gz", "ax", "ay", "az"]
 

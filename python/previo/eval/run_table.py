@@ -10,7 +10,7 @@ def _num(v) -> str:
     if isinstance(v, bool) or not isinstance(v, numbers.Number):
         return str(v)
     if isinstance(v, numbers.Integral):
-        return f"{v:,}".replace(",", " ") if abs(v) >= 10_000 else str(v)
+        return f"{v:,}".replace(",", " ") if abs(int(v)) >= 10_000 else str(v)
     return f"{v:.4g}"
 
 

@@ -18,12 +18,13 @@ import pathlib
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 import numpy as np
 
-from previo.geometry.rotations import so3_exp
 from previo.experiments.martinelli_common import closed_form_start
 from previo.filter import EkfState, attitude_error_deg, run_ekf
+from previo.geometry.rotations import so3_exp
 from previo.sim.martinelli_vi import martinelli_vi_run
 
 SCALES = (0.8, 0.9, 1.0, 1.1, 1.2, 1.3)
@@ -63,7 +64,7 @@ def final_errors(run, est) -> tuple[float, float, float]:
 def _setup(seed: int, duration: float):
     run_ = martinelli_vi_run(seed, duration)
     P0 = initial_covariance()
-    kw = {"params": run_.params, "bearing_sigma": run_.bearing_sigma}
+    kw: dict[str, Any] = {"params": run_.params, "bearing_sigma": run_.bearing_sigma}
     return run_, lambda x0, **more: run_ekf(run_.imu, run_.frame_t_ns, run_.bearings, x0, P0, **kw, **more)
 
 

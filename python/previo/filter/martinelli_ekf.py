@@ -214,7 +214,7 @@ def run_ekf(imu, frame_t_ns, bearings, x0: EkfState, P0, params, bearing_sigma: 
     frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
     fidx = {int(tf): j for j, tf in enumerate(frame_t_ns)}
     N = t.shape[0]
-    out = {k: [] for k in ("r", "v", "R", "px", "pz", "ba", "bg", "sigma")}
+    out: dict[str, list] = {k: [] for k in ("r", "v", "R", "px", "pz", "ba", "bg", "sigma")}
     nis = []
     for k in range(N):
         j = fidx.get(int(t[k]))

@@ -44,7 +44,7 @@ class CameraPoints:
 
     def __post_init__(self):
         if not isinstance(self.model, CameraModel):
-            raise ValueError(f"CameraPoints adapts a CameraModel, got {type(self.model).__name__}")
+            raise TypeError(f"CameraPoints adapts a CameraModel, got {type(self.model).__name__}")
         if self.model.resolution is None:
             raise ValueError("the front-end needs the camera's resolution (width, height); the calibration has none")
 
@@ -69,6 +69,7 @@ class CameraPoints:
 
     @property
     def resolution(self) -> tuple:
+        assert self.model.resolution is not None  # checked in __post_init__
         return self.model.resolution
 
     @property

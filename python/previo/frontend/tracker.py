@@ -254,9 +254,10 @@ class Frontend:
 
     def _append(self, ids, px, lengths, t0) -> None:
         n = len(ids)
-        new = {"_ids": np.asarray(ids, np.int64), "_px": np.asarray(px, np.float32), "_xn": self.cam.pixel_to_normalized(px),
-               "_len": np.asarray(lengths, int), "_t0": np.asarray(t0, np.int64), "_f_ok": np.zeros(n, bool),
-               "_f_xn": np.zeros((n, 2)), "_f_R": np.zeros((n, 3, 3)), "_f_p": np.zeros((n, 3))}
+        new: dict[str, np.ndarray] = {
+            "_ids": np.asarray(ids, np.int64), "_px": np.asarray(px, np.float32), "_xn": self.cam.pixel_to_normalized(px),
+            "_len": np.asarray(lengths, int), "_t0": np.asarray(t0, np.int64), "_f_ok": np.zeros(n, bool),
+            "_f_xn": np.zeros((n, 2)), "_f_R": np.zeros((n, 3, 3)), "_f_p": np.zeros((n, 3))}
         for name in self._TRACK_ARRAYS:
             setattr(self, name, np.concatenate((getattr(self, name), new[name])))
 

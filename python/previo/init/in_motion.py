@@ -20,6 +20,7 @@ from previo.init.robust import robust_solution
 from previo.init.standstill import is_standstill
 from previo.init.window import camera_transform, window_from_measurements
 
+
 class InitStatus(str, Enum):
     """The outcome of initialize_in_motion (module docstring). A str, so that it prints and serializes as
     its value."""

@@ -56,7 +56,7 @@ def detect_standstill(t_ns: np.ndarray, acc: np.ndarray, gyro: np.ndarray, windo
     acc, gyro = np.asarray(acc, float).reshape(-1, 3), np.asarray(gyro, float).reshape(-1, 3)
     if t_ns.size < 4:
         raise ValueError("detect_standstill: need at least 4 IMU samples")
-    step = max(2, int(round(window_s / (np.median(np.diff(t_ns)) * 1e-9))))
+    step = max(2, round(window_s / (float(np.median(np.diff(t_ns))) * 1e-9)))
     end = _still_until(acc, gyro, step, gyro_dev_max, acc_dev_max)
     if end == 0:
         raise ValueError(f"detect_standstill: the IMU moves within the first {2 * window_s} s (no still start)")
@@ -74,7 +74,7 @@ def is_standstill(imu: ImuData, t0_ns: int, t1_ns: int, gravity: float = 9.81, w
         return False
     acc, gyro = imu.acc[m], imu.gyro[m]
     dt = float(np.median(np.diff(imu.t_ns[m]))) * 1e-9
-    step = max(2, min(int(round(window_s / dt)), n // 2))
+    step = max(2, min(round(window_s / dt), n // 2))
     end = _still_until(acc, gyro, step, gyro_dev_max, acc_dev_max)
     return bool(end >= n - step and abs(np.linalg.norm(acc.mean(axis=0)) - gravity) <= 3 * acc_dev_max)
 

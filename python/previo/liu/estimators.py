@@ -132,9 +132,9 @@ def _preintegrated_factor(method: str, seq: LiuSequence, j: int, bias_acc, bias_
         pim = PreintegratedImu(seq.params, bias_acc, bias_gyro)
         pim.integrate_batch(acc, gyro, dt)
         return ImuFactor(j, j + 1, pim)
-    pim = EulerPreintegratedImu(seq.params, bias_acc, bias_gyro)
-    pim.integrate_batch(acc, gyro, dt)
-    return EulerImuFactor(j, j + 1, pim)
+    euler = EulerPreintegratedImu(seq.params, bias_acc, bias_gyro)
+    euler.integrate_batch(acc, gyro, dt)
+    return EulerImuFactor(j, j + 1, euler)
 
 
 def _peak_rss_mb() -> float:

@@ -85,6 +85,7 @@ def make_sequence(num_frames: int, samples_per_frame: int = 10, seed: int = 0, i
     s = dataclasses.replace(s, imu_rate_hz=imu_rate_hz, camera_rate_hz=cam_rate,
                             vision=dataclasses.replace(s.vision, outlier_fraction=0.0))
     d = simulate(s, imu_noise=imu_noise, camera_noise=camera_noise)
+    assert d.tracks is not None and d.ground_truth is not None  # a simulation has both
     n = (num_frames - 1) * samples_per_frame
     t = d.imu.t_ns
     if len(t) < n + 1:
@@ -94,6 +95,7 @@ def make_sequence(num_frames: int, samples_per_frame: int = 10, seed: int = 0, i
     if not np.array_equal(t[frames], frame_t) or not np.array_equal(frames, samples_per_frame * np.arange(num_frames)):
         raise ValueError("make_sequence: camera stamps do not fall on every K-th IMU stamp")
     gt = d.ground_truth
+    assert gt.v is not None and gt.b_a is not None and gt.b_g is not None  # a simulation's full ground truth
     obs = []
     for j in range(num_frames):
         sel = d.tracks.frame == j

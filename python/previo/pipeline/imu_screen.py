@@ -40,13 +40,13 @@ def screen_imu(imu: ImuData, log: Callable[[str], None] | None = None) -> tuple[
     if len(imu) < 2 * HALF_WINDOW + 1:
         return imu, []
     acc, gyro = imu.acc.copy(), imu.gyro.copy()
-    events = []
+    events: list[dict] = []
     for name, x, bound, unit in (("accelerometer", acc, ACC_BOUND, "m/s^2"), ("gyro", gyro, GYRO_BOUND, "rad/s")):
         dev = np.abs(x - _local_median(x)).max(axis=1)
         for k in np.flatnonzero(dev > bound):
             if 0 < k < len(x) - 1 and np.abs(x[k + 1] - x[k - 1]).max() > 0.5 * bound:
                 continue  # the neighbours differ as much: motion, not a lone bad sample
-            lo, hi = max(k - 1, 0), min(k + 1, len(x) - 1)
+            lo, hi = max(int(k) - 1, 0), min(int(k) + 1, len(x) - 1)
             bad = x[k].copy()
             x[k] = 0.5 * (x[lo] + x[hi]) if 0 < k < len(x) - 1 else x[hi if k == 0 else lo]
             msg = (f"{name} sample {np.round(bad, 3).tolist()} {unit} is {dev[k]:.1f} {unit} from its neighbours' "

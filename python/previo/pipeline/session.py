@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import warnings
+from typing import Any
 
-from previo.datasets.csvio import progress_bars
 from previo.datasets.coverage import span_mismatch
+from previo.datasets.csvio import progress_bars
 from previo.pipeline.config import PipelineConfig, load_config
 from previo.pipeline.inputs import RunInput, frame_source, num_frames, open_dataset
 from previo.pipeline.output import write_run
@@ -94,7 +95,7 @@ def _no_pose_cause(result: RunResult, run: RunInput, cfg: PipelineConfig) -> str
     if n:
         return f"no frame posed: the estimator did not initialize in {n} frames (log.txt has the attempts)"
     ds = run.dataset
-    t = ds.frames.t_ns if ds.frames is not None else ds.tracks.frame_t_ns if ds.tracks is not None else []
+    t: Any = ds.frames.t_ns if ds.frames is not None else ds.tracks.frame_t_ns if ds.tracks is not None else []
     span = f"spans {(t[-1] - t[0]) * 1e-9:.3f} s" if len(t) else "has no frames"
     return (f"no frame to process: input.start_s = {cfg.input.start_s:g} s, input.end_s = {cfg.input.end_s:g} s; "
             f"the camera stream {span}")

@@ -39,15 +39,13 @@ def visual_rates(tracks, min_common: int = 8) -> tuple[np.ndarray, np.ndarray, n
     t = tracks.frame_t_ns
     n = int(np.searchsorted(t, t[0] + int(SPAN_S * 1e9), side="right")) if len(t) else 0
     out = []
-    prev = tracks[0] if n else None
     for k in range(1, n):
-        cur = tracks[k]
+        prev, cur = tracks[k - 1], tracks[k]
         _, i0, i1 = np.intersect1d(prev.ids, cur.ids, return_indices=True)
         ok = np.isfinite(prev.xn[i0]).all(axis=1) & np.isfinite(cur.xn[i1]).all(axis=1)
         if ok.sum() >= min_common:
             angle = _rotation_angle(_bearings(prev.xn[i0][ok]), _bearings(cur.xn[i1][ok]))
             out.append((int(t[k - 1]), int(t[k]), angle / ((t[k] - t[k - 1]) * 1e-9)))
-        prev = cur
     a = np.array(out, dtype=float).reshape(-1, 3)
     return a[:, 0].astype(np.int64), a[:, 1].astype(np.int64), a[:, 2]
 

@@ -68,14 +68,16 @@ def martinelli_vi_run(seed: int, duration: float | None = None, imu_noise: bool 
 
     s = scenario("martinelli-vi", seed, duration)
     d = simulate(s, imu_noise=imu_noise, camera_noise=camera_noise)
-    lm = d.landmarks
-    tr = d.tracks
+    lm, tr, gt = d.landmarks, d.tracks, d.ground_truth
+    assert lm is not None and tr is not None and gt is not None  # a simulation has all three
+    assert gt.v is not None and gt.b_a is not None and gt.b_g is not None  # and its full ground truth
+    if s.vision.bearing_sigma is None:
+        raise ValueError("martinelli_vi_run: the scenario's vision is not bearings-only (bearing_sigma is None)")
     # track id -> feature index (the scenario's landmark order)
     feat_of = {int(t): int(np.argmin(np.linalg.norm(s.landmarks - p, axis=1))) for t, p in zip(lm.track_id, lm.p_W)}
     b = np.full((tr.num_frames, len(s.landmarks), 3), np.nan)
     for j, obs in enumerate(tr):
         for tid, bearing in zip(obs.ids, obs.bearings):
             b[j, feat_of[int(tid)]] = bearing
-    gt = d.ground_truth
     return MartinelliRun(d.imu, np.asarray(tr.frame_t_ns), b, gt.t_ns, gt.p, gt.v, quat_to_rot(gt.q), gt.b_a, gt.b_g,
                          np.asarray(s.landmarks, float), s.imu_params, np.asarray(s.vision.T_BC), s.vision.bearing_sigma)

@@ -10,8 +10,8 @@ import numpy as np
 from tqdm import tqdm
 
 from previo.datasets.camera import CameraModel
-from previo.geometry.rotations import so3_exp
 from previo.datasets.tracks import Landmarks, Tracks
+from previo.geometry.rotations import so3_exp
 from previo.sim.trajectory import Trajectory
 
 ROOM = (6.0, 6.0, 3.0)  # x, y extent centered on the origin; z from 0 (floor) to 3 m
