@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh machine: installs previo with its test extras from one build that
-# also holds the C++ unit tests (GoogleTest from Debian's libgtest-dev when missing), runs them (ctest),
+# also holds the C++ unit tests (GoogleTest from Debian's libgtest-dev when missing), lints and type-checks
+# the Python sources (ruff, mypy: the quick stage, before the long ones), runs the C++ tests (ctest),
 # builds the C++ example against the core installed from that same build, then runs pytest against the
 # installed package. One line per stage with the time elapsed; a failing stage prints its log's tail.
 set -euo pipefail
@@ -29,6 +30,11 @@ fi
 stage "pip install .[test] (builds the core, the Python module and the C++ tests; log: build/pip.log)"
 logged build/pip.log python -m pip install -v --disable-pip-version-check ".[test]" \
   -C build-dir=build/wheel -C cmake.define.PREVIO_BUILD_TESTS=ON
+
+stage "ruff and mypy over python/previo (config: pyproject.toml)"
+python -m ruff check python/previo
+logged build/mypy.log python -m mypy
+tail -n 1 build/mypy.log
 
 stage "C++ unit tests (ctest; log: build/ctest.log)"
 logged build/ctest.log ctest --test-dir build/wheel --output-on-failure -j2
