@@ -8,7 +8,6 @@ import shlex
 import shutil
 import subprocess
 
-import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -25,8 +24,8 @@ def test_cmeel_eigen_is_installed_before_it_is_used():
     assert any(ln == "pip install cmeel-eigen" for ln in lines[:first_use]), lines
 
 
-@pytest.mark.skipif(shutil.which("cmake") is None, reason="no cmake on PATH")
 def test_the_configure_line_finds_eigen(tmp_path):
+    assert shutil.which("cmake"), "no cmake on PATH: the README's C++ build (and scripts/test.sh) needs it"
     line = next(ln for ln in cpp_block() if ln.startswith("cmake -S . -B build/core"))
     args = [a.replace("$PWD/build", str(tmp_path)).replace("build/core", str(tmp_path / "core"))
             for a in shlex.split(line)]

@@ -112,7 +112,8 @@ def test_euler_deltas_and_covariance_against_gtsam():
     to Euler coordinates (Sigma_E = T C T^T, T: [dphi, dp, dv] -> [dp, dv, E^-1 dphi]) must equal ours.
     gtsam's manifold covariance is in NavState-local coordinates (docs/preintegration.md): C = D C_g D^T with
     D = diag(I, dR, dR) gives Forster's frame-i errors."""
-    gtsam = pytest.importorskip("gtsam")
+    import gtsam  # a test dependency (pyproject.toml, extras test)
+
     acc, gyro, dt = samples(200, seed=4)
     ba, bg = np.array([0.05, -0.02, 0.03]), np.array([0.01, 0.0, -0.02])
     gp = gtsam.PreintegrationParams.MakeSharedU(PARAMS.gravity)

@@ -101,8 +101,9 @@ def test_martinelli_vi_wiring(fake_martinelli):
     assert np.all(np.isnan(tr.uv))
 
 
-def test_martinelli_vi_real_module_if_present():
-    mod = pytest.importorskip("previo.sim.martinelli_vi", reason="previo.sim.martinelli_vi not written yet")
+def test_martinelli_vi_scenario_uses_its_module():
+    from previo.sim import martinelli_vi as mod
+
     s = scenario("martinelli-vi", seed=1)
     assert isinstance(s.trajectory, type(mod.martinelli_vi_trajectory(1, None)))
     d = simulate(s, imu_noise=False, camera_noise=False)
