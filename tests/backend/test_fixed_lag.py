@@ -17,6 +17,7 @@ from simdata import P0, simulate, truth_at, truth_state
 RUNS = 20
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("marginalize_landmarks", [False, True])
 def test_monte_carlo_nees_of_the_latest_keyframe(marginalize_landmarks):
     """Per run: initial state drawn from the prior around the truth, 6 s of flight, window 10; NEES of

@@ -5,11 +5,11 @@ the callback that feeds a controller."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.stats import chi2
+from simdata import P0, simulate, truth_at, truth_state
 
 from previo.backend import Vio
-
-from simdata import P0, simulate, truth_at, truth_state
 
 RUNS = 20
 
@@ -41,6 +41,7 @@ def test_every_frame_gets_an_online_estimate_in_time_order():
     assert np.median(err) < 0.025 and err.max() < 0.06, (np.median(err), err.max())
 
 
+@pytest.mark.slow
 def test_monte_carlo_nees_of_the_online_pose():
     """20 runs, 6 s each (euroc-like, 1 px noise whitened through the distortion), keyframes every 3rd
     frame; NEES of the online [dphi, dp, dv] at the last refined frame (between keyframes) and at the last

@@ -14,6 +14,8 @@ from previo.init import standstill_init
 from previo.datasets import load_track_file, read_euroc_groundtruth
 from previo.eval.metrics import ate, load_trajectory
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 WINDOW = (5.6, 30.0)
 
 

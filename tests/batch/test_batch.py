@@ -72,6 +72,7 @@ def ray_sweep(ray_cluster, tmp_path_factory):
     return spec, base / "ray"
 
 
+@pytest.mark.slow
 def test_sweep_on_ray_equals_serial_previo_runs(ray_sweep, tmp_path, capsys):
     out = ray_sweep[1]
     recs = records(out)
@@ -123,6 +124,7 @@ def test_rerun_skips_finished_tasks(ray_sweep, capsys):
     assert {p: p.read_bytes() for p in out.glob("tasks/*/*.json")} == before
 
 
+@pytest.mark.slow
 def test_failing_tasks_are_recorded_and_the_others_go_on(ray_cluster, tmp_path):
     assert main(["sim", "euroc-like", "--duration", "3", "--out", str(tmp_path / "bad"), "--quiet"]) == 0
     imu = tmp_path / "bad" / "mav0" / "imu0" / "data.csv"
@@ -164,6 +166,7 @@ def kill_attempts(out: pathlib.Path, plan: dict[str, int], stop: threading.Event
     return killed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("executor", ["ray", "pool"])
 def test_killed_worker_is_retried_once_then_failed(ray_cluster, tmp_path, executor):
     spec = load_spec(write_spec(tmp_path / "s.yaml", {"datasets": [{"scenario": "euroc-like", "duration": 6}],
@@ -195,6 +198,7 @@ def _serial(data, config: dict, tmp_path) -> pathlib.Path:
     return tmp_path / "serial"
 
 
+@pytest.mark.slow
 def test_resume_after_killing_the_batch(ray_cluster, tmp_path):
     spec = write_spec(tmp_path / "s.yaml", {"datasets": [{"scenario": "euroc-like", "duration": 4}],
                                             "grid": {"backend.pixel_sigma": [0.4, 0.5, 0.6, 0.7, 0.8, 0.9]}})
@@ -237,6 +241,7 @@ def _alive(pid: int) -> bool:
     return True
 
 
+@pytest.mark.slow
 def test_process_pool_fallback_gives_the_same_results(ray_sweep, tmp_path, monkeypatch, capsys):
     spec, ray_out = ray_sweep
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError: as if not installed

@@ -3,6 +3,8 @@ after the run unless --keep-images, which keeps them for the next identical demo
 
 import json
 
+import pytest
+
 from previo.cli import main
 
 
@@ -10,6 +12,7 @@ def _mb(path):
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) / 1e6
 
 
+@pytest.mark.slow
 def test_demo_keeps_only_the_report_unless_asked(tmp_path, capsys):
     out = tmp_path / "demo"
     args = ["demo", "--duration", "4.5", "--out", str(out), "--quiet"]

@@ -6,6 +6,8 @@ import json
 import pytest
 from previo.cli import main
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 
 @pytest.fixture()
 def files(shared_data):

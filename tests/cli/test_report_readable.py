@@ -41,6 +41,7 @@ def track_run(sim_dataset, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_run_table_is_for_a_person(track_run):
     page = (track_run / "report.html").read_text()
     table = page.split("<h2>Run</h2>")[1].split("<h2>Plots</h2>")[0]

@@ -3,6 +3,8 @@ with one line naming it, a previous run directory is replaced whole (docs/pipeli
 
 import json
 
+import pytest
+
 from previo.cli import main
 
 
@@ -31,6 +33,7 @@ def test_out_under_a_file_is_refused(tmp_path, sim_dataset, capsys):
     assert "cannot create the directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_previous_run_is_replaced_whole(tmp_path, sim_dataset, capsys):
     out = tmp_path / "run"
     assert main(["run", sim_dataset, "--out", str(out), "--quiet"]) == 0

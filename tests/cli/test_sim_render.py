@@ -4,9 +4,12 @@ which `previo run` then reads through the front-end; a camera without an image s
 import json
 
 import cv2
+import pytest
+
 from previo.cli import main
 
 
+@pytest.mark.slow
 def test_sim_render_writes_images_that_previo_run_uses(tmp_path, capsys):
     out = tmp_path / "sim"
     assert main(["sim", "standstill-start", "--duration", "5", "--render", "--out", str(out), "--quiet"]) == 0

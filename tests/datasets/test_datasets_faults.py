@@ -194,6 +194,7 @@ def _peak_mb(fn) -> float:
     return peak / 1e6
 
 
+@pytest.mark.slow
 def test_index_fields_do_not_allocate_by_value(shared_data, tmp_path):
     lines = (shared_data / TRACKS).read_text().splitlines()
     k = max(i for i, ln in enumerate(lines) if ln.startswith("vision_feature,"))

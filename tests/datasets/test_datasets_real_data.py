@@ -13,6 +13,8 @@ from previo.datasets import (
     read_yaml,
 )
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 
 @pytest.fixture(scope="module")
 def v101(shared_data):

@@ -129,6 +129,7 @@ def test_cli_sim_writes_a_rosbag(tmp_path, capsys):
     assert "imu: 201 samples" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_cli_info_on_real_data(shared_data, capsys):
     assert main(["info", str(shared_data / "euroc" / "V1_01_easy")]) == 0
     out = capsys.readouterr().out

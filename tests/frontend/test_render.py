@@ -100,6 +100,7 @@ def test_motion_blur_smooths_the_image(renderer):
     assert sharpness(0.01) < 0.7 * sharpness(0.0)
 
 
+@pytest.mark.slow
 def test_render_sequence_writes_the_euroc_layout(tmp_path):
     cal = Calibration.euroc_default()
     traj = looking_around(0.5)

@@ -26,6 +26,7 @@ def rendered(tmp_path_factory):
     return s, load_euroc(out)
 
 
+@pytest.mark.slow
 def test_tracking_a_rendered_recording(rendered, tmp_path):
     s, ds = rendered
     assert len(ds.frames) == 41 and ds.frames.has_images and ds.calibration is not None

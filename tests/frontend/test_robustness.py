@@ -9,6 +9,8 @@ from frontend_scene import run
 from previo.frontend import Frontend, FrontendConfig
 from previo.sim.render_truth import track_accuracy
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 
 def test_black_frames_are_skipped_and_tracking_resumes(radtan_scene):
     frames = list(radtan_scene.frames)

@@ -7,10 +7,14 @@ matched, median error 0.07 px, 95th percentile 0.21 px, none above 3 px; with th
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from frontend_scene import looking_around
+
 from previo.datasets.calibration import Calibration, read_camera_yaml
 from previo.frontend import Frontend
 from previo.sim.render import Renderer, Room, RoomTexture, render_frames
+
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
 
 def _stereo_frames(shared_data, n=8):

@@ -20,6 +20,8 @@ from frontend_scene import run
 from previo.frontend import FrontendConfig
 from previo.sim.render_truth import track_accuracy
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 
 @pytest.mark.parametrize("scene_name", ["radtan_scene", "equidistant_scene"])
 def test_track_accuracy_against_true_projection(scene_name, request):

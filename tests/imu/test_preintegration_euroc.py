@@ -6,6 +6,7 @@ zero biases: 3.4 cm, 16 cm/s, 2.3 deg. The bounds below are about 1.5-2x those m
 catch a sign or frame error (which gives errors of decimetres to metres) and a lost bias correction."""
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 import previo
@@ -32,6 +33,7 @@ def prediction_errors(shared_data, use_bias):
     return np.array(errs)
 
 
+@pytest.mark.slow
 def test_half_second_prediction_on_euroc_v1_01(shared_data):
     e = prediction_errors(shared_data, use_bias=True)
     med, p95 = np.median(e, axis=0), np.percentile(e, 95, axis=0)

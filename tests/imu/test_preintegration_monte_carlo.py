@@ -2,10 +2,13 @@
 noisy realizations of one motion (Forster eqs. 31-35)."""
 
 import numpy as np
+import pytest
 from scipy import stats
 
 import previo
 from previo.geometry import so3_log
+
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
 N_RUNS = 2000
 

@@ -65,6 +65,7 @@ def plain_runs():
     return {seed: _run(seed, bearing_check=False, track=False) for seed in SEEDS}
 
 
+@pytest.mark.slow
 def test_refined_start_tracks_close_to_a_ground_truth_start(runs):
     """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.41 / 0.54 /
     0.34 / 0.73 cm from the refined start against 0.40 / 0.52 / 0.36 / 0.68 cm from the truth (ratios 1.02 /

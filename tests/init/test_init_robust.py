@@ -47,6 +47,7 @@ def results():
     return out
 
 
+@pytest.mark.slow
 def test_outliers_no_longer_break_the_gravity_estimate(results):
     """20 frames (0.95 s) from 2 s. Measured over seeds 0, 1, 2, 3, 5: gravity error with 2% outliers
     0.52 / 0.93 / 0.45 / 0.51 / 0.13 deg, without outliers 0.51 / 0.52 / 0.46 / 0.40 / 0.15 deg; velocity error
@@ -90,6 +91,7 @@ def test_gate_finds_corrupted_features_on_exact_data():
     assert fit.rms_inliers < 1e-6
 
 
+@pytest.mark.slow
 def test_sanity_check_demotes_to_insufficient_with_the_reason():
     d = _flight(1)
     r = _init(d, (10, 11), max_speed=0.05)

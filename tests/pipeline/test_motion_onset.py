@@ -41,6 +41,7 @@ def test_standstill_then_ramp_online_estimate_does_not_run_away(seed):
     assert online.rmse < 2.5 * final.rmse
 
 
+@pytest.mark.slow
 def test_without_zero_velocity_factors_the_start_is_worse():
     """The same flight with tracking.zero_velocity off: the mechanism is what holds the estimate."""
     off = PipelineConfig.from_dict({"tracking": {"zero_velocity": False}})

@@ -19,9 +19,9 @@ from previo.pipeline import (
 from previo.pipeline.output import _gt
 from previo.sim import scenario, simulate
 
-DATA = "/work/shared/data"
-TRACKS = f"{DATA}/eqvio/V1_01_easy_first30s_tracks.csv"
-GT = f"{DATA}/groundtruth/V1_01_easy.csv"
+# In the real data (tests/conftest.py: the shared_data fixture fails when it is missing).
+TRACKS = "eqvio/V1_01_easy_first30s_tracks.csv"
+GT = "groundtruth/V1_01_easy.csv"
 
 
 def _sim_run(name, seed, duration, keyframe_every=4, config=None):
@@ -32,6 +32,7 @@ def _sim_run(name, seed, duration, keyframe_every=4, config=None):
     return ds, r, est
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, seed, duration, bound_cm", [
     ("standstill-start", 0, 15.0, 2.0),   # measured 0.45 cm
     ("standstill-start", 3, 15.0, 3.0),   # measured 0.36 cm
@@ -62,12 +63,14 @@ def test_simulated_runs_are_deterministic():
     assert np.array_equal(a.p, b.p) and np.array_equal(a.q, b.q)
 
 
+@pytest.mark.slow
 def test_rendered_runs_are_deterministic(rendered_still, tmp_path):
     run_dataset(rendered_still, tmp_path / "a")
     run_dataset(rendered_still, tmp_path / "b")
     assert (tmp_path / "a" / "trajectory.txt").read_bytes() == (tmp_path / "b" / "trajectory.txt").read_bytes()
 
 
+@pytest.mark.slow
 def test_rendered_images_ate_and_run_directory(rendered_flight, tmp_path):
     _, s = run_dataset(rendered_flight, tmp_path)
     for name in ("trajectory.txt", "trajectory_causal.txt", "keyframes.txt", "states.csv", "frames.csv", "timing.csv",
@@ -81,17 +84,14 @@ def test_rendered_images_ate_and_run_directory(rendered_flight, tmp_path):
     assert s["timing"]["frontend_ms_per_frame"] > 0 and s["timing"]["backend_ms_per_keyframe"] > 0
 
 
-needs_data = pytest.mark.skipif(not os.path.exists(TRACKS), reason=f"real data not found at {DATA} (see its README)")
-
-
-@needs_data
-def test_real_v101_tracks_through_the_command_line(tmp_path, capsys):
-    out = tmp_path / "v101"
-    assert main(["run", TRACKS, "--out", str(out), "--groundtruth", GT, "--timing"]) == 0
+@pytest.mark.slow
+def test_real_v101_tracks_through_the_command_line(tmp_path, capsys, shared_data):
+    out, tracks, gt = tmp_path / "v101", str(shared_data / TRACKS), str(shared_data / GT)
+    assert main(["run", tracks, "--out", str(out), "--groundtruth", gt, "--timing"]) == 0
     printed = capsys.readouterr().out
     assert "imu noise: EuRoC ADIS16448 defaults" in printed and "front-end / frame" in printed
     assert "EuRoC ADIS16448 defaults" in (out / "log.txt").read_text()
-    assert main(["eval", str(out / "trajectory.txt"), GT, "--window", "5.6", "30", "--json", str(tmp_path / "e.json")]) == 0
+    assert main(["eval", str(out / "trajectory.txt"), gt, "--window", "5.6", "30", "--json", str(tmp_path / "e.json")]) == 0
     rmse = json.loads((tmp_path / "e.json").read_text())["ate"]["rmse"]
     # measured 1.04 cm with the defaults (window 20, every 6th frame a keyframe, 0.5 px); OpenVINS 1.27 cm
     assert rmse < 0.0127
@@ -99,19 +99,19 @@ def test_real_v101_tracks_through_the_command_line(tmp_path, capsys):
     assert info["frames"]["posed"] == 601 and info["segments"][0]["method"] == "standstill"
 
 
-@needs_data
-def test_real_tracks_with_imu_yaml_says_so(tmp_path):
+@pytest.mark.slow
+def test_real_tracks_with_imu_yaml_says_so(tmp_path, shared_data):
     cfg = tmp_path / "c.yaml"
     cfg.write_text("input:\n  end_s: 1.0\n")
-    imu_yaml = f"{DATA}/euroc/V1_01_easy/mav0/imu0/sensor.yaml"
-    _, s = run_dataset(TRACKS, tmp_path / "o", str(cfg), imu_yaml=imu_yaml)
+    imu_yaml = str(shared_data / "euroc/V1_01_easy/mav0/imu0/sensor.yaml")
+    _, s = run_dataset(str(shared_data / TRACKS), tmp_path / "o", str(cfg), imu_yaml=imu_yaml)
     assert s["imu_noise"] == f"--imu-yaml {imu_yaml}" and s["frames"]["processed"] == 21
 
 
-@needs_data
-def test_real_euroc_images(tmp_path):
+@pytest.mark.slow
+def test_real_euroc_images(tmp_path, shared_data):
     """The 20 real V1_01 images (the MAV standing): standstill start, every frame posed, no drift."""
-    _, s = run_dataset(f"{DATA}/euroc/V1_01_easy", tmp_path)
+    _, s = run_dataset(str(shared_data / "euroc/V1_01_easy"), tmp_path)
     assert s["input"] == "images" and s["frames"]["posed"] == 20
     assert s["segments"][0]["method"] == "standstill"
     traj = np.loadtxt(tmp_path / "trajectory.txt")
@@ -127,6 +127,7 @@ def test_missing_dataset_and_bad_kind(tmp_path, capsys):
     assert "not an EuRoC folder" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_ros_bag_input(rendered_still, tmp_path, capsys):
     """ROS 1 and ROS 2 bags of the rendered still sequence: refused without --calib (bags carry none), then
     run; the two containers give the same trajectory, byte for byte (deterministic runs)."""
@@ -163,6 +164,7 @@ def test_only_in_motion_starts_use_the_initial_span(name, method):
     assert p.options.initial_span_s == (3.5 if method == "in-motion" else 0.0)
 
 
+@pytest.mark.slow
 def test_rendered_images_with_reobservation_get_the_pipeline_pose(rendered_flight, tmp_path, monkeypatch):
     """frontend.reobserve: from the initialization on the front-end gets the IMU-propagated pose of every
     frame (none before), and the run stays as accurate."""

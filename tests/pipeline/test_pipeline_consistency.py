@@ -8,6 +8,8 @@ import pytest
 from previo.datasets import ImuData
 from previo.pipeline import PipelineConfig, open_dataset, run_dataset
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 TRACKS = "eqvio/V1_01_easy_first30s_tracks.csv"
 
 

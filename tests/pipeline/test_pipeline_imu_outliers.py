@@ -13,6 +13,8 @@ from previo.datasets import ImuData, read_euroc_imu
 from previo.pipeline import open_dataset, run_dataset
 from previo.pipeline.imu_screen import screen_imu
 
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
+
 
 @pytest.mark.parametrize("name", ["imu/V1_02_medium_imu0.csv", "imu/MH_04_difficult_imu0.csv",
                                   "euroc/V1_01_easy/mav0/imu0/data.csv"])

@@ -5,8 +5,12 @@ the new segment's first frame, its position prior inflated, and the carry record
 from __future__ import annotations
 
 import numpy as np
+import pytest
+
 from previo.datasets import Frames, read_euroc_groundtruth
 from previo.pipeline import open_dataset, run_dataset
+
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
 
 def test_motion_during_a_loss_is_kept(rendered_flight, tmp_path):

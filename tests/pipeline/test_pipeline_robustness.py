@@ -8,9 +8,12 @@ import json
 import os
 
 import numpy as np
+import pytest
 from conftest import position_errors
 from previo.datasets import Frames, ImuData
 from previo.pipeline import open_dataset, run_dataset
+
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
 
 def _frames_with(ds, image_of):

@@ -35,6 +35,7 @@ def _valid_run_dir(out) -> dict:
     return info
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, cause", [(signal.SIGINT, "interrupted (SIGINT, Ctrl-C)"),
                                         (signal.SIGTERM, "terminated (SIGTERM)")])
 def test_signal_mid_run_stops_and_writes_the_run(shared_data, tmp_path, sig, cause):
