@@ -39,9 +39,9 @@ class InMotionInit:
     """status: an InitStatus; reason: why. When a solution exists (unique or ambiguous, best first):
     t_ns: stamp of the first frame of the window (the time of `state`); gravity, velocity: G and V in the
     body frame at t_ns; state: NavState with R_WB = gravity_aligned_rotation(G) (R_WB G = (0, 0, -g),
-    yaw zero as docs/conventions.md defines it; yaw is unobservable), p = 0, v = R_WB V; biases; feature_ids and features (body frame at t_ns);
-    frames_used; solutions: every admissible previo._core.ClosedFormSolution; resolvability of the last
-    window tried."""
+    yaw zero as docs/conventions.md defines it; yaw is unobservable), p = 0, v = R_WB V; biases;
+    feature_ids and features (body frame at t_ns); frames_used; solutions: every admissible
+    previo._core.ClosedFormSolution; resolvability of the last window tried."""
 
     status: InitStatus
     reason: str
