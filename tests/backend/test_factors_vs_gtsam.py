@@ -38,7 +38,7 @@ def test_imu_factor_error_matches_gtsam():
     ours = PreintegratedImu(PARAMS, ba0, bg0)
     ours.integrate_batch(acc, gyro, 0.005)
     theirs = gtsam.PreintegratedImuMeasurements(pim_params(PARAMS), gtsam.imuBias.ConstantBias(ba0, bg0))
-    for a, w in zip(acc, gyro):
+    for a, w in zip(acc, gyro, strict=False):
         theirs.integrateMeasurement(a, w, 0.005)
     f_ours = ImuFactor(0, 1, ours)
     f_gtsam = gtsam.ImuFactor(X(0), V(0), X(1), V(1), B(0), theirs)

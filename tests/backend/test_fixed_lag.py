@@ -117,13 +117,13 @@ def test_initial_span_delays_marginalization():
     s = FixedLagSmoother(vision_options(T, 1 / 458), o)
     s.initialize(frames[0][0] * 1e-9, truth_state(d.ground_truth, 0), P0, frames[0][1], frames[0][2])
     sizes, first = [], []
-    for (ta, _, _), (tb, ids, uv) in zip(frames[:-1], frames[1:]):
+    for (ta, _, _), (tb, ids, uv) in zip(frames[:-1], frames[1:], strict=False):
         x = s.latest.x
         s.add_keyframe(tb * 1e-9, st.preintegrate(d.calibration.imu, ta, tb, x.bias_acc, x.bias_gyro), ids, uv)
         sizes.append(len(s.window()))
         first.append(s.history()[0].x.p.copy())
     assert sizes[:9] == list(range(2, 11)) and sizes[9:] == [5] * (len(sizes) - 9), sizes
-    moved = [np.linalg.norm(b - a) for a, b in zip(first[:-1], first[1:])]
+    moved = [np.linalg.norm(b - a) for a, b in zip(first[:-1], first[1:], strict=False)]
     assert min(moved[:8]) > 0.0 and max(moved[9:]) == 0.0
     o.initial_span_s = -1.0
     with pytest.raises(ValueError, match="initial_span_s must be >= 0"):

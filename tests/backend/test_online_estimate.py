@@ -31,11 +31,11 @@ def test_every_frame_gets_an_online_estimate_in_time_order():
     assert np.array_equal(t, frames[frames <= res.t_ns[-1]])
     assert np.array_equal(t[[e.keyframe for e in out]], res.t_ns)
     # Keyframes: the smoother's estimate right after their update; frames between: refined, with covariance.
-    for e, x in zip([e for e in out if e.keyframe], res.causal_states):
+    for e, x in zip([e for e in out if e.keyframe], res.causal_states, strict=False):
         assert np.allclose(e.x.p, x.p, atol=1e-12)
     assert all(e.covariance is not None and e.covariance.shape == (9, 9) for e in out)
     truth = truth_at(d.ground_truth, t)
-    err = np.array([np.linalg.norm(e.x.p - x.p) for e, x in zip(out, truth)])
+    err = np.array([np.linalg.norm(e.x.p - x.p) for e, x in zip(out, truth, strict=False)])
     print(f"online position error: median {np.median(err) * 100:.2f} cm, max {err.max() * 100:.2f} cm")
     # Measured: median 1.5 cm, max 3.9 cm (in the first second, from a prior drawn around the truth).
     assert np.median(err) < 0.025 and err.max() < 0.06, (np.median(err), err.max())

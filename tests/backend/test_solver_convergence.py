@@ -34,7 +34,7 @@ def _window(exact: bool, frames: int):
     R0 = quat_to_rot(gt.q[k]) @ so3_exp(np.radians([1.0, 0.0, 0.0]))
     xs = [KeyframeState(R0, gt.p[k], gt.v[k] + 0.1, np.zeros(3), np.zeros(3))]
     st = ImuStream(d.imu.t_ns, d.imu.acc, d.imu.gyro)
-    for a, b in zip(fr[:-1], fr[1:]):
+    for a, b in zip(fr[:-1], fr[1:], strict=False):
         x = xs[-1]
         pim = st.preintegrate(d.calibration.imu, a[0], b[0], x.bias_acc, x.bias_gyro)
         xs.append(KeyframeState(*pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro), x.bias_acc, x.bias_gyro))

@@ -74,7 +74,7 @@ def test_measurement_jacobian_matches_central_differences():
         s = _retract(x, d)
         p = ((s.landmarks() - s.r) @ s.R - T_BC[:3, 3]) @ T_BC[:3, :3]
         u = p / np.linalg.norm(p, axis=1, keepdims=True)
-        return np.concatenate([B.T @ ui for B, ui in zip(Bs, u)])
+        return np.concatenate([B.T @ ui for B, ui in zip(Bs, u, strict=False)])
 
     h = 1e-6
     Jn = np.column_stack([(pred(h * e) - pred(-h * e)) / (2 * h) for e in np.eye(x.dim)])

@@ -49,7 +49,7 @@ class Scene:
     def hints(self) -> list:
         """R_{C_prev C_cur} of the true motion (a perfect gyro), None for the first frame."""
         R_BC = self.calibration.T_BC[:3, :3]
-        return [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(self.R_WB[:-1], self.R_WB[1:])]
+        return [None] + [camera_rotation(R_BC, a.T @ b) for a, b in zip(self.R_WB[:-1], self.R_WB[1:], strict=False)]
 
 
 def make_scene(calibration, trajectory, times, seed=1, **render_kw) -> Scene:
@@ -64,7 +64,7 @@ def run(scene: Scene, config: FrontendConfig | None = None, gyro: bool = True, f
     fe = Frontend(scene.calibration, config)
     frames = scene.frames if frames is None else frames
     hints = (scene.hints() if gyro else [None] * len(frames)) if hints is None else hints
-    return [fe.process(t, img, h) for (t, img), h in zip(frames, hints)]
+    return [fe.process(t, img, h) for (t, img), h in zip(frames, hints, strict=False)]
 
 
 def equidistant_calibration() -> Calibration:

@@ -116,7 +116,7 @@ def test_render_sequence_writes_the_euroc_layout(tmp_path):
 
     renderer = Renderer(cal, texture=RoomTexture(Room(), seed=5))
     expected = list(render_frames(renderer, traj, times, seed=5, t0_ns=1_000_000_000))
-    for (t, img), name in zip(expected, names):
+    for (t, img), name in zip(expected, names, strict=False):
         png = cv2.imread(str(tmp_path / "mav0" / "cam0" / "data" / name), cv2.IMREAD_UNCHANGED)
         assert png.dtype == np.uint8 and np.array_equal(png, img)  # lossless, deterministic
 

@@ -55,7 +55,7 @@ def _frame(tracks, i, stats):
     m = tracks.frame == i
     ids = tracks.track_id[m]
     first_seen = {}
-    for f, t in zip(tracks.frame, tracks.track_id):
+    for f, t in zip(tracks.frame, tracks.track_id, strict=False):
         first_seen.setdefault(int(t), int(f))
     lengths = np.array([i - first_seen[int(t)] + 1 for t in ids])  # tracks are continuous
     return FrameTracks(int(tracks.frame_t_ns[i]), ids, tracks.xn[m], tracks.uv[m], lengths, stats)

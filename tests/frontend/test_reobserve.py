@@ -197,7 +197,7 @@ def away_and_back():
     frames = list(render_frames(renderer, traj, times, seed=4))
     s = traj.evaluate(times)
     T_BC = np.asarray(cal.T_BC, float)
-    hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in zip(s.R[:-1], s.R[1:])]
+    hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in zip(s.R[:-1], s.R[1:], strict=False)]
     T_WB = np.tile(np.eye(4), (len(times), 1, 1))
     T_WB[:, :3, :3], T_WB[:, :3, 3] = s.R, s.p
     return cal, renderer, frames, s.R, s.p, hints, T_WB @ T_BC
@@ -209,11 +209,11 @@ def test_rendered_look_away_and_back_refinds_old_landmarks_on_their_points(away_
     anchors: dict[int, np.ndarray] = {}
     last: dict[int, int] = {}
     refound_err = []
-    for k, ((t, img), h) in enumerate(zip(frames, hints)):
+    for k, ((t, img), h) in enumerate(zip(frames, hints, strict=False)):
         out = fe.process(t, img, h, pose=T_WC[k])
         new = [i for i, lid in enumerate(out.ids) if int(lid) not in anchors]
         if new:
-            anchors.update(zip(out.ids[new].tolist(), renderer.surface_points(R_WB[k], p_WB[k], out.pixels[new])))
+            anchors.update(zip(out.ids[new].tolist(), renderer.surface_points(R_WB[k], p_WB[k], out.pixels[new]), strict=False))
         back = [i for i, lid in enumerate(out.ids) if int(lid) in last and last[int(lid)] < k - 5]
         if back:
             uv, vis = renderer.project(R_WB[k], p_WB[k], np.array([anchors[int(out.ids[i])] for i in back]))
@@ -233,7 +233,7 @@ def test_sparse_image_alignment_predicts_tracks_better_than_the_gyro(away_and_ba
     err = {}
     for prior in ("gyro", "image"):
         fe = Frontend(cal, FrontendConfig(reobserve=True, max_features=80, motion_prior=prior))
-        outs = [fe.process(t, img, h, pose=T) for (t, img), h, T in zip(frames, hints, T_WC)]
+        outs = [fe.process(t, img, h, pose=T) for (t, img), h, T in zip(frames, hints, T_WC, strict=False)]
         err[prior] = np.array([o.stats.prediction_px for o in outs[1:]])
     ran = np.flatnonzero(np.abs(err["image"] - err["gyro"]) > 1e-9)  # frames where the alignment ran
     print(f"alignment ran in {len(ran)} frames; guess error median gyro {np.median(err['gyro'][ran]):.2f} px, "

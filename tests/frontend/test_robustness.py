@@ -132,7 +132,7 @@ def test_real_euroc_standstill_frames(shared_data):
     cam, _, _ = read_camera_yaml(cam0 / "sensor.yaml")
     t_ns, names, _ = read_camera_list(cam0 / "data.csv")
     fe = Frontend(cam)
-    out = [fe.process(int(t), cv2.imread(str(cam0 / "data" / n), cv2.IMREAD_GRAYSCALE)) for t, n in zip(t_ns, names)]
+    out = [fe.process(int(t), cv2.imread(str(cam0 / "data" / n), cv2.IMREAD_GRAYSCALE)) for t, n in zip(t_ns, names, strict=False)]
     assert len(out) == 20 and len(out[0]) >= 100
     for fr in out[1:]:
         assert fr.stats.tracked == len(out[0]) and fr.stats.ransac_model == "H" and fr.stats.parallax_px < 2.0
@@ -154,9 +154,9 @@ def test_a_reused_image_buffer_gives_the_same_tracks(radtan_scene):
     fe = Frontend(radtan_scene.calibration)
     buf = np.empty_like(radtan_scene.frames[0][1])
     reused = []
-    for (t, img), h in zip(radtan_scene.frames[:15], radtan_scene.hints()[:15]):
+    for (t, img), h in zip(radtan_scene.frames[:15], radtan_scene.hints()[:15], strict=False):
         buf[:] = img
         reused.append(fe.process(t, buf, h))
     normal = run(radtan_scene, frames=radtan_scene.frames[:15], hints=radtan_scene.hints()[:15])
-    for a, b in zip(reused, normal):
+    for a, b in zip(reused, normal, strict=False):
         assert np.array_equal(a.ids, b.ids) and np.array_equal(a.pixels, b.pixels)

@@ -34,7 +34,7 @@ def test_stereo_matches_follow_the_true_geometry(shared_data):
     left, right, rl, rr, s, fl, fr = _stereo_frames(shared_data)
     fe = Frontend(left, right=right)
     errors, matched, total = [], 0, 0
-    for k, ((t, il), (_, ir)) in enumerate(zip(fl, fr)):
+    for k, ((t, il), (_, ir)) in enumerate(zip(fl, fr, strict=False)):
         out = fe.process(t, il, image_right=ir)
         m = np.isfinite(out.right_pixels[:, 0])
         assert out.stats.stereo_matched == m.sum()

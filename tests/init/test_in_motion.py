@@ -64,7 +64,7 @@ def test_refined_window_of_exact_data_stays_at_the_truth():
     ref = refine_window(d.imu, d.tracks, d.calibration, off, d.calibration.imu)
     f0 = int(np.searchsorted(d.tracks.frame_t_ns, r.t_ns))
     assert np.array_equal(ref.t_ns, d.tracks.frame_t_ns[f0:f0 + 10])
-    for t, x in zip(ref.t_ns, ref.states):
+    for t, x in zip(ref.t_ns, ref.states, strict=False):
         k = int(np.searchsorted(d.ground_truth.t_ns, t))
         R = quat_to_rot(d.ground_truth.q[k])
         assert np.degrees(np.arccos(min(1.0, (x.R.T @ [0, 0, 1.0]) @ (R.T @ [0, 0, 1.0])))) < 0.05

@@ -34,7 +34,7 @@ def test_noise_free_recovers_truth(noise_free, method, tol_p, tol_r, tol_v):
 def test_dead_reckoning_is_the_truth_without_noise(noise_free):
     states = dead_reckoning(noise_free, noise_free.truth_state(0))
     assert len(states) == len(noise_free.dt) + 1
-    assert max(np.linalg.norm(s.p - p) for s, p in zip(states, noise_free.p)) < 1e-9
+    assert max(np.linalg.norm(s.p - p) for s, p in zip(states, noise_free.p, strict=False)) < 1e-9
 
 
 # With noise, away from gimbal lock: manifold and Euler MAP errors within 10% of the naive MAP error
@@ -50,7 +50,7 @@ def test_noisy_preintegration_matches_naive_map(seed):
             ratio = est[m].errors[key] / est["naive"].errors[key]
             assert abs(ratio - 1.0) < 0.10, (m, key, ratio)
     # Euler and manifold preintegration carry the same information: their MAP estimates coincide closely.
-    dp = max(np.linalg.norm(a.p - b.p) for a, b in zip(est["euler"].states, est["manifold"].states))
+    dp = max(np.linalg.norm(a.p - b.p) for a, b in zip(est["euler"].states, est["manifold"].states, strict=False))
     assert dp < 1e-4
     assert est["naive"].num_states == 91 and est["manifold"].num_states == 10
 
@@ -62,7 +62,7 @@ def test_incremental_reaches_the_one_off_map_on_a_short_sequence():
     one = solve_one_off(seq, "manifold", bias_prior=BIAS_PRIOR)
     assert seen == list(range(2, 9))
     # Same minimum up to the landmarks' triangulation history: measured 0.2 mm apart for 8.5 mm errors.
-    dp = max(np.linalg.norm(a.p - b.p) for a, b in zip(inc.states, one.states))
+    dp = max(np.linalg.norm(a.p - b.p) for a, b in zip(inc.states, one.states, strict=False))
     assert dp < 0.05 * one.errors["position"], (dp, one.errors)
     assert abs(inc.errors["position"] / one.errors["position"] - 1.0) < 0.05
     with pytest.raises(ValueError, match="method"):
@@ -100,7 +100,7 @@ def test_table1_and_fig5_runners():
                                  log=lambda *a, **k: None, dense=True)
     sparse = liu_table1.run_table([10], 5, seed=1, repeats=1, init_biases="truth", naive_max=None,
                                   log=lambda *a, **k: None)
-    for d, s in zip(dense, sparse):  # the factorization changes the cost, not the estimate
+    for d, s in zip(dense, sparse, strict=False):  # the factorization changes the cost, not the estimate
         assert d["status"] == "CONVERGED" and s["status"] == "CONVERGED"
         assert abs(d["dX"] - s["dX"]) < 1e-6 * s["dX"]
     fig = liu_fig5.run_fig5([3, 5], 5, seed=0, method="manifold", log=lambda *a, **k: None)

@@ -21,11 +21,11 @@ def test_sequence_depths_are_the_true_camera_depths_with_the_stated_noise():
         P_W = (clean.R[f] @ (T.R_BC @ (clean.depth[j][:, None] * np.column_stack([xn, np.ones(len(ids))])).T
                              + T.t_BC[:, None])).T + clean.p[f]
         if j == 0:
-            first = dict(zip(ids.tolist(), P_W))
+            first = dict(zip(ids.tolist(), P_W, strict=False))
         common = [k for k, i in enumerate(ids.tolist()) if i in first]
         assert len(common) > 20
         assert max(np.linalg.norm(P_W[k] - first[ids[k]]) for k in common) < 1e-9
-    err = np.concatenate([n - c for n, c in zip(noisy.depth, clean.depth)])
+    err = np.concatenate([n - c for n, c in zip(noisy.depth, clean.depth, strict=False)])
     assert abs(np.std(err) / 0.02 - 1.0) < 0.1 and abs(np.mean(err)) < 0.005, (np.std(err), np.mean(err))
     assert np.array_equal(noisy.obs[1][1], make_sequence(4, 10, seed=3).obs[1][1])  # same (u, v) data
     assert noisy.vision.depth_sigma == 0.02 and make_sequence(4, 10, seed=3).depth is None

@@ -81,7 +81,7 @@ def test_a_start_in_motion_sees_no_rest_and_estimates_stream_to_the_callback():
     assert r.segments[0].method == "in-motion"
     assert not [e for e in r.events if e["kind"] in ("motion_onset", "standstill")], r.events
     assert [e.t_ns for e in seen] == [f.t_ns for f in r.frames]
-    assert all(a is b for a, b in zip(seen, r.frames))
+    assert all(a is b for a, b in zip(seen, r.frames, strict=False))
     print(f"in motion: online rmse {online.rmse * 100:.2f} cm, final {final.rmse * 100:.2f} cm")
     # Measured 3.98 cm online (the closed form's first second), 0.21 cm final: the same as before the
     # zero-velocity factors and the refinement (docs/backend.md, "The online estimate").

@@ -93,7 +93,7 @@ def test_dropped_frames(rendered_flight, tmp_path):
     run = open_dataset(rendered_flight)
     ds = run.dataset
     keep = np.array([not (5.0 <= _rel(ds, i) < 5.8) for i in range(len(ds.frames))])  # 0.8 s: front-end reset
-    ds.frames = Frames(ds.frames.t_ns[keep], [p for p, k in zip(ds.frames.paths, keep) if k])
+    ds.frames = Frames(ds.frames.t_ns[keep], [p for p, k in zip(ds.frames.paths, keep, strict=False) if k])
     result, s = run_dataset(run, tmp_path)
     assert result.stopped is None
     assert s["frames"]["processed"] == int(keep.sum()) == s["frames"]["posed"]

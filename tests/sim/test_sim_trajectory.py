@@ -47,7 +47,7 @@ def test_signal_ramp_is_c2_and_still_before():
     # continuity of f, f', f'' across both ends of the ramp
     for t0 in (2.0, 3.5):
         a, b = sig(np.array([t0 - 1e-9])), sig(np.array([t0 + 1e-9]))
-        for x, y in zip(a, b):
+        for x, y in zip(a, b, strict=False):
             np.testing.assert_allclose(x, y, atol=1e-6)
 
 
