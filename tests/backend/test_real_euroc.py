@@ -9,9 +9,12 @@ import numpy as np
 import pytest
 
 from previo import ImuParams
-from previo.backend import Vio, standstill_init
+from previo.backend import Vio
+from previo.init import standstill_init
 from previo.datasets import load_track_file, read_euroc_groundtruth
 from previo.eval.metrics import ate, load_trajectory
+
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
 WINDOW = (5.6, 30.0)
 
@@ -32,7 +35,7 @@ def test_standstill_init_on_v101(v101):
     # Gyro bias vs the dataset's own estimate (not truth: the README says so), and gravity direction vs
     # the ground-truth attitude at the first frame.
     assert np.linalg.norm(init.state.bias_gyro - gt.b_g[0]) < 2e-3
-    from previo.datasets.rotations import quat_to_rot
+    from previo.geometry.rotations import quat_to_rot
 
     up_true = quat_to_rot(gt.q[0]).T @ [0, 0, 1]
     up_est = init.state.R.T @ [0, 0, 1]

@@ -3,7 +3,7 @@ import pytest
 
 from previo.cli import main
 from previo.datasets import GroundTruth, write_tum
-from previo.datasets.rotations import quat_to_rot, rot_to_quat
+from previo.geometry.rotations import quat_to_rot, rot_to_quat
 from previo.eval import ate, fig7_segment_lengths, load_trajectory, rpe
 from previo.eval.metrics import align_trajectory
 
@@ -74,6 +74,7 @@ def test_association_errors_are_clear():
         load_trajectory("/nonexistent/traj.txt")
 
 
+@pytest.mark.slow
 def test_openvins_v1_01_published_trajectory(shared_data, tmp_path, capsys):
     # The reference number: OpenVINS on V1_01, SE(3) alignment over 5.6-30 s: 1.27 cm.
     est = load_trajectory(shared_data / "peers/openvins_V1_01_easy.txt")

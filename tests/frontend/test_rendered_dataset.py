@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 from previo.datasets.euroc import load_euroc
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.datasets.tracks import read_tracks, write_tracks
 from previo.frontend.run import track_dataset
 from previo.sim.render import Renderer, Room, RoomTexture
@@ -26,6 +26,7 @@ def rendered(tmp_path_factory):
     return s, load_euroc(out)
 
 
+@pytest.mark.slow
 def test_tracking_a_rendered_recording(rendered, tmp_path):
     s, ds = rendered
     assert len(ds.frames) == 41 and ds.frames.has_images and ds.calibration is not None
@@ -54,7 +55,7 @@ def _frame(tracks, i, stats):
     m = tracks.frame == i
     ids = tracks.track_id[m]
     first_seen = {}
-    for f, t in zip(tracks.frame, tracks.track_id):
+    for f, t in zip(tracks.frame, tracks.track_id, strict=False):
         first_seen.setdefault(int(t), int(f))
     lengths = np.array([i - first_seen[int(t)] + 1 for t in ids])  # tracks are continuous
     return FrameTracks(int(tracks.frame_t_ns[i]), ids, tracks.xn[m], tracks.uv[m], lengths, stats)

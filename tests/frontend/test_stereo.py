@@ -7,10 +7,14 @@ matched, median error 0.07 px, 95th percentile 0.21 px, none above 3 px; with th
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from frontend_scene import looking_around
+
 from previo.datasets.calibration import Calibration, read_camera_yaml
 from previo.frontend import Frontend
 from previo.sim.render import Renderer, Room, RoomTexture, render_frames
+
+pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
 
 def _stereo_frames(shared_data, n=8):
@@ -30,7 +34,7 @@ def test_stereo_matches_follow_the_true_geometry(shared_data):
     left, right, rl, rr, s, fl, fr = _stereo_frames(shared_data)
     fe = Frontend(left, right=right)
     errors, matched, total = [], 0, 0
-    for k, ((t, il), (_, ir)) in enumerate(zip(fl, fr)):
+    for k, ((t, il), (_, ir)) in enumerate(zip(fl, fr, strict=False)):
         out = fe.process(t, il, image_right=ir)
         m = np.isfinite(out.right_pixels[:, 0])
         assert out.stats.stereo_matched == m.sum()

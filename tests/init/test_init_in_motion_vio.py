@@ -8,9 +8,9 @@ smoother started from the ground-truth state. docs/martinelli.md section 9 has t
 import numpy as np
 import pytest
 from previo.backend import KeyframeState, Vio
-from previo.datasets.rotations import quat_to_rot
+from previo.geometry.rotations import quat_to_rot
 from previo.eval.metrics import ate
-from previo.init import initialize_in_motion, refine_window
+from previo.init import InitStatus, initialize_in_motion, refine_window
 from previo.sim import scenario, simulate
 
 SEEDS = (0, 1, 2, 3)
@@ -36,7 +36,7 @@ def _run(seed, bearing_check=True, track=True):
     t_start = int(d.imu.t_ns[0] + START_S * 1e9)
     r = initialize_in_motion(d.imu, d.tracks, d.calibration, t_start_ns=t_start, min_frames=20, max_frames=20,
                              imu_params=d.calibration.imu, bearing_check=bearing_check)
-    assert r.status == "unique", r.reason
+    assert r.status is InitStatus.UNIQUE, r.reason
     assert r.t_ns - t_start < 1e8 and r.frames_used == 20  # the 20 frames span 0.95 s
     ref = refine_window(d.imu, d.tracks, d.calibration, r, d.calibration.imu)
     gt = d.ground_truth
@@ -65,6 +65,7 @@ def plain_runs():
     return {seed: _run(seed, bearing_check=False, track=False) for seed in SEEDS}
 
 
+@pytest.mark.slow
 def test_refined_start_tracks_close_to_a_ground_truth_start(runs):
     """Measured (18 s tracked, pixel noise whitened through the distortion in both runs): ATE 0.41 / 0.54 /
     0.34 / 0.73 cm from the refined start against 0.40 / 0.52 / 0.36 / 0.68 cm from the truth (ratios 1.02 /

@@ -6,8 +6,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from previo.datasets.rotations import quat_to_rot
-from previo.init import camera_transform, initialize_in_motion, window_from_measurements
+from previo.geometry.rotations import quat_to_rot
+from previo.init import InitStatus, camera_transform, initialize_in_motion, window_from_measurements
 from previo.init.robust import refine_bearings
 from previo.sim import scenario, simulate
 
@@ -47,6 +47,7 @@ def results():
     return out
 
 
+@pytest.mark.slow
 def test_outliers_no_longer_break_the_gravity_estimate(results):
     """20 frames (0.95 s) from 2 s. Measured over seeds 0, 1, 2, 3, 5: gravity error with 2% outliers
     0.52 / 0.93 / 0.45 / 0.51 / 0.13 deg, without outliers 0.51 / 0.52 / 0.46 / 0.40 / 0.15 deg; velocity error
@@ -90,9 +91,10 @@ def test_gate_finds_corrupted_features_on_exact_data():
     assert fit.rms_inliers < 1e-6
 
 
+@pytest.mark.slow
 def test_sanity_check_demotes_to_insufficient_with_the_reason():
     d = _flight(1)
     r = _init(d, (10, 11), max_speed=0.05)
-    assert r.status == "insufficient" and "|V|" in r.reason and r.state is None
+    assert r.status is InitStatus.INSUFFICIENT and "|V|" in r.reason and r.state is None
     r = _init(d, (10, 11), bearing_sigma=1e-6)  # 0.0005 px: no solution has a bearing RMS consistent with it
-    assert r.status == "insufficient" and "bearing" in r.reason
+    assert r.status is InitStatus.INSUFFICIENT and "bearing" in r.reason

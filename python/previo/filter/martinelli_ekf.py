@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.rotations import hat, so3_exp, so3_log
+from previo.geometry.rotations import hat, so3_exp, so3_log
 
 _RJ_SMALL = 1e-8
 
@@ -64,7 +64,7 @@ class EkfState:
 def global_frame_state(G, V, features, bias_acc=None, bias_gyro=None) -> EkfState:
     """The section VI state at T_in from the closed form's G, V and F^i (body frame at T_in, N_f >= 2):
     R_WB takes G to (0, 0, -g) and the yaw puts F^2 - F^1 in the xz-plane with p_x > 0; r = -R_WB F^1."""
-    from previo.init.in_motion import gravity_aligned_rotation
+    from previo.init.gravity import gravity_aligned_rotation
 
     F = np.asarray(features, float)
     if F.shape[0] < 2:
@@ -214,7 +214,7 @@ def run_ekf(imu, frame_t_ns, bearings, x0: EkfState, P0, params, bearing_sigma: 
     frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
     fidx = {int(tf): j for j, tf in enumerate(frame_t_ns)}
     N = t.shape[0]
-    out = {k: [] for k in ("r", "v", "R", "px", "pz", "ba", "bg", "sigma")}
+    out: dict[str, list] = {k: [] for k in ("r", "v", "R", "px", "pz", "ba", "bg", "sigma")}
     nis = []
     for k in range(N):
         j = fidx.get(int(t[k]))

@@ -8,28 +8,42 @@ is not resolvable (Theorem 3) or too few features are tracked.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 
 from previo import NavState
 from previo.datasets.imu import ImuData
 from previo.init.closed_form import closed_form
+from previo.init.gravity import gravity_aligned_rotation
 from previo.init.robust import robust_solution
+from previo.init.standstill import is_standstill
 from previo.init.window import camera_transform, window_from_measurements
 
-STATUSES = ("unique", "ambiguous", "insufficient", "standstill")
+
+class InitStatus(str, Enum):
+    """The outcome of initialize_in_motion (module docstring). A str, so that it prints and serializes as
+    its value."""
+
+    UNIQUE = "unique"
+    AMBIGUOUS = "ambiguous"
+    INSUFFICIENT = "insufficient"
+    STANDSTILL = "standstill"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 @dataclass
 class InMotionInit:
-    """status: one of STATUSES; reason: why. When a solution exists (unique or ambiguous, best first):
+    """status: an InitStatus; reason: why. When a solution exists (unique or ambiguous, best first):
     t_ns: stamp of the first frame of the window (the time of `state`); gravity, velocity: G and V in the
-    body frame at t_ns; state: NavState with R_WB the minimal rotation taking G to (0, 0, -g) (yaw is
-    unobservable and arbitrary), p = 0, v = R_WB V; biases; feature_ids and features (body frame at t_ns);
-    frames_used; solutions: every admissible previo._core.ClosedFormSolution; resolvability of the last
-    window tried."""
+    body frame at t_ns; state: NavState with R_WB = gravity_aligned_rotation(G) (R_WB G = (0, 0, -g),
+    yaw zero as docs/conventions.md defines it; yaw is unobservable), p = 0, v = R_WB V; biases;
+    feature_ids and features (body frame at t_ns); frames_used; solutions: every admissible
+    previo._core.ClosedFormSolution; resolvability of the last window tried."""
 
-    status: str
+    status: InitStatus
     reason: str
     t_ns: int | None = None
     gravity: np.ndarray | None = None
@@ -43,35 +57,8 @@ class InMotionInit:
     solutions: list = field(default_factory=list)
     resolvability: object = None
 
-
-def gravity_aligned_rotation(G) -> np.ndarray:
-    """R_WB with R_WB G = (0, 0, -|G|): the minimal rotation from the direction of G to -z."""
-    u = np.asarray(G, float) / np.linalg.norm(G)
-    down = np.array([0.0, 0.0, -1.0])
-    axis = np.cross(u, down)
-    s, c = np.linalg.norm(axis), float(u @ down)
-    if s < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    from previo.geometry import so3_exp
-
-    return np.asarray(so3_exp(axis / s * np.arctan2(s, c)))
-
-
-def is_standstill(imu: ImuData, t0_ns: int, t1_ns: int, imu_params=None, gyro_tol=None, acc_tol=None) -> bool:
-    """True when gyro and accelerometer samples in [t0, t1] vary no more than the sensor noise (3 sigma of
-    the discrete noise when imu_params is given, else 0.01 rad/s and 0.1 m/s^2) and |mean acc| ~ g."""
-    m = (imu.t_ns >= t0_ns) & (imu.t_ns <= t1_ns)
-    if m.sum() < 3:
-        return False
-    dt = float(np.median(np.diff(imu.t_ns[m]))) * 1e-9
-    if gyro_tol is None:
-        gyro_tol = 3 * imu_params.gyro_noise_density / np.sqrt(dt) + 1e-3 if imu_params is not None else 0.01
-    if acc_tol is None:
-        acc_tol = 3 * imu_params.accel_noise_density / np.sqrt(dt) + 1e-2 if imu_params is not None else 0.1
-    g = imu_params.gravity if imu_params is not None else 9.81
-    gyro, acc = imu.gyro[m], imu.acc[m]
-    return bool(np.all(gyro.std(0) < gyro_tol) and np.all(acc.std(0) < acc_tol)
-                and abs(np.linalg.norm(acc.mean(0)) - g) < 3 * acc_tol)
+    def __post_init__(self):
+        self.status = InitStatus(self.status)  # a value string is accepted; another raises ValueError
 
 
 def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int | None = None, min_frames: int = 4,
@@ -101,29 +88,29 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
     start = 0 if t_start_ns is None else int(np.searchsorted(ft, t_start_ns))
     start = max(start, int(np.searchsorted(ft, imu.t_ns[0])))
     if start >= len(ft):
-        return InMotionInit("insufficient", "no camera frame inside the IMU stream after the start time")
+        return InMotionInit(InitStatus.INSUFFICIENT, "no camera frame inside the IMU stream after the start time")
     last = min(start + max_frames, len(ft), int(np.searchsorted(ft, imu.t_ns[-1], side="right")))
-    if is_standstill(imu, int(ft[start]), int(ft[last - 1]), imu_params):
-        return InMotionInit("standstill", "the IMU shows no motion over the window: use the standstill initializer",
+    if is_standstill(imu, int(ft[start]), int(ft[last - 1]), g):
+        return InMotionInit(InitStatus.STANDSTILL, "the IMU shows no motion over the window: use the standstill initializer",
                             t_ns=int(ft[start]))
-    out = InMotionInit("insufficient", f"fewer than {min_frames} frames available", t_ns=int(ft[start]))
+    out = InMotionInit(InitStatus.INSUFFICIENT, f"fewer than {min_frames} frames available", t_ns=int(ft[start]))
     for n in range(max(min_frames, 2), last - start + 1):
         obs = [frames[start + j] for j in range(n)]
         ids = obs[0].ids
         for o in obs[1:]:
             ids = np.intersect1d(ids, o.ids)
         if ids.size == 0:
-            return InMotionInit("insufficient", f"no feature tracked through all {n} frames", t_ns=int(ft[start]),
+            return InMotionInit(InitStatus.INSUFFICIENT, f"no feature tracked through all {n} frames", t_ns=int(ft[start]),
                                 frames_used=n)
         bearings = np.stack([o.bearings[np.searchsorted(o.ids, ids)] for o in obs])
         try:
             res = closed_form(imu, ft[start:start + n], bearings, calibration, g, estimate_acc_bias, refine_gyro_bias)
         except ValueError as e:
-            out = InMotionInit("insufficient", str(e), t_ns=int(ft[start]), frames_used=n)
+            out = InMotionInit(InitStatus.INSUFFICIENT, str(e), t_ns=int(ft[start]), frames_used=n)
             continue
         good = [s for s in res.solutions if s.positive_depths] or list(res.solutions)
         if not good:
-            out = InMotionInit("insufficient", "no admissible solution", t_ns=int(ft[start]), frames_used=n)
+            out = InMotionInit(InitStatus.INSUFFICIENT, "no admissible solution", t_ns=int(ft[start]), frames_used=n)
             continue
         best = good[0]
         ambiguous = len(good) > 1 and good[1].cost <= ambiguity_ratio * best.cost + 1e-12
@@ -136,7 +123,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
             fit, why = robust_solution(make_window, bearings, [(s.G, s.V) for s in good], R_BC, t_BC, bearing_sigma,
                                        g, best.bias_gyro if refine_gyro_bias else None, max_speed, max_gyro_bias)
             if fit is None:
-                out = InMotionInit("insufficient", f"{why} over {n} frames, {ids.size} features", t_ns=int(ft[start]),
+                out = InMotionInit(InitStatus.INSUFFICIENT, f"{why} over {n} frames, {ids.size} features", t_ns=int(ft[start]),
                                    frames_used=n, solutions=good, resolvability=res.resolvability)
                 continue
             G, V, bg, F, ids_used = fit.G, fit.V, fit.bias_gyro, fit.features[fit.inliers], ids[fit.inliers]
@@ -144,7 +131,7 @@ def initialize_in_motion(imu: ImuData, frames, calibration=None, t_start_ns: int
                    f"{fit.rms_inliers / bearing_sigma:.2f} sigma")
         R = gravity_aligned_rotation(G)
         out = InMotionInit(
-            "ambiguous" if ambiguous else "unique",
+            InitStatus.AMBIGUOUS if ambiguous else InitStatus.UNIQUE,
             (f"two admissible solutions with costs {best.cost:.3g} and {good[1].cost:.3g} m^2" if ambiguous else how)
             + f" over {n} frames, {ids.size} features",
             t_ns=int(ft[start]), gravity=np.asarray(G), velocity=np.asarray(V),
