@@ -62,7 +62,11 @@ class LandmarkMap:
         self.t_first_ns = np.zeros(0, np.int64)  # first observation of the landmark
         self.n_found = np.zeros(0, np.int64)  # re-found by reprojection
         self.n_failed = np.zeros(0, np.int64)  # searched and not found
-        self.tiles: np.ndarray | None = None  # (N, levels, TILE, TILE) float32 reference patches
+        # Reference patches (tiles_of) live in slots of a store that grows by doubling and reuses the slots
+        # of removed points: adding or dropping points does not copy the 12 KB per point of the others.
+        self.slot = np.zeros(0, np.int64)  # each point's slot in the store
+        self._store: np.ndarray | None = None  # (capacity, levels, TILE, TILE) float32
+        self._free = np.zeros(0, np.int64)  # slots of removed points
         self._row: dict[int, int] = {}
 
     def __len__(self) -> int:
@@ -98,13 +102,32 @@ class LandmarkMap:
         self.n_obs = np.concatenate((self.n_obs, np.broadcast_to(np.asarray(n_obs, np.int64), (n,))))
         self.n_found = np.concatenate((self.n_found, np.zeros(n, np.int64)))
         self.n_failed = np.concatenate((self.n_failed, np.zeros(n, np.int64)))
-        tiles = np.asarray(tiles, np.float32)
-        self.tiles = tiles if self.tiles is None else np.concatenate((self.tiles, tiles))
-        self._row.update({int(i): base + k for k, i in enumerate(ids)})
+        self.slot = np.concatenate((self.slot, self._slots(n, np.asarray(tiles).shape[1:])))
+        self._store[self.slot[base:]] = tiles
+        self._row.update(zip(ids.tolist(), range(base, base + n)))
+
+    def _slots(self, n: int, tile_shape: tuple) -> np.ndarray:
+        """n free slots of the tile store (removed points' first), growing it when needed."""
+        reuse, self._free = self._free[:n], self._free[n:]
+        used = 0 if self._store is None else len(self.slot) + len(self._free) + len(reuse)
+        fresh = np.arange(used, used + n - len(reuse))
+        cap = 0 if self._store is None else len(self._store)
+        if used + len(fresh) > cap:
+            grown = np.empty((max(2 * cap, used + len(fresh), 64),) + tuple(tile_shape), np.float32)
+            if self._store is not None:
+                grown[:cap] = self._store
+            self._store = grown
+        return np.concatenate((reuse, fresh)).astype(np.int64)
+
+    def tiles_of(self, rows) -> np.ndarray:
+        """Reference tiles (K, levels, TILE, TILE) float32 of the points in rows."""
+        assert self._store is not None
+        return self._store[self.slot[rows]]
 
     def rows(self, ids) -> np.ndarray:
         """Row of each id, -1 where the id is not in the map."""
-        return np.array([self._row.get(int(i), -1) for i in np.asarray(ids).ravel()], np.int64)
+        get = self._row.get
+        return np.array([get(i, -1) for i in np.asarray(ids).ravel().tolist()], np.int64)
 
     def update_points(self, ids, X) -> int:
         """Replace the 3D points of known ids (e.g. by the back-end's refined estimates); unknown ids and
@@ -136,10 +159,11 @@ class LandmarkMap:
             self._keep(keep)
 
     def _keep(self, keep: np.ndarray) -> None:
+        self._free = np.concatenate((self._free, self.slot[~keep]))
         for name in ("ids", "X", "kf", "ref_px", "ref_level", "ref_c", "n_obs", "t_first_ns", "n_found",
-                     "n_failed", "tiles"):
+                     "n_failed", "slot"):
             setattr(self, name, getattr(self, name)[keep])
-        self._row = {int(i): k for k, i in enumerate(self.ids)}
+        self._row = dict(zip(self.ids.tolist(), range(len(self.ids))))
         used = set(np.unique(self.kf).tolist())
         for k in [k for k in self.keyframes if k not in used]:
             del self.keyframes[k]

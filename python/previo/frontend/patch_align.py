@@ -22,7 +22,6 @@ PATCH = 8  # side of the aligned patch [px at the search level]
 _S = PATCH + 2  # with a one-pixel border for the template gradient
 _OFF = np.arange(_S, dtype=np.float64) - 0.5 * (_S - 1)  # sample offsets, centred on the point
 _GRID = np.meshgrid(_OFF, _OFF)  # template offsets (x, y), (S, S) each
-_INNER = tuple(g[1:-1, 1:-1].ravel() for g in _GRID)  # the aligned patch's offsets, flattened
 
 
 class PyramidAtlas:
@@ -141,6 +140,8 @@ def warped_templates(tiles: np.ndarray, A: np.ndarray, level: np.ndarray) -> tup
     from the reference level closest to that footprint. tiles: (K, levels, TILE, TILE) (reference_tiles).
     Returns the templates and a mask of those inside their tile."""
     K, n_lev = tiles.shape[:2]
+    if K == 0:
+        return np.zeros((0, _S, _S)), np.zeros(0, bool)
     Ainv = np.linalg.inv(A)
     lr = np.clip(np.rint(0.5 * np.log2(np.abs(np.linalg.det(Ainv))) + level), 0, n_lev - 1).astype(np.int64)
     M = Ainv * np.exp2(level - lr)[:, None, None]  # current-level offsets -> reference-level offsets
@@ -149,6 +150,36 @@ def warped_templates(tiles: np.ndarray, A: np.ndarray, level: np.ndarray) -> tup
     y = _TC + M[:, 1, 0, None, None] * ox + M[:, 1, 1, None, None] * oy
     flat = tiles.reshape(K * n_lev, TILE, TILE)
     return bilinear(flat, np.arange(K) * n_lev + lr, x, y)
+
+
+def translated_patches(img: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Bilinear samples (K, PATCH * PATCH) of img (2-D) at u (K, 2) plus the aligned patch's offsets. The
+    patch only translates, so its samples share their fractional position: each patch is one gather of its
+    (PATCH + 1)^2 integer pixels and one interpolation. A patch reaching beyond the image reads its
+    nearest block (extrapolated; the caller rejects such patches)."""
+    h, w = img.shape
+    xy = u - 0.5 * (PATCH - 1)
+    # The block's corner, kept inside the image (fmin / fmax also map NaN there): a patch on the last
+    # row or column reads it with weight 1.
+    lo = np.fmin(np.fmax(np.floor(xy), 0.0), (w - PATCH - 1, h - PATCH - 1))
+    f = xy - lo
+    fx, fy = f[:, 0, None, None], f[:, 1, None, None]
+    base = (lo @ np.array([1.0, w])).astype(np.int64)
+    B = img.ravel()[base[:, None] + _block_offsets(w)].reshape(len(u), PATCH + 1, PATCH + 1).astype(np.float64)
+    top = B[:, :-1, :-1] * (1 - fx) + B[:, :-1, 1:] * fx
+    bottom = B[:, 1:, :-1] * (1 - fx) + B[:, 1:, 1:] * fx
+    return (top * (1 - fy) + bottom * fy).reshape(len(u), -1)
+
+
+_BLOCKS: dict[int, np.ndarray] = {}
+
+
+def _block_offsets(width: int) -> np.ndarray:
+    """Flat offsets of the (PATCH + 1)^2 block of pixels in a row-major image of this width."""
+    if width not in _BLOCKS:
+        r = np.arange(PATCH + 1)
+        _BLOCKS[width] = (r[:, None] * width + r[None, :]).ravel()
+    return _BLOCKS[width]
 
 
 def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 10,
@@ -161,43 +192,43 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     fell below 0.03 px, the template has texture: _texture at least min_texture) and the zero-mean NCC
     of the final patch with the template."""
     K = len(uv)
+    img = np.ascontiguousarray(img)
     T, J = _jacobian(templates)
     H = np.einsum("kni,knj->kij", J, J)
     ok = _texture(H, T.shape[1]) >= min_texture
     u = np.asarray(uv, float).copy()
     sub = np.flatnonzero(ok)
     # Textured H is positive definite (the brightness block: a patch with contrast is not constant).
-    HJ = np.einsum("kij,knj->kni", np.linalg.inv(H[sub]), J[sub]) if len(sub) else np.zeros((0, T.shape[1], 4))
+    # Rows of H^-1 J^T, (K, 4, n): the step is one matrix-vector product per patch.
+    HJ = np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1) if len(sub) else np.zeros((0, 4, T.shape[1]))
     Ts = T[sub]
-    ix, iy = _INNER
-    done = np.zeros(len(sub), bool)
-    act = np.arange(len(sub))  # indices into sub
     if bounds is None:
         bounds = np.tile([0.0, img.shape[1] - 1, 0.0, img.shape[0] - 1], (K, 1))
+    # The aligned patch spans u +- half: its centre must stay in [lo, hi].
+    half = 0.5 * (PATCH - 1)
+    lo, hi = bounds[:, [0, 2]] + half, bounds[:, [1, 3]] - half
 
-    def within(k, x, y):
-        b = bounds[k]
-        return (x.min(axis=1) >= b[:, 0]) & (x.max(axis=1) <= b[:, 1]) & (y.min(axis=1) >= b[:, 2]) & \
-            (y.max(axis=1) <= b[:, 3])
+    def within(k, p):
+        return (p >= lo[k]).all(axis=1) & (p <= hi[k]).all(axis=1)
 
+    done = np.zeros(len(sub), bool)
+    act = np.arange(len(sub))  # indices into sub
     for _ in range(iterations):
         if len(act) == 0:
             break
         k = sub[act]
-        x, y = u[k, 0, None] + ix, u[k, 1, None] + iy
-        inside = within(k, x, y)
-        I = bilinear(img[None], np.zeros(len(k), np.int64), x, y)[0]
-        step = np.einsum("kni,kn->ki", HJ[act], I - Ts[act])
-        u[k] -= step[:, :2]
-        small = np.hypot(step[:, 0], step[:, 1]) < 0.03
+        uk = u[k]
+        inside = within(k, uk)
+        r = translated_patches(img, uk) - Ts[act]
+        step = (HJ[act] @ r[:, :, None])[:, :, 0]
+        u[k] = uk - step[:, :2]
+        small = step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1] < 0.03 * 0.03
         done[act[small]] = True
         ok[k[~inside]] = False
         act = act[~small & inside]
     ok[sub[~done]] = False
-    x, y = u[:, 0, None] + ix, u[:, 1, None] + iy
-    ok &= within(np.arange(K), x, y)
-    I = bilinear(img[None], np.zeros(K, np.int64), x, y)[0]
-    return u, ok, zncc(I, T)
+    ok &= within(slice(None), u)
+    return u, ok, zncc(translated_patches(img, u), T)
 
 
 def _jacobian(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

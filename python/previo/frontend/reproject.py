@@ -89,12 +89,11 @@ class Reprojector:
         pick = order[np.sort(first)][:n]
         return rows[pick], uv[pick]
 
-    def _align(self, atlas: PyramidAtlas, tiles, A, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Level-0 pixels, converged mask and NCC of the patches aligned at the given levels from px."""
-        T, inside = warped_templates(tiles, A, level)
+    def _align(self, atlas: PyramidAtlas, T, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Level-0 pixels, converged mask and NCC of the templates T aligned at the given levels from px."""
         u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), min_texture=self.cfg.reobserve_min_texture,
                                bounds=atlas.bounds(level))
-        return atlas.from_atlas(u, level), conv & inside, score
+        return atlas.from_atlas(u, level), conv, score
 
     def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
              live_ids: np.ndarray, live_px: np.ndarray, n_max: int) -> Refound:
@@ -117,25 +116,39 @@ class Reprojector:
         A = np.where(ok[:, None, None], A, np.eye(2))
         level = search_levels(A, top)
         atlas = atlas_of()
-        tiles = lmap.tiles[rows]
-        pos, hit = uv.copy(), np.zeros(len(rows), bool)
+        tiles = lmap.tiles_of(rows)
         # At the search level from the prediction; where that fails, again from the result of a pass one
-        # level higher (a larger basin), when there is one.
-        for coarse in (False, True):
-            sel = np.flatnonzero(ok & ~hit & ((level < top) if coarse else True))
-            if len(sel) == 0:
-                continue
-            start = uv[sel]
-            if coarse:
-                u, conv, _ = self._align(atlas, tiles[sel], A[sel], start, level[sel] + 1)
-                start = np.where(conv[:, None], u, start)
-            u, conv, score = self._align(atlas, tiles[sel], A[sel], start, level[sel])
-            conv &= (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
-            conv &= np.linalg.norm(u - uv[sel], axis=1) <= self.cfg.reobserve_max_shift_px
-            pos[sel[conv]], hit[sel[conv]] = u[conv], True
+        # level higher (a larger basin), when there is one. The patches are independent: the pass one level
+        # higher runs beside the first (one batch), for every candidate that has a level above.
+        sel = np.flatnonzero(ok)
+        up = sel[level[sel] < top]
+        T, inside = warped_templates(tiles[sel], A[sel], level[sel])
+        T_up, inside_up = warped_templates(tiles[up], A[up], level[up] + 1)
+        lv = np.concatenate((level[sel], level[up] + 1))
+        u, conv, score = self._align(atlas, np.concatenate((T, T_up)), uv[np.concatenate((sel, up))], lv)
+        conv[: len(sel)] &= inside
+        conv[len(sel):] &= inside_up
+        pos, hit = uv.copy(), np.zeros(len(rows), bool)
+        found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
+        pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
+        retry = np.flatnonzero(~hit[up])  # indices into up
+        if len(retry):
+            u_up, conv_up = u[len(sel):][retry], conv[len(sel):][retry]
+            again = up[retry]
+            start = np.where(conv_up[:, None], u_up, uv[again])
+            j = np.searchsorted(sel, again)  # rows of T for these candidates
+            u2, conv2, score2 = self._align(atlas, T[j], start, level[again])
+            found = self._accept(u2, conv2 & inside[j], score2, uv[again])
+            pos[again[found]], hit[again[found]] = u2[found], True
         ok &= hit
         found = np.flatnonzero(ok)[:n_max]
         lmap.n_found[rows[found]] += 1
         failed = rows[~ok]
         lmap.n_failed[failed] += 1
         return Refound(lmap.ids[rows[found]].copy(), pos[found], lmap.n_obs[rows[found]].copy(), len(rows))
+
+    def _accept(self, u: np.ndarray, conv: np.ndarray, score: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+        """Converged with a zero-mean NCC of at least reobserve_min_ncc, inside the image, within
+        reobserve_max_shift_px of the prediction."""
+        conv = conv & (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
+        return conv & (np.linalg.norm(u - predicted, axis=1) <= self.cfg.reobserve_max_shift_px)

@@ -15,8 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.stats import chi2
 
 from previo._core import InitWindow
 
@@ -166,11 +164,17 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     separate tilt, V and b_g weakly over a short window). After each round the features whose sum of
     squared angle errors over the n_i frames exceeds the chi^2(2 n_i) quantile gate_probability (in units of bearing_sigma^2) are
     dropped; stops when the inlier set no longer changes."""
+    # Imported here: scipy.optimize and scipy.special take ~0.7 s to import, a quarter of a 30 s run's CPU
+    # budget, and only in-motion starts get here. chdtri(k, 1 - p) is the chi^2(k) quantile p (what
+    # scipy.stats.chi2.ppf computes, without importing scipy.stats: another 0.5 s).
+    from scipy.optimize import least_squares
+    from scipy.special import chdtri
+
     b = np.asarray(bearings, float)
     n, N = b.shape[:2]
     inl = np.ones(N, bool)
     G, V, bg = (np.asarray(x, float) for x in (G0, V0, bias_gyro0))
-    gate = chi2.ppf(gate_probability, 2 * n)
+    gate = chdtri(2 * n, 1.0 - gate_probability)
     ok = False
     bg0 = bg.copy()
     for it in range(rounds):
