@@ -110,13 +110,13 @@ def bilinear(stack: np.ndarray, k: np.ndarray, x: np.ndarray, y: np.ndarray) -> 
     rows whose samples all lie inside their image."""
     h, w = stack.shape[1:]
     inside = ((x >= 0) & (y >= 0) & (x <= w - 1) & (y <= h - 1)).reshape(len(k), -1).all(axis=1)
-    x = np.clip(x, 0, w - 1.001)
-    y = np.clip(y, 0, h - 1.001)
+    x = np.minimum(np.maximum(x, 0), w - 1.001)
+    y = np.minimum(np.maximum(y, 0), h - 1.001)
     x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
     fx, fy = x - x0, y - y0
-    kk = np.asarray(k).reshape((-1,) + (1,) * (x.ndim - 1))
-    v00, v01 = stack[kk, y0, x0], stack[kk, y0, x0 + 1]
-    v10, v11 = stack[kk, y0 + 1, x0], stack[kk, y0 + 1, x0 + 1]
+    i = (np.asarray(k, np.int64).reshape((-1,) + (1,) * (x.ndim - 1)) * h + y0) * w + x0  # flat index
+    flat = np.ascontiguousarray(stack).reshape(-1)
+    v00, v01, v10, v11 = flat[i], flat[i + 1], flat[i + w], flat[i + w + 1]
     return (v00 * (1 - fx) + v01 * fx) * (1 - fy) + (v10 * (1 - fx) + v11 * fx) * fy, inside
 
 
@@ -130,7 +130,7 @@ def reference_tiles(pyramid: list, px: np.ndarray) -> np.ndarray:
         c = to_level(np.asarray(px, float), lvl)
         x = np.broadcast_to(c[:, 0, None, None] + g[None, None, :], (len(px), TILE, TILE))
         y = np.broadcast_to(c[:, 1, None, None] + g[None, :, None], (len(px), TILE, TILE))
-        out[:, lvl] = bilinear(np.ascontiguousarray(img, np.float32)[None], np.zeros(len(px), np.int64), x, y)[0]
+        out[:, lvl] = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), x, y)[0]
     return out
 
 
@@ -143,7 +143,7 @@ def warped_templates(tiles: np.ndarray, A: np.ndarray, level: np.ndarray) -> tup
     if K == 0:
         return np.zeros((0, _S, _S)), np.zeros(0, bool)
     Ainv = np.linalg.inv(A)
-    lr = np.clip(np.rint(0.5 * np.log2(np.abs(np.linalg.det(Ainv))) + level), 0, n_lev - 1).astype(np.int64)
+    lr = np.minimum(np.maximum(np.rint(0.5 * np.log2(np.abs(np.linalg.det(Ainv))) + level), 0), n_lev - 1).astype(np.int64)
     M = Ainv * np.exp2(level - lr)[:, None, None]  # current-level offsets -> reference-level offsets
     ox, oy = _GRID
     x = _TC + M[:, 0, 0, None, None] * ox + M[:, 0, 1, None, None] * oy
@@ -166,9 +166,8 @@ def translated_patches(img: np.ndarray, u: np.ndarray) -> np.ndarray:
     fx, fy = f[:, 0, None, None], f[:, 1, None, None]
     base = (lo @ np.array([1.0, w])).astype(np.int64)
     B = img.ravel()[base[:, None] + _block_offsets(w)].reshape(len(u), PATCH + 1, PATCH + 1).astype(np.float64)
-    top = B[:, :-1, :-1] * (1 - fx) + B[:, :-1, 1:] * fx
-    bottom = B[:, 1:, :-1] * (1 - fx) + B[:, 1:, 1:] * fx
-    return (top * (1 - fy) + bottom * fy).reshape(len(u), -1)
+    rows = B[:, :, :-1] + fx * (B[:, :, 1:] - B[:, :, :-1])  # along x, then along y
+    return (rows[:, :-1] + fy * (rows[:, 1:] - rows[:, :-1])).reshape(len(u), -1)
 
 
 _BLOCKS: dict[int, np.ndarray] = {}
@@ -199,8 +198,9 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     u = np.asarray(uv, float).copy()
     sub = np.flatnonzero(ok)
     # Textured H is positive definite (the brightness block: a patch with contrast is not constant).
-    # Rows of H^-1 J^T, (K, 4, n): the step is one matrix-vector product per patch.
-    HJ = np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1) if len(sub) else np.zeros((0, 4, T.shape[1]))
+    # The position rows of H^-1 J^T, (K, 2, n): the step of u is one matrix-vector product per patch (the
+    # brightness parameters are solved for each step but not carried over).
+    HJ = (np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1))[:, :2] if len(sub) else np.zeros((0, 2, T.shape[1]))
     Ts = T[sub]
     if bounds is None:
         bounds = np.tile([0.0, img.shape[1] - 1, 0.0, img.shape[0] - 1], (K, 1))
@@ -208,26 +208,23 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     half = 0.5 * (PATCH - 1)
     lo, hi = bounds[:, [0, 2]] + half, bounds[:, [1, 3]] - half
 
-    def within(k, p):
-        return (p >= lo[k]).all(axis=1) & (p <= hi[k]).all(axis=1)
-
-    done = np.zeros(len(sub), bool)
-    act = np.arange(len(sub))  # indices into sub
+    # The active patches' arrays are compacted whenever some converge or leave their region.
+    act = sub.copy()  # indices into 0..K-1
+    ua, HJa, Ta, loa, hia = u[act], HJ, Ts, lo[act], hi[act]
+    ok[sub] = False  # set again for those that converge
     for _ in range(iterations):
         if len(act) == 0:
             break
-        k = sub[act]
-        uk = u[k]
-        inside = within(k, uk)
-        r = translated_patches(img, uk) - Ts[act]
-        step = (HJ[act] @ r[:, :, None])[:, :, 0]
-        u[k] = uk - step[:, :2]
-        small = step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1] < 0.03 * 0.03
-        done[act[small]] = True
-        ok[k[~inside]] = False
-        act = act[~small & inside]
-    ok[sub[~done]] = False
-    ok &= within(slice(None), u)
+        inside = (ua >= loa).all(axis=1) & (ua <= hia).all(axis=1)
+        step = (HJa @ (translated_patches(img, ua) - Ta)[:, :, None])[:, :, 0]
+        ua = ua - step
+        small = np.einsum("ki,ki->k", step, step) < 0.03 * 0.03
+        ok[act[small & inside]] = True
+        u[act] = ua
+        keep = ~small & inside
+        if not keep.all():
+            act, ua, HJa, Ta, loa, hia = act[keep], ua[keep], HJa[keep], Ta[keep], loa[keep], hia[keep]
+    ok &= (u >= lo).all(axis=1) & (u <= hi).all(axis=1)
     return u, ok, zncc(translated_patches(img, u), T)
 
 

@@ -55,25 +55,28 @@ class Reprojector:
         """At most n map rows to search and their predicted pixels, best viewed first, one per free grid cell."""
         if len(lmap) == 0:
             return np.zeros(0, np.int64), np.zeros((0, 2))
-        rows = np.flatnonzero(~np.isin(lmap.ids, live_ids) & np.isfinite(lmap.X).all(axis=1))
-        Xc = (lmap.X[rows] - p_WC) @ R_WC
+        live = np.zeros(len(lmap), bool)
+        r = lmap.rows(live_ids)
+        live[r[r >= 0]] = True
+        rows = np.flatnonzero(~live & np.isfinite(lmap.X).all(axis=1))
+        # The cheap tests first (each keeps the rows in order, so the order of the tests does not change
+        # the result): depth, viewing angle, bearing; the lens model only for the points left.
+        d_cur = lmap.X[rows] - p_WC
+        Xc = d_cur @ R_WC
         front = Xc[:, 2] > 0.1
-        rows, Xc = rows[front], Xc[front]
+        rows, Xc, d_cur = rows[front], Xc[front], d_cur[front]
+        d_ref = lmap.X[rows] - lmap.ref_c[rows]
+        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1),
+                                                       1e-12)
+        xn = Xc[:, :2] / Xc[:, 2:]
+        keep = (cos >= self._cos_max) & (np.abs(xn).max(axis=1) < 4.0)
+        rows, Xc, cos = rows[keep], Xc[keep], cos[keep]
         if len(rows) == 0:
             return rows, np.zeros((0, 2))
-        # Bearings first (cheap): points far outside the field of view never reach the lens model.
-        xn = Xc[:, :2] / Xc[:, 2:]
-        near = np.abs(xn).max(axis=1) < 4.0
-        rows, Xc = rows[near], Xc[near]
         uv = self.cam.project(Xc)
         margin = (0.5 * PATCH + 2) * 2 ** max_levels
         inside = np.isfinite(uv).all(axis=1) & self.cam.in_image(uv, border=margin)
-        rows, uv = rows[inside], uv[inside]
-        d_cur = lmap.X[rows] - p_WC
-        d_ref = lmap.X[rows] - lmap.ref_c[rows]
-        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1), 1e-12)
-        good = cos >= self._cos_max
-        rows, uv, cos = rows[good], uv[good], cos[good]
+        rows, uv, cos = rows[inside], uv[inside], cos[inside]
         if len(rows) == 0:
             return rows, uv
         c = self.cfg.reobserve_cell_px

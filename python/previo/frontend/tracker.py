@@ -281,7 +281,7 @@ class Frontend:
             self._accumulate(R_hint)
         self._last_t = t_ns
 
-        frozen = self._last_raw is not None and np.array_equal(img, self._last_raw)
+        frozen = self._last_raw is not None and cv2.norm(img, self._last_raw, cv2.NORM_INF) == 0
         self._last_raw = img.copy()
         _, std = cv2.meanStdDev(img)
         black = float(std[0, 0]) < self.cfg.black_std
