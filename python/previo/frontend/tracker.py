@@ -27,7 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from previo.frontend.camera_points import CameraPoints, homogeneous
+from previo.frontend.camera_points import CameraPoints, homogeneous, median
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.image_align import sparse_align
@@ -275,7 +275,7 @@ class Frontend:
         flags: list[str] = []
         if self._last_t is not None:
             dt = (t_ns - self._last_t) * 1e-9
-            if self._intervals and dt > self.cfg.gap_factor * float(np.median(self._intervals)):
+            if self._intervals and dt > self.cfg.gap_factor * median(self._intervals):
                 flags.append("gap")
             self._intervals = (self._intervals + [dt])[-20:]
             self._accumulate(R_hint)
@@ -402,7 +402,7 @@ class Frontend:
         ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
         stats.lost_klt = int(np.count_nonzero(~ok))
         if np.any(ok):
-            stats.prediction_px = float(np.median(np.linalg.norm(cur[ok] - guess0[ok], axis=1)))
+            stats.prediction_px = median(np.linalg.norm(cur[ok] - guess0[ok], axis=1))
         idx = np.flatnonzero(ok)
         if len(idx):
             back, st_b, _ = cv2.calcOpticalFlowPyrLK(img, self._good_img, cur[idx], prev[idx].copy(),
@@ -460,7 +460,7 @@ class Frontend:
             comp = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], x0)
         else:
             comp = x0
-        flow_px = self.cam.focal * float(np.median(np.linalg.norm(x1 - comp, axis=1)))
+        flow_px = self.cam.focal * median(np.linalg.norm(x1 - comp, axis=1))
         if flow_px < cfg.low_parallax_px:
             M, mask = cv2.findHomography(x0, x1, cv2.RANSAC, thr, maxIters=500, confidence=cfg.ransac_confidence)
             model = "H"
