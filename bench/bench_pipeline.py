@@ -2,7 +2,7 @@
 
     python bench/bench_pipeline.py [--seconds 12] [--seed 0] [--passes 3]     (or: previo bench pipeline)
     python bench/bench_pipeline.py --accuracy [--seconds 15]                  ATE table, several sequences
-    python bench/bench_pipeline.py --reobserve [--seconds 30] [--passes 3]    re-observation off / on
+    python bench/bench_pipeline.py --reobserve [--seconds 30] [--passes 3]    re-observation off / on, EuRoC texture
 
 Speed: a rendered standstill-start sequence (752 x 480 EuRoC cam0, 20 Hz, as `previo demo`) and the real
 V1_01 tracks (../shared/data/eqvio, back-end only) run through previo.pipeline.run_dataset (which runs
@@ -160,49 +160,83 @@ def _online_final(frames, smoothed, ref, onset_s: float) -> tuple:
     return fin.rmse * 100, onl.rmse * 100, (late.max() if late.size else float("nan")) * 100
 
 
-def compressed_copy(mav0: str, out: str) -> str:
-    """The recording with its cam0 PNGs re-encoded zlib-compressed (level 3, OpenCV's default filters), as
-    EuRoC's own files are."""
+def compressed_copy(mav0: str, out: str, level: int = 3) -> str:
+    """The recording with its cam0 PNGs re-encoded at zlib `level` with OpenCV's default (adaptive) row
+    filters. Level 0 stores them uncompressed with Paeth / Average / Sub rows, as EuRoC's own files are
+    (the same 362 KB per 752 x 480 image); level 3 compresses them (decoding takes about twice as long)."""
     dst = os.path.join(out, "mav0")
     shutil.copytree(mav0, dst)
     for p in glob.glob(os.path.join(dst, "cam0", "data", "*.png")):
-        cv2.imwrite(p, cv2.imread(p, cv2.IMREAD_UNCHANGED), [cv2.IMWRITE_PNG_COMPRESSION, 3])
+        cv2.imwrite(p, cv2.imread(p, cv2.IMREAD_UNCHANGED), [cv2.IMWRITE_PNG_COMPRESSION, level])
     return dst
+
+
+def process_cpu_s(dataset: str, out: str, config: str, passes: int) -> float:
+    """Least over passes of the user + system CPU seconds of a whole `previo run` process (interpreter
+    start-up, imports, reading, the run, writing the run directory), one OpenCV thread in the image
+    source as always."""
+    import resource
+    import subprocess
+    import sys
+
+    best = float("inf")
+    for _ in range(passes):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        subprocess.run([sys.executable, "-c", "import sys; from previo.cli import main; sys.exit(main())", "run", dataset,
+                        "--out", out, "--config", config, "--quiet"], check=True, stdout=subprocess.DEVNULL)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        best = min(best, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+    return best
 
 
 def reobserve(args) -> None:
     """Re-observation of old landmarks in the whole pipeline (docs/frontend.md, Re-observation): the
     figure-eight (returns to the same walls every 12 s) in a room textured with the EuRoC V1_01 cam0
-    images, PNGs compressed as EuRoC's (cached under $PREVIO_RENDER_CACHE, default /tmp/previo_render_cache),
-    run by previo.pipeline.run_dataset (one OpenCV thread, prefetch)
-    with frontend.reobserve off and on; per-frame least of the passes; ATE of trajectory.txt (fixed-lag
-    smoother) against the simulator's ground truth."""
+    images, with its PNGs stored as EuRoC's own (uncompressed, row filters) and zlib-compressed (level 3),
+    cached under $PREVIO_RENDER_CACHE (default /tmp/previo_render_cache); run by
+    previo.pipeline.run_dataset (one OpenCV thread, prefetch) with frontend.reobserve off and on (and on
+    with reobserve_min_missing 10); per-frame least of the passes; ATE of trajectory.txt (fixed-lag
+    smoother) against the simulator's ground truth; and the CPU time of whole `previo run` processes."""
     cv2.setNumThreads(1)
     tex = os.path.join(EUROC_CAM0, "cam0", "data")
     if not os.path.isdir(tex):
-        print(f"no EuRoC cam0 images at {tex}: --reobserve skipped")
+        print(f"no EuRoC cam0 image at {tex}: --reobserve skipped")
         return
-    print(f"figure-eight {args.seconds:g} s seed {args.seed}, EuRoC texture, compressed PNGs")
-    print(f"{'reobserve':>9s} {'frames':>6s} {'kf':>4s} {'front':>6s} {'whole':>6s} {'RTF run':>7s} {'RTF cpu':>7s} "
-          f"{'cpu/fr':>6s} {'ATE m':>7s}")
+    print(f"figure-eight {args.seconds:g} s seed {args.seed}, EuRoC texture")
+    print(f"{'PNG':>10s} {'reobserve':>13s} {'frames':>6s} {'kf':>4s} {'decode':>6s} {'front':>6s} {'whole':>6s} "
+          f"{'RTF run':>7s} {'RTF cpu':>7s} {'cpu/fr':>6s} {'process':>7s} {'RTF proc':>8s} {'ATE m':>7s}")
+    cache = os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache")
+    base = os.path.join(cache, f"figure-eight_{args.seconds:g}_{args.seed}_euroc-texture")
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
-        s = scenario("figure-eight", args.seed, args.seconds)
-        cache = os.path.join(os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache"),
-                             f"figure-eight_{args.seconds:g}_{args.seed}_euroc-texture")
-        if not os.path.isdir(os.path.join(cache, "mav0")):
-            compressed_copy(write_rendered_euroc(s, os.path.join(tmp, "raw"), texture_source=tex), cache)
-        data = os.path.join(cache, "mav0")
-        gt = load_trajectory(os.path.join(data, "state_groundtruth_estimate0", "data.csv"))
-        for on in (False, True):
-            cfg = PipelineConfig()
-            cfg.frontend = FrontendConfig(reobserve=on)
-            out = os.path.join(tmp, f"out-{on}")
-            t, kf, cpu, wall, data_s = timed_passes(data, args.passes, out, cfg)
-            e = ate(load_trajectory(os.path.join(out, "pass0", "trajectory.txt")), gt)
-            print(f"{'on' if on else 'off':>9s} {len(t):6d} {int(kf.sum()):4d} {med(t[:, 2]):6.2f} {med(t[:, 4]):6.2f} "
-                  f"{data_s / wall:6.1f}x {data_s / cpu:6.1f}x {cpu / len(t) * 1e3:6.2f} {e.rmse:7.4f}")
-    print("front, whole: median ms per frame; RTF = sensor s / wall or process CPU s of the best whole run "
-          "(start-up and output included); cpu/fr: process CPU ms per frame. Targets: front <= 3 ms, RTF >= 10x.")
+        if not os.path.isdir(os.path.join(base, "mav0")):
+            s = scenario("figure-eight", args.seed, args.seconds)
+            compressed_copy(write_rendered_euroc(s, os.path.join(tmp, "raw"), texture_source=tex), base)
+        stored = base + "_euroc-png"
+        if not os.path.isdir(os.path.join(stored, "mav0")):
+            compressed_copy(os.path.join(base, "mav0"), stored, level=0)
+        for png, root in (("as EuRoC", stored), ("zlib 3", base)):
+            data = os.path.join(root, "mav0")
+            gt = load_trajectory(os.path.join(data, "state_groundtruth_estimate0", "data.csv"))
+            dec = decode_ms(sorted(glob.glob(os.path.join(data, "cam0", "data", "*.png")))[:40], args.passes)
+            for name, fe in (("off", {}), ("on", {"reobserve": True}),
+                             ("on, missing 10", {"reobserve": True, "reobserve_min_missing": 10})):
+                cfg = PipelineConfig()
+                cfg.frontend = FrontendConfig(**fe)
+                out = os.path.join(tmp, "out")
+                t, kf, cpu, wall, data_s = timed_passes(data, args.passes, out, cfg)
+                e = ate(load_trajectory(os.path.join(out, "pass0", "trajectory.txt")), gt)
+                yml = os.path.join(tmp, "config.yaml")
+                with open(yml, "w") as f:
+                    f.write("frontend: {" + ", ".join(f"{k}: {str(v).lower()}" for k, v in fe.items()) + "}\n")
+                proc = process_cpu_s(data, os.path.join(tmp, "proc"), yml, args.passes)
+                print(f"{png:>10s} {name:>13s} {len(t):6d} {int(kf.sum()):4d} {dec:6.2f} {med(t[:, 2]):6.2f} "
+                      f"{med(t[:, 4]):6.2f} {data_s / wall:6.1f}x {data_s / cpu:6.1f}x {cpu / len(t) * 1e3:6.2f} "
+                      f"{proc:6.2f}s {data_s / proc:7.1f}x {e.rmse:7.4f}", flush=True)
+    print("decode: CPU ms per PNG (cv2.imread); front, whole: median ms per frame; RTF run / cpu = sensor s / wall or "
+          "process CPU s of the best in-process run (run_dataset; set-up and output included, interpreter start-up and "
+          "imports not); cpu/fr: its CPU ms per frame; process: user + system CPU s of the best whole `previo run` "
+          "process (start-up, imports and output included), RTF proc = sensor s / that. Targets: front <= 3 ms, "
+          "RTF >= 10x on one core.")
 
 
 def accuracy(args) -> None:

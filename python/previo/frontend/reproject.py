@@ -125,12 +125,12 @@ class Reprojector:
         # higher runs beside the first (one batch), for every candidate that has a level above.
         sel = np.flatnonzero(ok)
         up = sel[level[sel] < top]
-        T, inside = warped_templates(tiles[sel], A[sel], level[sel])
-        T_up, inside_up = warped_templates(tiles[up], A[up], level[up] + 1)
+        both = np.concatenate((sel, up))
         lv = np.concatenate((level[sel], level[up] + 1))
-        u, conv, score = self._align(atlas, np.concatenate((T, T_up)), uv[np.concatenate((sel, up))], lv)
-        conv[: len(sel)] &= inside
-        conv[len(sel):] &= inside_up
+        T_both, inside_both = warped_templates(tiles[both], A[both], lv)
+        u, conv, score = self._align(atlas, T_both, uv[both], lv)
+        conv &= inside_both
+        T, inside = T_both[: len(sel)], inside_both[: len(sel)]
         pos, hit = uv.copy(), np.zeros(len(rows), bool)
         found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
         pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
