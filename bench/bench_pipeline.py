@@ -194,8 +194,8 @@ def reobserve(args) -> None:
     figure-eight (returns to the same walls every 12 s) in a room textured with the EuRoC V1_01 cam0
     images, with its PNGs stored as EuRoC's own (uncompressed, row filters) and zlib-compressed (level 3),
     cached under $PREVIO_RENDER_CACHE (default /tmp/previo_render_cache); run by
-    previo.pipeline.run_dataset (one OpenCV thread, prefetch) with frontend.reobserve off and on (and on
-    with reobserve_min_missing 10); per-frame least of the passes; ATE of trajectory.txt (fixed-lag
+    previo.pipeline.run_dataset (one OpenCV thread, prefetch) with frontend.reobserve off and on; per-frame
+    least of the passes; ATE of trajectory.txt (fixed-lag
     smoother) against the simulator's ground truth; and the CPU time of whole `previo run` processes."""
     cv2.setNumThreads(1)
     tex = os.path.join(EUROC_CAM0, "cam0", "data")
@@ -203,7 +203,7 @@ def reobserve(args) -> None:
         print(f"no EuRoC cam0 image at {tex}: --reobserve skipped")
         return
     print(f"figure-eight {args.seconds:g} s seed {args.seed}, EuRoC texture")
-    print(f"{'PNG':>10s} {'reobserve':>13s} {'frames':>6s} {'kf':>4s} {'decode':>6s} {'front':>6s} {'whole':>6s} "
+    print(f"{'PNG':>10s} {'reobserve':>9s} {'frames':>6s} {'kf':>4s} {'decode':>6s} {'front':>6s} {'whole':>6s} "
           f"{'RTF run':>7s} {'RTF cpu':>7s} {'cpu/fr':>6s} {'process':>7s} {'RTF proc':>8s} {'ATE m':>7s}")
     cache = os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache")
     base = os.path.join(cache, f"figure-eight_{args.seconds:g}_{args.seed}_euroc-texture")
@@ -218,8 +218,7 @@ def reobserve(args) -> None:
             data = os.path.join(root, "mav0")
             gt = load_trajectory(os.path.join(data, "state_groundtruth_estimate0", "data.csv"))
             dec = decode_ms(sorted(glob.glob(os.path.join(data, "cam0", "data", "*.png")))[:40], args.passes)
-            for name, fe in (("off", {}), ("on", {"reobserve": True}),
-                             ("on, missing 10", {"reobserve": True, "reobserve_min_missing": 10})):
+            for name, fe in (("off", {}), ("on", {"reobserve": True})):
                 cfg = PipelineConfig()
                 cfg.frontend = FrontendConfig(**fe)
                 out = os.path.join(tmp, "out")
@@ -229,7 +228,7 @@ def reobserve(args) -> None:
                 with open(yml, "w") as f:
                     f.write("frontend: {" + ", ".join(f"{k}: {str(v).lower()}" for k, v in fe.items()) + "}\n")
                 proc = process_cpu_s(data, os.path.join(tmp, "proc"), yml, args.passes)
-                print(f"{png:>10s} {name:>13s} {len(t):6d} {int(kf.sum()):4d} {dec:6.2f} {med(t[:, 2]):6.2f} "
+                print(f"{png:>10s} {name:>9s} {len(t):6d} {int(kf.sum()):4d} {dec:6.2f} {med(t[:, 2]):6.2f} "
                       f"{med(t[:, 4]):6.2f} {data_s / wall:6.1f}x {data_s / cpu:6.1f}x {cpu / len(t) * 1e3:6.2f} "
                       f"{proc:6.2f}s {data_s / proc:7.1f}x {e.rmse:7.4f}", flush=True)
     print("decode: CPU ms per PNG (cv2.imread); front, whole: median ms per frame; RTF run / cpu = sensor s / wall or "

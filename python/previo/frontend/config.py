@@ -70,9 +70,6 @@ class FrontendConfig:
     reobserve_max_shift_px: float = 6.0
     reobserve_max_failed: int = 10
     reobserve_max_points: int = 5000  # map size at most (the most re-found, then the newest, are kept)
-    # The map is searched in frames where at least this many tracks are missing below max_features (1:
-    # every frame with room; larger: fewer, bigger batches, docs/frontend.md, Re-observation).
-    reobserve_min_missing: int = 1
     # KLT's initial guess: "gyro" (the rotation hint, points at infinity) or "image" (sparse image alignment
     # on the tracked map points from the rotation hint; needs reobserve and poses, else falls back to gyro).
     motion_prior: str = "gyro"
@@ -86,8 +83,7 @@ class FrontendConfig:
                       "gyro_levels": (0, 10), "fb_levels": (0, 10), "stereo_levels": (0, 10), "border_px": (0, 1000),
                       "redetect_min_missing": (0, 100_000), "reobserve_cell_px": (1, 1000),
                       "reobserve_max_search": (1, 10_000), "reobserve_max_points": (1, 1_000_000),
-                      "reobserve_levels": (0, 10), "reobserve_max_failed": (0, 1000),
-                      "reobserve_min_missing": (1, 100_000)}
+                      "reobserve_levels": (0, 10), "reobserve_max_failed": (0, 1000)}
         for name, (lo, hi) in int_ranges.items():
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:

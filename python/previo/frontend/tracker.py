@@ -308,7 +308,7 @@ class Frontend:
         if self.map is not None and pose is not None:
             t_r = time.perf_counter()
             n_room = self.cfg.max_features - len(self._ids)
-            if n_room >= self.cfg.reobserve_min_missing and len(self.map):
+            if n_room > 0 and len(self.map):
                 assert self._reproject is not None
                 rf = self._reproject.find(self.map, atlas_of, pose[0], pose[1], self._ids, self._px, n_room)
                 if len(rf.ids):
