@@ -12,12 +12,16 @@ from previo.datasets.calibration import Calibration
 from previo.datasets.camera import CameraModel
 from previo.frontend import CameraPoints, Frontend, FrontendConfig, camera_rotation
 from previo.frontend.map_points import LandmarkMap, triangulate
+from previo.frontend.camera_points import median
 from previo.frontend.patch_align import (
+    PATCH,
     PyramidAtlas,
     affine_warps,
     align,
+    bilinear,
     patch_texture,
     reference_tiles,
+    translated_patches,
     warped_templates,
 )
 from previo.frontend.reproject import Reprojector
@@ -253,3 +257,49 @@ def test_map_keeps_the_most_refound_then_the_newest_points_when_capped():
     assert m.ids.tolist() == [1, 4, 5] and len(m.keyframes) == 1
     m.remove([1, 4, 5])
     assert len(m) == 0 and len(m.keyframes) == 0  # a keyframe no point refers to is dropped
+
+
+def test_translated_patches_are_the_bilinear_samples_also_on_the_last_row_and_column():
+    """The block gather of a translated patch equals per-sample bilinear interpolation (to rounding), for
+    patches anywhere inside the image including ones touching its last row and column; a NaN or far-away
+    position gives finite values (rejected by the caller), not an exception."""
+    img = textured(3)
+    rng = np.random.default_rng(0)
+    h = 0.5 * (PATCH - 1)
+    u = np.vstack((rng.uniform((h, h), (W - 1 - h, H - 1 - h), (200, 2)),
+                   [[W - 1 - h, H - 1 - h], [h, h], [W - 1 - h, 50.25], [80.5, H - 1 - h]]))
+    o = np.arange(PATCH) - h
+    x = u[:, 0, None, None] + o[None, None, :]
+    y = u[:, 1, None, None] + o[None, :, None]
+    ref, inside = bilinear(img[None], np.zeros(len(u), np.int64), np.broadcast_to(x, (len(u), PATCH, PATCH)),
+                           np.broadcast_to(y, (len(u), PATCH, PATCH)))
+    assert inside.all()
+    # bilinear clamps the last row / column to 0.999 of it (w - 1.001): 0.001 of a grey-level step there.
+    np.testing.assert_allclose(translated_patches(img, u), ref.reshape(len(u), -1), rtol=0, atol=0.3)
+    np.testing.assert_allclose(translated_patches(img, u[:200]), ref[:200].reshape(200, -1), rtol=0, atol=1e-9)
+    odd = translated_patches(img, np.array([[np.nan, 10.0], [1e12, -1e12], [-50.0, 400.0]]))
+    assert odd.shape == (3, PATCH * PATCH)
+
+
+def test_map_tiles_follow_their_points_through_removal_reuse_and_growth():
+    """Tiles live in slots that removed points free and new points reuse; the store grows when full."""
+    m = LandmarkMap()
+    k = m.add_keyframe(0, np.eye(3), np.zeros(3))
+    tile = lambda i: np.full((1, 2, 32, 32), float(i), np.float32)  # noqa: E731 - tile value = id
+    for i in range(100):  # one at a time: the store grows past its first 64 slots
+        m.add([i], np.ones((1, 3)), k, np.zeros((1, 2)), tile(i), 0, 1)
+    m.remove(list(range(0, 100, 3)))
+    m.add(np.arange(100, 140), np.ones((40, 3)), k, np.zeros((40, 2)), np.concatenate([tile(i) for i in range(100, 140)]),
+          0, 1)
+    rows = np.arange(len(m))
+    assert (m.tiles_of(rows)[:, :, 5, 7] == m.ids[:, None]).all()
+    assert len(np.unique(m.slot)) == len(m) and m.slot.max() < 107  # 34 freed slots reused before new ones
+    m.cap(50)
+    assert len(m) == 50 and (m.tiles_of(np.arange(50))[:, 1, 0, 0] == m.ids).all()
+
+
+def test_median_is_numpy_median():
+    rng = np.random.default_rng(1)
+    for n in (1, 2, 3, 20, 141):
+        x = rng.normal(size=n) * 10
+        assert median(x) == float(np.median(x)) and median(list(x)) == float(np.median(x))

@@ -35,7 +35,8 @@ def homogeneous(x: np.ndarray) -> np.ndarray:
 
 
 def median(x) -> float:
-    """np.median of a 1-D array or list, the same value, without its ~10 us of Python per call."""
+    """np.median of a 1-D array or list of finite numbers, the same value, without its ~10 us of Python
+    per call."""
     s = np.sort(np.asarray(x, dtype=np.float64))
     n = len(s)
     return float("nan") if n == 0 else float(0.5 * (s[(n - 1) // 2] + s[n // 2]))

@@ -109,7 +109,7 @@ class LandmarkMap:
     def _slots(self, n: int, tile_shape: tuple) -> np.ndarray:
         """n free slots of the tile store (removed points' first), growing it when needed."""
         reuse, self._free = self._free[:n], self._free[n:]
-        used = 0 if self._store is None else len(self.slot) + len(self._free) + len(reuse)
+        used = len(self.slot) + len(self._free) + len(reuse)  # slots handed out so far
         fresh = np.arange(used, used + n - len(reuse))
         cap = 0 if self._store is None else len(self._store)
         if used + len(fresh) > cap:
