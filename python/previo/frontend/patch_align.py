@@ -157,28 +157,31 @@ def translated_patches(img: np.ndarray, u: np.ndarray) -> np.ndarray:
     patch only translates, so its samples share their fractional position: each patch is one gather of its
     (PATCH + 1)^2 integer pixels and one interpolation. A patch reaching beyond the image reads its
     nearest block (extrapolated; the caller rejects such patches)."""
-    h, w = img.shape
+    offsets, to_flat, last = _block_geometry(img.shape)
     xy = u - 0.5 * (PATCH - 1)
     # The block's corner, kept inside the image (fmin / fmax also map NaN there): a patch on the last
     # row or column reads it with weight 1.
-    lo = np.fmin(np.fmax(np.floor(xy), 0.0), (w - PATCH - 1, h - PATCH - 1))
+    lo = np.fmin(np.fmax(np.floor(xy), 0.0), last)
     f = xy - lo
     fx, fy = f[:, 0, None, None], f[:, 1, None, None]
-    base = (lo @ np.array([1.0, w])).astype(np.int64)
-    B = img.ravel()[base[:, None] + _block_offsets(w)].reshape(len(u), PATCH + 1, PATCH + 1).astype(np.float64)
+    B = img.ravel()[(lo @ to_flat).astype(np.int64)[:, None] + offsets]
+    B = B.reshape(len(u), PATCH + 1, PATCH + 1).astype(np.float64)
     rows = B[:, :, :-1] + fx * (B[:, :, 1:] - B[:, :, :-1])  # along x, then along y
     return (rows[:, :-1] + fy * (rows[:, 1:] - rows[:, :-1])).reshape(len(u), -1)
 
 
-_BLOCKS: dict[int, np.ndarray] = {}
+_BLOCKS: dict[tuple, tuple] = {}
 
 
-def _block_offsets(width: int) -> np.ndarray:
-    """Flat offsets of the (PATCH + 1)^2 block of pixels in a row-major image of this width."""
-    if width not in _BLOCKS:
+def _block_geometry(shape: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For a row-major image of this (height, width): the flat offsets of a (PATCH + 1)^2 block of pixels,
+    the (x, y) -> flat index weights and the last valid block corner (x, y)."""
+    if shape not in _BLOCKS:
+        h, w = shape
         r = np.arange(PATCH + 1)
-        _BLOCKS[width] = (r[:, None] * width + r[None, :]).ravel()
-    return _BLOCKS[width]
+        _BLOCKS[shape] = ((r[:, None] * w + r[None, :]).ravel(), np.array([1.0, w]),
+                          np.array([w - PATCH - 1.0, h - PATCH - 1.0]))
+    return _BLOCKS[shape]
 
 
 def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 10,
@@ -193,7 +196,7 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     K = len(uv)
     img = np.ascontiguousarray(img)
     T, J = _jacobian(templates)
-    H = np.einsum("kni,knj->kij", J, J)
+    H = J.transpose(0, 2, 1) @ J
     ok = _texture(H, T.shape[1]) >= min_texture
     u = np.asarray(uv, float).copy()
     sub = np.flatnonzero(ok)
@@ -251,7 +254,7 @@ def patch_texture(img: np.ndarray, px: np.ndarray) -> np.ndarray:
     ox, oy = _GRID
     P = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)[0]
     T, J = _jacobian(P)
-    return _texture(np.einsum("kni,knj->kij", J, J), T.shape[1])
+    return _texture(J.transpose(0, 2, 1) @ J, T.shape[1])
 
 
 def zncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
