@@ -2,6 +2,7 @@
 
     python bench/bench_frontend.py [--seconds 6] [--seed 0] [--scenarios] [--euroc-warp]   (or: previo bench frontend)
     python bench/bench_frontend.py --reobserve [--seconds 30]   (re-observation of old landmarks, reobserve_bench.py)
+    python bench/bench_frontend.py --reobserve-speed            (its CPU per frame on EuRoC texture)
 
 Frames: the `euroc-like` scenario's flight rendered in the default textured room with EuRoC cam0
 (pinhole + radial-tangential), exposure flicker and pixel noise. Each configuration runs the whole sequence
@@ -73,9 +74,16 @@ def main() -> int:
                     help="also: a real EuRoC cam0 image under known rotations, default and 15x15 KLT windows")
     ap.add_argument("--reobserve", action="store_true",
                     help="only: re-observation of old landmarks on a rendered figure-eight (and repeated texture)")
+    ap.add_argument("--reobserve-speed", action="store_true",
+                    help="only: front-end CPU with re-observation off / on, figure-eight with EuRoC texture")
     ap.add_argument("--scenarios", action="store_true",
                     help="also: tracking accuracy against rendered truth on several scenarios, with and without gyro")
     args = ap.parse_args()
+    if args.reobserve_speed:
+        from reobserve_bench import euroc_texture_speed_table
+
+        euroc_texture_speed_table(args.seconds if args.seconds != 6.0 else 30.0, args.seed)
+        return 0
     if args.reobserve:
         from reobserve_bench import reobserve_tables
 

@@ -182,6 +182,43 @@ def speed_table(seconds: float, seed: int, passes: int = 3) -> None:
               f"{'met' if np.median(wall) <= 3.0 else 'MISSED'}")
 
 
+def euroc_texture_speed_table(seconds: float, seed: int, passes: int = 3) -> None:
+    """Front-end CPU per frame, re-observation off and on, on the figure-eight in the room textured with the
+    EuRoC V1_01 images, PNGs stored as EuRoC's (the sequence bench_pipeline.py --reobserve renders and
+    caches), images decoded beforehand, the true camera pose per frame and gyro hints: per frame the least
+    of `passes` runs of the thread's CPU time, one OpenCV thread, then the median over frames
+    (docs/measurements/frontend_speed.md)."""
+    from previo.datasets import load_euroc
+    from previo.frontend import camera_rotation
+
+    mav0 = os.path.join(CACHE, f"figure-eight_{seconds:g}_{seed}_euroc-texture_euroc-png", "mav0")
+    if not os.path.isdir(mav0):
+        print(f"no {mav0}: run `python bench/bench_pipeline.py --reobserve` first (it renders and caches it)")
+        return
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        ds = load_euroc(mav0)
+        frames = np.stack([ds.frames.image(i) for i in range(len(ds.frames.t_ns))])
+        s = truth_trajectory(scenario("figure-eight", seed=seed, duration=seconds)).evaluate(
+            (ds.frames.t_ns - ds.frames.t_ns[0]) * 1e-9)
+        T_BC = np.asarray(ds.calibration.T_BC, float)
+        T_WC = np.tile(np.eye(4), (len(frames), 1, 1))
+        T_WC[:, :3, :3], T_WC[:, :3, 3] = s.R, s.p
+        T_WC = T_WC @ T_BC
+        hints = [None] + [camera_rotation(T_BC[:3, :3], a.T @ b) for a, b in pairwise(s.R)]
+        print(f"front-end CPU per frame, figure-eight {seconds:g} s with EuRoC texture, true poses, one OpenCV "
+              f"thread, least of {passes} passes per frame")
+        print(f"{'reobserve':>9} | {'CPU median ms':>13} | {'mean ms':>7} | {'p90 ms':>6} | target 3 ms")
+        for on in (False, True):
+            cpu = np.min([run(frames, ds.frames.t_ns, T_WC, FrontendConfig(reobserve=on), hints)[2]
+                          for _ in range(passes)], axis=0)
+            print(f"{'on' if on else 'off':>9} | {np.median(cpu):13.2f} | {np.mean(cpu):7.2f} | "
+                  f"{np.percentile(cpu, 90):6.2f} | {'met' if np.median(cpu) <= 3.0 else 'MISSED'}")
+    finally:
+        cv2.setNumThreads(threads)
+
+
 def motion_prior_table(seconds: float, seed: int) -> None:
     """KLT's initial guess from the gyro against sparse image alignment (re-observation on, true poses for
     the map): distance of the guesses from KLT's result (median over frames of the per-frame median),
