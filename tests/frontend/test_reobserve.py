@@ -11,8 +11,8 @@ from frontend_scene import R_BASE
 from previo.datasets.calibration import Calibration
 from previo.datasets.camera import CameraModel
 from previo.frontend import CameraPoints, Frontend, FrontendConfig, camera_rotation
-from previo.frontend.map_points import LandmarkMap, triangulate
 from previo.frontend.camera_points import median
+from previo.frontend.map_points import LandmarkMap, triangulate
 from previo.frontend.patch_align import (
     PATCH,
     PyramidAtlas,
@@ -151,6 +151,28 @@ def test_a_point_with_a_textureless_patch_is_skipped():
     assert patch_texture(blank, np.array([[230.0, 90.0]]))[0] < FrontendConfig().reobserve_min_texture
 
 
+def test_points_whose_patch_warp_cannot_be_computed_are_skipped(monkeypatch):
+    """A warp with a neighbour behind the camera is NaN (affine_warps): such candidates are searched for
+    nothing and counted, also when every candidate of the frame has one (an empty alignment batch)."""
+    from previo.frontend import reproject
+
+    sc = _Scene()
+    sc.add(1, (120.0, 90.0))
+    sc.add(2, (200.0, 150.0))
+    monkeypatch.setattr(reproject, "affine_warps", lambda *a, **k: np.full((2, 2, 2), np.nan))
+    rf = sc.find()
+    assert len(rf.ids) == 0 and rf.searched == 2 and (sc.map.n_failed == 1).all()
+
+
+def test_alignment_of_no_patches_and_of_diverged_positions_does_not_raise():
+    img = textured(4)
+    u, ok, ncc = align(img, np.zeros((0, PATCH + 2, PATCH + 2)), np.zeros((0, 2)))
+    assert u.shape == (0, 2) and ok.shape == ncc.shape == (0,)
+    T = reference_tiles(PyramidAtlas(img, 1).levels(), np.array([[100.0, 100.0]] * 3))[:, 0, 11:21, 11:21]
+    u, ok, _ = align(img, T, np.array([[np.nan, 50.0], [100.0, 100.0], [1e12, -1e12]]))
+    assert ok.tolist() == [False, True, False]
+
+
 def test_triangulation_rejects_parallel_rays_and_points_behind():
     X = np.array([[0.3, -0.2, 4.0], [0.0, 0.0, -4.0]])
     p1 = np.array([0.5, 0.0, 0.0])
@@ -285,7 +307,7 @@ def test_map_tiles_follow_their_points_through_removal_reuse_and_growth():
     """Tiles live in slots that removed points free and new points reuse; the store grows when full."""
     m = LandmarkMap()
     k = m.add_keyframe(0, np.eye(3), np.zeros(3))
-    tile = lambda i: np.full((1, 2, 32, 32), float(i), np.float32)  # noqa: E731 - tile value = id
+    tile = lambda i: np.full((1, 2, 32, 32), float(i), np.float32)
     for i in range(100):  # one at a time: the store grows past its first 64 slots
         m.add([i], np.ones((1, 3)), k, np.zeros((1, 2)), tile(i), 0, 1)
     m.remove(list(range(0, 100, 3)))

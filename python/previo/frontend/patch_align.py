@@ -167,7 +167,7 @@ def translated_patches(img: np.ndarray, u: np.ndarray) -> np.ndarray:
     B = img.ravel()[(lo @ to_flat).astype(np.int64)[:, None] + offsets]
     B = B.reshape(len(u), PATCH + 1, PATCH + 1).astype(np.float64)
     rows = B[:, :, :-1] + fx * (B[:, :, 1:] - B[:, :, :-1])  # along x, then along y
-    return (rows[:, :-1] + fy * (rows[:, 1:] - rows[:, :-1])).reshape(len(u), -1)
+    return (rows[:, :-1] + fy * (rows[:, 1:] - rows[:, :-1])).reshape(len(u), PATCH * PATCH)
 
 
 _BLOCKS: dict[tuple, tuple] = {}
@@ -234,10 +234,10 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
 def _jacobian(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inner pixels T (K, n) of patches P (K, S, S) with a one-pixel border, and the Jacobian (K, n, 4)
     [dT/dx, dT/dy, T, 1] of the model (1 + a) T(x + u) + b (central differences)."""
-    K = len(P)
-    T = P[:, 1:-1, 1:-1].reshape(K, -1)
-    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(K, -1)
-    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(K, -1)
+    K, n = len(P), (P.shape[1] - 2) * (P.shape[2] - 2)
+    T = P[:, 1:-1, 1:-1].reshape(K, n)
+    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(K, n)
+    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(K, n)
     return T, np.stack((gx, gy, T, np.ones_like(T)), axis=2)
 
 
