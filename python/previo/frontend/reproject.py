@@ -115,8 +115,9 @@ class Reprojector:
         ref_c = lmap.ref_c[rows]
         z_ref = np.einsum("ni,ni->n", lmap.X[rows] - ref_c, R_ref[:, :, 2])
         A = affine_warps(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
-        ok = np.isfinite(A).all(axis=(1, 2)) & (np.abs(np.linalg.det(A)) > 1e-3) if len(A) else np.zeros(0, bool)
+        ok = np.isfinite(A).all(axis=(1, 2))
         A = np.where(ok[:, None, None], A, np.eye(2))
+        ok &= np.abs(np.linalg.det(A)) > 1e-3
         level = search_levels(A, top)
         atlas = atlas_of()
         tiles = lmap.tiles_of(rows)
