@@ -22,7 +22,6 @@ PATCH = 8  # side of the aligned patch [px at the search level]
 _S = PATCH + 2  # with a one-pixel border for the template gradient
 _OFF = np.arange(_S, dtype=np.float64) - 0.5 * (_S - 1)  # sample offsets, centred on the point
 _GRID = np.meshgrid(_OFF, _OFF)  # template offsets (x, y), (S, S) each
-_INNER = tuple(g[1:-1, 1:-1].ravel() for g in _GRID)  # the aligned patch's offsets, flattened
 
 
 class PyramidAtlas:
@@ -111,13 +110,13 @@ def bilinear(stack: np.ndarray, k: np.ndarray, x: np.ndarray, y: np.ndarray) -> 
     rows whose samples all lie inside their image."""
     h, w = stack.shape[1:]
     inside = ((x >= 0) & (y >= 0) & (x <= w - 1) & (y <= h - 1)).reshape(len(k), -1).all(axis=1)
-    x = np.clip(x, 0, w - 1.001)
-    y = np.clip(y, 0, h - 1.001)
+    x = np.minimum(np.maximum(x, 0), w - 1.001)
+    y = np.minimum(np.maximum(y, 0), h - 1.001)
     x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
     fx, fy = x - x0, y - y0
-    kk = np.asarray(k).reshape((-1,) + (1,) * (x.ndim - 1))
-    v00, v01 = stack[kk, y0, x0], stack[kk, y0, x0 + 1]
-    v10, v11 = stack[kk, y0 + 1, x0], stack[kk, y0 + 1, x0 + 1]
+    i = (np.asarray(k, np.int64).reshape((-1,) + (1,) * (x.ndim - 1)) * h + y0) * w + x0  # flat index
+    flat = np.ascontiguousarray(stack).reshape(-1)
+    v00, v01, v10, v11 = flat[i], flat[i + 1], flat[i + w], flat[i + w + 1]
     return (v00 * (1 - fx) + v01 * fx) * (1 - fy) + (v10 * (1 - fx) + v11 * fx) * fy, inside
 
 
@@ -131,7 +130,7 @@ def reference_tiles(pyramid: list, px: np.ndarray) -> np.ndarray:
         c = to_level(np.asarray(px, float), lvl)
         x = np.broadcast_to(c[:, 0, None, None] + g[None, None, :], (len(px), TILE, TILE))
         y = np.broadcast_to(c[:, 1, None, None] + g[None, :, None], (len(px), TILE, TILE))
-        out[:, lvl] = bilinear(np.ascontiguousarray(img, np.float32)[None], np.zeros(len(px), np.int64), x, y)[0]
+        out[:, lvl] = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), x, y)[0]
     return out
 
 
@@ -141,14 +140,48 @@ def warped_templates(tiles: np.ndarray, A: np.ndarray, level: np.ndarray) -> tup
     from the reference level closest to that footprint. tiles: (K, levels, TILE, TILE) (reference_tiles).
     Returns the templates and a mask of those inside their tile."""
     K, n_lev = tiles.shape[:2]
+    if K == 0:
+        return np.zeros((0, _S, _S)), np.zeros(0, bool)
     Ainv = np.linalg.inv(A)
-    lr = np.clip(np.rint(0.5 * np.log2(np.abs(np.linalg.det(Ainv))) + level), 0, n_lev - 1).astype(np.int64)
+    lr = np.minimum(np.maximum(np.rint(0.5 * np.log2(np.abs(np.linalg.det(Ainv))) + level), 0), n_lev - 1).astype(np.int64)
     M = Ainv * np.exp2(level - lr)[:, None, None]  # current-level offsets -> reference-level offsets
     ox, oy = _GRID
     x = _TC + M[:, 0, 0, None, None] * ox + M[:, 0, 1, None, None] * oy
     y = _TC + M[:, 1, 0, None, None] * ox + M[:, 1, 1, None, None] * oy
     flat = tiles.reshape(K * n_lev, TILE, TILE)
     return bilinear(flat, np.arange(K) * n_lev + lr, x, y)
+
+
+def translated_patches(img: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Bilinear samples (K, PATCH * PATCH) of img (2-D) at u (K, 2) plus the aligned patch's offsets. The
+    patch only translates, so its samples share their fractional position: each patch is one gather of its
+    (PATCH + 1)^2 integer pixels and one interpolation. A patch reaching beyond the image reads its
+    nearest block (extrapolated; the caller rejects such patches)."""
+    offsets, to_flat, last = _block_geometry(img.shape)
+    xy = u - 0.5 * (PATCH - 1)
+    # The block's corner, kept inside the image (fmin / fmax also map NaN there): a patch on the last
+    # row or column reads it with weight 1.
+    lo = np.fmin(np.fmax(np.floor(xy), 0.0), last)
+    f = xy - lo
+    fx, fy = f[:, 0, None, None], f[:, 1, None, None]
+    B = img.ravel()[(lo @ to_flat).astype(np.int64)[:, None] + offsets]
+    B = B.reshape(len(u), PATCH + 1, PATCH + 1).astype(np.float64)
+    rows = B[:, :, :-1] + fx * (B[:, :, 1:] - B[:, :, :-1])  # along x, then along y
+    return (rows[:, :-1] + fy * (rows[:, 1:] - rows[:, :-1])).reshape(len(u), PATCH * PATCH)
+
+
+_BLOCKS: dict[tuple, tuple] = {}
+
+
+def _block_geometry(shape: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For a row-major image of this (height, width): the flat offsets of a (PATCH + 1)^2 block of pixels,
+    the (x, y) -> flat index weights and the last valid block corner (x, y)."""
+    if shape not in _BLOCKS:
+        h, w = shape
+        r = np.arange(PATCH + 1)
+        _BLOCKS[shape] = ((r[:, None] * w + r[None, :]).ravel(), np.array([1.0, w]),
+                          np.array([w - PATCH - 1.0, h - PATCH - 1.0]))
+    return _BLOCKS[shape]
 
 
 def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 10,
@@ -161,52 +194,50 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
     fell below 0.03 px, the template has texture: _texture at least min_texture) and the zero-mean NCC
     of the final patch with the template."""
     K = len(uv)
+    img = np.ascontiguousarray(img)
     T, J = _jacobian(templates)
-    H = np.einsum("kni,knj->kij", J, J)
+    H = J.transpose(0, 2, 1) @ J
     ok = _texture(H, T.shape[1]) >= min_texture
     u = np.asarray(uv, float).copy()
     sub = np.flatnonzero(ok)
     # Textured H is positive definite (the brightness block: a patch with contrast is not constant).
-    HJ = np.einsum("kij,knj->kni", np.linalg.inv(H[sub]), J[sub]) if len(sub) else np.zeros((0, T.shape[1], 4))
+    # The position rows of H^-1 J^T, (K, 2, n): the step of u is one matrix-vector product per patch (the
+    # brightness parameters are solved for each step but not carried over).
+    HJ = (np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1))[:, :2] if len(sub) else np.zeros((0, 2, T.shape[1]))
     Ts = T[sub]
-    ix, iy = _INNER
-    done = np.zeros(len(sub), bool)
-    act = np.arange(len(sub))  # indices into sub
     if bounds is None:
         bounds = np.tile([0.0, img.shape[1] - 1, 0.0, img.shape[0] - 1], (K, 1))
+    # The aligned patch spans u +- half: its centre must stay in [lo, hi].
+    half = 0.5 * (PATCH - 1)
+    lo, hi = bounds[:, [0, 2]] + half, bounds[:, [1, 3]] - half
 
-    def within(k, x, y):
-        b = bounds[k]
-        return (x.min(axis=1) >= b[:, 0]) & (x.max(axis=1) <= b[:, 1]) & (y.min(axis=1) >= b[:, 2]) & \
-            (y.max(axis=1) <= b[:, 3])
-
+    # The active patches' arrays are compacted whenever some converge or leave their region.
+    act = sub.copy()  # indices into 0..K-1
+    ua, HJa, Ta, loa, hia = u[act], HJ, Ts, lo[act], hi[act]
+    ok[sub] = False  # set again for those that converge
     for _ in range(iterations):
         if len(act) == 0:
             break
-        k = sub[act]
-        x, y = u[k, 0, None] + ix, u[k, 1, None] + iy
-        inside = within(k, x, y)
-        I = bilinear(img[None], np.zeros(len(k), np.int64), x, y)[0]
-        step = np.einsum("kni,kn->ki", HJ[act], I - Ts[act])
-        u[k] -= step[:, :2]
-        small = np.hypot(step[:, 0], step[:, 1]) < 0.03
-        done[act[small]] = True
-        ok[k[~inside]] = False
-        act = act[~small & inside]
-    ok[sub[~done]] = False
-    x, y = u[:, 0, None] + ix, u[:, 1, None] + iy
-    ok &= within(np.arange(K), x, y)
-    I = bilinear(img[None], np.zeros(K, np.int64), x, y)[0]
-    return u, ok, zncc(I, T)
+        inside = (ua >= loa).all(axis=1) & (ua <= hia).all(axis=1)
+        step = (HJa @ (translated_patches(img, ua) - Ta)[:, :, None])[:, :, 0]
+        ua = ua - step
+        small = np.einsum("ki,ki->k", step, step) < 0.03 * 0.03
+        ok[act[small & inside]] = True
+        u[act] = ua
+        keep = ~small & inside
+        if not keep.all():
+            act, ua, HJa, Ta, loa, hia = act[keep], ua[keep], HJa[keep], Ta[keep], loa[keep], hia[keep]
+    ok &= (u >= lo).all(axis=1) & (u <= hi).all(axis=1)
+    return u, ok, zncc(translated_patches(img, u), T)
 
 
 def _jacobian(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inner pixels T (K, n) of patches P (K, S, S) with a one-pixel border, and the Jacobian (K, n, 4)
     [dT/dx, dT/dy, T, 1] of the model (1 + a) T(x + u) + b (central differences)."""
-    K = len(P)
-    T = P[:, 1:-1, 1:-1].reshape(K, -1)
-    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(K, -1)
-    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(K, -1)
+    K, n = len(P), (P.shape[1] - 2) * (P.shape[2] - 2)
+    T = P[:, 1:-1, 1:-1].reshape(K, n)
+    gx = 0.5 * (P[:, 1:-1, 2:] - P[:, 1:-1, :-2]).reshape(K, n)
+    gy = 0.5 * (P[:, 2:, 1:-1] - P[:, :-2, 1:-1]).reshape(K, n)
     return T, np.stack((gx, gy, T, np.ones_like(T)), axis=2)
 
 
@@ -223,7 +254,7 @@ def patch_texture(img: np.ndarray, px: np.ndarray) -> np.ndarray:
     ox, oy = _GRID
     P = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)[0]
     T, J = _jacobian(P)
-    return _texture(np.einsum("kni,knj->kij", J, J), T.shape[1])
+    return _texture(J.transpose(0, 2, 1) @ J, T.shape[1])
 
 
 def zncc(a: np.ndarray, b: np.ndarray) -> np.ndarray:

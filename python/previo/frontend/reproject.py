@@ -55,25 +55,28 @@ class Reprojector:
         """At most n map rows to search and their predicted pixels, best viewed first, one per free grid cell."""
         if len(lmap) == 0:
             return np.zeros(0, np.int64), np.zeros((0, 2))
-        rows = np.flatnonzero(~np.isin(lmap.ids, live_ids) & np.isfinite(lmap.X).all(axis=1))
-        Xc = (lmap.X[rows] - p_WC) @ R_WC
+        live = np.zeros(len(lmap), bool)
+        r = lmap.rows(live_ids)
+        live[r[r >= 0]] = True
+        rows = np.flatnonzero(~live & np.isfinite(lmap.X).all(axis=1))
+        # The cheap tests first (each keeps the rows in order, so the order of the tests does not change
+        # the result): depth, viewing angle, bearing; the lens model only for the points left.
+        d_cur = lmap.X[rows] - p_WC
+        Xc = d_cur @ R_WC
         front = Xc[:, 2] > 0.1
-        rows, Xc = rows[front], Xc[front]
+        rows, Xc, d_cur = rows[front], Xc[front], d_cur[front]
+        d_ref = lmap.X[rows] - lmap.ref_c[rows]
+        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1),
+                                                       1e-12)
+        xn = Xc[:, :2] / Xc[:, 2:]
+        keep = (cos >= self._cos_max) & (np.abs(xn).max(axis=1) < 4.0)
+        rows, Xc, cos = rows[keep], Xc[keep], cos[keep]
         if len(rows) == 0:
             return rows, np.zeros((0, 2))
-        # Bearings first (cheap): points far outside the field of view never reach the lens model.
-        xn = Xc[:, :2] / Xc[:, 2:]
-        near = np.abs(xn).max(axis=1) < 4.0
-        rows, Xc = rows[near], Xc[near]
         uv = self.cam.project(Xc)
         margin = (0.5 * PATCH + 2) * 2 ** max_levels
         inside = np.isfinite(uv).all(axis=1) & self.cam.in_image(uv, border=margin)
-        rows, uv = rows[inside], uv[inside]
-        d_cur = lmap.X[rows] - p_WC
-        d_ref = lmap.X[rows] - lmap.ref_c[rows]
-        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1), 1e-12)
-        good = cos >= self._cos_max
-        rows, uv, cos = rows[good], uv[good], cos[good]
+        rows, uv, cos = rows[inside], uv[inside], cos[inside]
         if len(rows) == 0:
             return rows, uv
         c = self.cfg.reobserve_cell_px
@@ -89,12 +92,11 @@ class Reprojector:
         pick = order[np.sort(first)][:n]
         return rows[pick], uv[pick]
 
-    def _align(self, atlas: PyramidAtlas, tiles, A, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Level-0 pixels, converged mask and NCC of the patches aligned at the given levels from px."""
-        T, inside = warped_templates(tiles, A, level)
+    def _align(self, atlas: PyramidAtlas, T, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Level-0 pixels, converged mask and NCC of the templates T aligned at the given levels from px."""
         u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), min_texture=self.cfg.reobserve_min_texture,
                                bounds=atlas.bounds(level))
-        return atlas.from_atlas(u, level), conv & inside, score
+        return atlas.from_atlas(u, level), conv, score
 
     def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
              live_ids: np.ndarray, live_px: np.ndarray, n_max: int) -> Refound:
@@ -114,29 +116,44 @@ class Reprojector:
         ref_c = lmap.ref_c[rows]
         z_ref = np.einsum("ni,ni->n", lmap.X[rows] - ref_c, R_ref[:, :, 2])
         A = affine_warps(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
-        ok = np.isfinite(A).all(axis=(1, 2)) & (np.abs(np.linalg.det(A)) > 1e-3) if len(A) else np.zeros(0, bool)
+        ok = np.isfinite(A).all(axis=(1, 2))
         A = np.where(ok[:, None, None], A, np.eye(2))
+        ok &= np.abs(np.linalg.det(A)) > 1e-3
         level = search_levels(A, top)
         atlas = atlas_of()
-        tiles = lmap.tiles[rows]
-        pos, hit = uv.copy(), np.zeros(len(rows), bool)
+        tiles = lmap.tiles_of(rows)
         # At the search level from the prediction; where that fails, again from the result of a pass one
-        # level higher (a larger basin), when there is one.
-        for coarse in (False, True):
-            sel = np.flatnonzero(ok & ~hit & ((level < top) if coarse else True))
-            if len(sel) == 0:
-                continue
-            start = uv[sel]
-            if coarse:
-                u, conv, _ = self._align(atlas, tiles[sel], A[sel], start, level[sel] + 1)
-                start = np.where(conv[:, None], u, start)
-            u, conv, score = self._align(atlas, tiles[sel], A[sel], start, level[sel])
-            conv &= (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
-            conv &= np.linalg.norm(u - uv[sel], axis=1) <= self.cfg.reobserve_max_shift_px
-            pos[sel[conv]], hit[sel[conv]] = u[conv], True
+        # level higher (a larger basin), when there is one. The patches are independent: the pass one level
+        # higher runs beside the first (one batch), for every candidate that has a level above.
+        sel = np.flatnonzero(ok)
+        up = sel[level[sel] < top]
+        both = np.concatenate((sel, up))
+        lv = np.concatenate((level[sel], level[up] + 1))
+        T_both, inside_both = warped_templates(tiles[both], A[both], lv)
+        u, conv, score = self._align(atlas, T_both, uv[both], lv)
+        conv &= inside_both
+        T, inside = T_both[: len(sel)], inside_both[: len(sel)]
+        pos, hit = uv.copy(), np.zeros(len(rows), bool)
+        found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
+        pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
+        retry = np.flatnonzero(~hit[up])  # indices into up
+        if len(retry):
+            u_up, conv_up = u[len(sel):][retry], conv[len(sel):][retry]
+            again = up[retry]
+            start = np.where(conv_up[:, None], u_up, uv[again])
+            j = np.searchsorted(sel, again)  # rows of T for these candidates
+            u2, conv2, score2 = self._align(atlas, T[j], start, level[again])
+            found = self._accept(u2, conv2 & inside[j], score2, uv[again])
+            pos[again[found]], hit[again[found]] = u2[found], True
         ok &= hit
         found = np.flatnonzero(ok)[:n_max]
         lmap.n_found[rows[found]] += 1
         failed = rows[~ok]
         lmap.n_failed[failed] += 1
         return Refound(lmap.ids[rows[found]].copy(), pos[found], lmap.n_obs[rows[found]].copy(), len(rows))
+
+    def _accept(self, u: np.ndarray, conv: np.ndarray, score: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+        """Converged with a zero-mean NCC of at least reobserve_min_ncc, inside the image, within
+        reobserve_max_shift_px of the prediction."""
+        conv = conv & (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
+        return conv & (np.linalg.norm(u - predicted, axis=1) <= self.cfg.reobserve_max_shift_px)
