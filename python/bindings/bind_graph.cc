@@ -325,7 +325,8 @@ void bindGraph(nb::module_& m) {
       .def_rw("relinearize_threshold", &IncrementalOptions::relinearize_threshold)
       .def_rw("wildfire_threshold", &IncrementalOptions::wildfire_threshold)
       .def_rw("passes", &IncrementalOptions::passes)
-      .def_rw("zero_velocity_sigma", &IncrementalOptions::zero_velocity_sigma);
+      .def_rw("zero_velocity_sigma", &IncrementalOptions::zero_velocity_sigma)
+      .def_rw("cached_keyframes", &IncrementalOptions::cached_keyframes);
   nb::class_<IncrementalUpdate>(m, "IncrementalUpdate")
       .def_ro("elimination", &IncrementalUpdate::elimination)
       .def_ro("relinearized", &IncrementalUpdate::relinearized)

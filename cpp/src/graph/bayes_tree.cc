@@ -98,10 +98,12 @@ std::size_t BayesTree::storedValues() const {
   return n;
 }
 
-EliminationStats BayesTree::eliminate(const std::vector<int>& last) {
-  for (int n : last)
-    if (n < 0 || n >= numNodes()) throw std::invalid_argument("BayesTree::eliminate: unknown node " + std::to_string(n));
+EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::vector<int>& recent) {
+  for (const std::vector<int>* list : {&last, &recent})
+    for (int n : *list)
+      if (n < 0 || n >= numNodes()) throw std::invalid_argument("BayesTree::eliminate: unknown node " + std::to_string(n));
   touch(last);
+  touch(recent);
   EliminationStats stats;
   // The top of the tree: the cliques of the touched nodes and their ancestors.
   std::vector<char> affected(cliques_.size(), 0);
@@ -152,10 +154,12 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last) {
     a.erase(std::unique(a.begin(), a.end()), a.end());
   }
 
-  // Minimum degree (in scalar dimensions) on the elimination graph, the `last` nodes at the end in
-  // their order. The elimination graph also gives each node's structure (its later neighbours).
+  // Minimum degree (in scalar dimensions) on the elimination graph, first among the unconstrained
+  // nodes, then among the `recent` ones, the `last` nodes at the end in their order. The elimination
+  // graph also gives each node's structure (its later neighbours).
   std::vector<char> done(n, 0), constrained(n, 0);
-  for (int v : last) constrained[order_pos_[v]] = 1;
+  for (int v : recent) constrained[order_pos_[v]] = 1;
+  for (int v : last) constrained[order_pos_[v]] = 2;
   std::vector<long long> degree(n, 0);
   auto degreeOf = [&](int i) {
     long long d = 0;
@@ -170,8 +174,9 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last) {
   std::vector<int> merged;
   for (int step = 0; step < n; ++step) {
     int pick = -1;
-    for (int i = 0; i < n; ++i)
-      if (!done[i] && !constrained[i] && (pick < 0 || degree[i] < degree[pick])) pick = i;
+    for (char level = 0; level < 2 && pick < 0; ++level)
+      for (int i = 0; i < n; ++i)
+        if (!done[i] && constrained[i] == level && (pick < 0 || degree[i] < degree[pick])) pick = i;
     if (pick < 0) pick = order_pos_[last[next_last++]];
     done[pick] = 1;
     order.push_back(pick);
@@ -241,8 +246,28 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last) {
   }
   for (int v : V) order_pos_[v] = -1;
 
-  // Numeric: children before parents (the cliques were made in elimination order).
-  for (int c : fresh) eliminateClique(cliques_[c], &stats);
+  // Numeric: children before parents (the cliques were made in elimination order). A leaf keeps no
+  // separator information (it is recomputed from its factors when its parent needs it again: the
+  // Schur complement of a point over its views is most of the tree's memory otherwise), nor does a
+  // clique below the cache boundary.
+  for (int c : fresh) {
+    for (int ch : cliques_[c].children)
+      if (cliques_[ch].U.size() == 0 && !cliques_[ch].separator.empty()) restoreSeparatorInformation(ch);
+    eliminateClique(cliques_[c], &stats);
+    for (int ch : cliques_[c].children) dropIfNotKept(cliques_[ch]);
+  }
+  for (int c : fresh)
+    if (cliques_[c].U.size() > 0) cached_.push_back(c);
+  if (cache_boundary_ > 0) {  // cliques that fell below the boundary since the last update
+    std::size_t keep = 0;
+    for (int c : cached_) {
+      Clique& q = cliques_[c];
+      if (!q.alive || q.U.size() == 0) continue;
+      dropIfNotKept(q);
+      if (q.U.size() > 0) cached_[keep++] = c;
+    }
+    cached_.resize(keep);
+  }
   stats.cliques = static_cast<int>(fresh.size());
   stats.nodes = n;
   stats.factors = static_cast<int>(F.size());
@@ -299,6 +324,32 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   c.u.noalias() -= c.S.transpose() * c.d;
   c.fresh = true;
   stats->max_dim = std::max(stats->max_dim, D);
+}
+
+void BayesTree::dropIfNotKept(Clique& c) {
+  bool below = cache_boundary_ > 0;
+  for (int v : c.frontals) below = below && v < cache_boundary_;
+  if (c.parent >= 0 && (c.children.empty() || below)) {
+    c.U.resize(0, 0);
+    c.u.resize(0);
+  }
+}
+
+void BayesTree::restoreSeparatorInformation(int c0) {
+  EliminationStats unused;
+  std::vector<std::pair<int, bool>> stack{{c0, false}};  // (clique, its dropped children restored)
+  while (!stack.empty()) {
+    const auto [c, ready] = stack.back();
+    stack.pop_back();
+    if (ready) {
+      eliminateClique(cliques_[c], &unused);
+      for (int ch : cliques_[c].children) dropIfNotKept(cliques_[ch]);
+      continue;
+    }
+    stack.push_back({c, true});
+    for (int ch : cliques_[c].children)
+      if (cliques_[ch].U.size() == 0) stack.push_back({ch, false});
+  }
 }
 
 int BayesTree::solve(double wildfire) {

@@ -27,6 +27,7 @@ IncrementalSmoother::IncrementalSmoother(const VisionOptions& vision, const Incr
     throw std::invalid_argument("IncrementalOptions.relinearize_threshold must be >= 0");
   if (!(options.wildfire_threshold >= 0.0)) throw std::invalid_argument("IncrementalOptions.wildfire_threshold must be >= 0");
   if (options.passes < 1) throw std::invalid_argument("IncrementalOptions.passes must be >= 1");
+  if (options.cached_keyframes < 0) throw std::invalid_argument("IncrementalOptions.cached_keyframes must be >= 0");
   if (!(options.zero_velocity_sigma > 0.0)) throw std::invalid_argument("IncrementalOptions.zero_velocity_sigma must be > 0");
 }
 
@@ -57,7 +58,8 @@ void IncrementalSmoother::addKeyframeNodes(double t, const KeyframeState& x) {
   landmarks_of_.emplace_back();
 }
 
-// J^T J and J^T r over the keys' [pose, motion] nodes (the first 6 and last 9 tangent components).
+// J^T J and J^T r over the keys' pose and motion nodes (the first 6 and last 9 tangent components),
+// leaving out a node whose columns are zero (the bias random walk and a velocity prior touch no pose).
 HessianFactor IncrementalSmoother::linearize(const KeyframeFactor& f) const {
   const std::vector<int>& keys = f.keys();
   const KeyframeState* xs[kFactorMaxKeys];
@@ -67,13 +69,22 @@ HessianFactor IncrementalSmoother::linearize(const KeyframeFactor& f) const {
   f.linearize(xs, &r, J);
   Eigen::MatrixXd A(r.size(), 15 * keys.size());
   HessianFactor h;
+  int cols = 0;
   for (std::size_t i = 0; i < keys.size(); ++i) {
-    A.middleCols<15>(15 * i) = J[i];
-    h.nodes.push_back(pose_node_[keys[i]]);
-    h.nodes.push_back(motion_node_[keys[i]]);
+    if (!J[i].leftCols<6>().isZero(0.0)) {
+      A.middleCols<6>(cols) = J[i].leftCols<6>();
+      cols += 6;
+      h.nodes.push_back(pose_node_[keys[i]]);
+    }
+    if (!J[i].rightCols<9>().isZero(0.0)) {
+      A.middleCols<9>(cols) = J[i].rightCols<9>();
+      cols += 9;
+      h.nodes.push_back(motion_node_[keys[i]]);
+    }
   }
-  h.H.noalias() = A.transpose() * A;
-  h.g.noalias() = A.transpose() * r;
+  const auto Au = A.leftCols(cols);
+  h.H.noalias() = Au.transpose() * Au;
+  h.g.noalias() = Au.transpose() * r;
   return h;
 }
 
@@ -232,7 +243,14 @@ int IncrementalSmoother::relinearize(double tol) {
 }
 
 void IncrementalSmoother::eliminateAndSolve(double wildfire, IncrementalUpdate* up) {
-  const EliminationStats s = tree_.eliminate({pose_node_.back(), motion_node_.back()});
+  std::vector<int> seen;  // the points of the latest keyframe: the next keyframes see them again
+  for (int id : landmarks_of_.back()) {
+    const Track& tr = tracks_.at(id);
+    if (tr.point >= 0) seen.push_back(tr.point);
+  }
+  const int old = numKeyframes() - opt_.cached_keyframes;
+  tree_.setCacheBoundary(opt_.cached_keyframes > 0 && old > 0 ? pose_node_[old] : 0);
+  const EliminationStats s = tree_.eliminate({pose_node_.back(), motion_node_.back()}, seen);
   up->elimination.cliques += s.cliques;
   up->elimination.nodes += s.nodes;
   up->elimination.factors += s.factors;

@@ -48,8 +48,10 @@ class BayesTree {
 
   // Re-eliminates the top of the tree that the changes since the last call touch, with `last` (nodes)
   // eliminated last, in that order, so that they stay in the root (a new keyframe: the next update
-  // touches it again, and its marginal is read off the root).
-  EliminationStats eliminate(const std::vector<int>& last = {});
+  // touches it again, and its marginal is read off the root), and `recent` (nodes the next updates are
+  // likely to touch, e.g. the points the new keyframe sees) just before them, as iSAM2 constrains the
+  // keys of new factors to the end of its ordering.
+  EliminationStats eliminate(const std::vector<int>& last = {}, const std::vector<int>& recent = {});
   // Back-substitution from the root. Re-eliminated cliques are always solved; below them a clique is
   // solved again only if a separator node's step changed by more than `wildfire` (any component), as
   // iSAM2's partial back-substitution; 0 solves the whole tree. Returns the number of nodes solved.
@@ -68,6 +70,11 @@ class BayesTree {
   // Whether the nodes are frontal nodes of one root clique.
   bool inRoot(const std::vector<int>& nodes) const;
 
+  // Memory: cliques whose frontal nodes are all below `node` keep no separator information (U, u); it is
+  // recomputed from their factors and subtrees when an update re-eliminates their parent (a revisit or
+  // a relinearization that old: rare, and then it costs the subtree). 0 (the default) keeps it all.
+  void setCacheBoundary(int node) { cache_boundary_ = node; }
+
   int numCliques() const;
   // Values stored by the tree (conditionals, cached separator information and factors), for memory reports.
   std::size_t storedValues() const;
@@ -79,8 +86,8 @@ class BayesTree {
     std::vector<int> children;
     Eigen::MatrixXd R, S;  // R (upper triangular) d_f + S d_s = d
     Eigen::VectorXd d;
-    Eigen::MatrixXd U;  // information on the separator passed to the parent: U d_s = u
-    Eigen::VectorXd u;
+    Eigen::MatrixXd U;  // information on the separator passed to the parent: U d_s = u (empty for a
+    Eigen::VectorXd u;  // leaf: recomputed from its factors when the parent is eliminated again)
     std::vector<int> factors;  // handles assembled here
     bool fresh = true;         // re-eliminated since the last solve
     bool alive = false;
@@ -96,6 +103,12 @@ class BayesTree {
   void checkFactor(const HessianFactor& f) const;
   int newClique();
   void eliminateClique(Clique& c, EliminationStats* stats);
+  // Recomputes the separator information of clique c whose U was dropped, and of its dropped subtree.
+  void restoreSeparatorInformation(int c);
+  // Drops U, u of a leaf or of a clique below the cache boundary.
+  void dropIfNotKept(Clique& c);
+  std::vector<int> cached_;  // cliques holding U, u, in the order they got it (for the cache boundary)
+  int cache_boundary_ = 0;
 
   std::vector<int> dim_;
   std::vector<Eigen::VectorXd> step_;

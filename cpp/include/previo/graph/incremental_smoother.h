@@ -34,6 +34,9 @@ struct IncrementalOptions {
   int passes = 1;
   // Velocity sigma [m/s] of the zero-velocity factor on a keyframe added as stationary.
   double zero_velocity_sigma = 0.01;
+  // Memory: cliques of keyframes (and their points) older than this many keyframes keep no cached
+  // separator information (BayesTree::setCacheBoundary); 0 keeps it all.
+  int cached_keyframes = 100;
 };
 
 struct IncrementalUpdate {
