@@ -1,5 +1,7 @@
 """Back-end (docs/backend.md): factors, manifold least squares (Levenberg-Marquardt with Schur /
-structureless landmarks), batch and fixed-lag smoothing, the standstill initializer and `Vio`.
+structureless landmarks), batch and fixed-lag smoothing, the keyframe loop shared by `Vio` and the
+pipeline (keyframe_loop.py, with `make_smoother`, the one place a smoother is built), the standstill
+initializer and `Vio`.
 
 The compiled pieces are re-exported from previo._core (C++: previo/graph, previo/imu/imu_factor.h,
 bias_factor.h, previo/vision)."""
@@ -7,14 +9,15 @@ bias_factor.h, previo/vision)."""
 from previo._core import (BiasRandomWalkFactor, CameraExtrinsics, FixedLagOptions, FixedLagSmoother, FrameRefinement,
                           ImuFactor, KeyframeFactor, KeyframeState, LossKind, PriorFactor, Problem, SolveReport, SolverOptions,
                           SolveStatus, VisionModel, VisionOptions, marginal_covariance, solve)
+from previo.backend.keyframe_loop import KeyframeLoop, OnlineEstimate, StandstillSettings, make_smoother, smoother_options
 from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.backend.standstill import StandstillResult, detect_standstill, standstill_init
-from previo.backend.vio import OnlineEstimate, Vio, VioResult, batch_problem
+from previo.backend.vio import Vio, VioResult, batch_problem
 
 __all__ = [
     "BiasRandomWalkFactor", "CameraExtrinsics", "FixedLagOptions", "FixedLagSmoother", "FrameRefinement", "ImuFactor",
-    "ImuStream", "KeyframeFactor", "KeyframeState", "LossKind", "OnlineEstimate", "PriorFactor", "Problem", "SolveReport",
-    "SolveStatus", "SolverOptions", "StandstillResult", "Vio", "VioResult", "VisionModel", "VisionOptions", "batch_problem",
-    "detect_standstill", "frames_of", "marginal_covariance", "pixel_whitening", "solve", "standstill_init",
-    "vision_options",
+    "ImuStream", "KeyframeFactor", "KeyframeLoop", "KeyframeState", "LossKind", "OnlineEstimate", "PriorFactor", "Problem",
+    "SolveReport", "SolveStatus", "SolverOptions", "StandstillResult", "StandstillSettings", "Vio", "VioResult",
+    "VisionModel", "VisionOptions", "batch_problem", "detect_standstill", "frames_of", "make_smoother",
+    "marginal_covariance", "pixel_whitening", "smoother_options", "solve", "standstill_init", "vision_options",
 ]

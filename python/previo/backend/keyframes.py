@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from previo._core import CameraExtrinsics, LossKind, VisionModel, VisionOptions
+from previo._core import (
+    CameraExtrinsics,
+    KeyframeState,
+    LossKind,
+    VisionModel,
+    VisionOptions,
+)
 from previo.imu import PreintegratedImu, held_samples, preintegrate_interval
 
 _LOSSES = {"none": LossKind.NONE, "huber": LossKind.HUBER, "cauchy": LossKind.CAUCHY}
@@ -72,3 +78,10 @@ class ImuStream:
     def preintegrate(self, params, t_a: int, t_b: int, bias_acc, bias_gyro) -> PreintegratedImu:
         """The samples over [t_a, t_b] (previo.imu.preintegrate_interval) at the given bias."""
         return preintegrate_interval(params, self.t, self.acc, self.gyro, t_a, t_b, bias_acc, bias_gyro)
+
+    def propagate(self, params, x: KeyframeState, t_a: int, t_b: int) -> KeyframeState:
+        """x (the state at t_a) predicted to t_b with the samples over [t_a, t_b] at its bias
+        (PreintegratedImu.predict, Forster eq. 44); the bias is kept."""
+        pim = self.preintegrate(params, t_a, t_b, x.bias_acc, x.bias_gyro)
+        R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
+        return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)

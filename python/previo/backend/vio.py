@@ -1,29 +1,29 @@
-"""`Vio`: IMU samples and frames of feature tracks in, keyframe states out, through the C++ fixed-lag
-smoother (previo._core.FixedLagSmoother); `batch_problem` builds the whole-sequence MAP problem."""
+"""`Vio`: IMU samples and frames of feature tracks in, keyframe states out, through the back-end's keyframe
+loop (previo.backend.keyframe_loop); `batch_problem` builds the whole-sequence MAP problem."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from previo._core import (BiasRandomWalkFactor, FixedLagOptions, FixedLagSmoother, ImuFactor, KeyframeState,
-                          PriorFactor, Problem)
-from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
+from previo._core import (
+    BiasRandomWalkFactor,
+    ImuFactor,
+    KeyframeState,
+    PriorFactor,
+    Problem,
+)
+from previo.backend.keyframe_loop import KeyframeLoop, OnlineEstimate, smoother_options
+from previo.backend.keyframes import (
+    ImuStream,
+    frames_of,
+    pixel_whitening,
+    vision_options,
+)
 from previo.datasets.groundtruth import GroundTruth
 from previo.datasets.rotations import rot_to_quat
-
-
-@dataclass
-class OnlineEstimate:
-    t_ns: int
-    x: KeyframeState                 # the estimate of this frame from the measurements up to it
-    # 9x9 covariance of [dphi, dp, dv] (a keyframe's marginal in the window right after its update);
-    # None when the window's information matrix is singular
-    covariance: np.ndarray | None
-    keyframe: bool
 
 
 @dataclass
@@ -64,75 +64,44 @@ class Vio:
             raise ValueError("keyframe_every must be >= 1")
         self.params = imu_params
         self.vision = vision_options(T_BC, pixel_sigma / focal, model, loss, loss_threshold, min_parallax_deg)
-        self.options = FixedLagOptions()
-        self.options.window = int(window)
-        self.options.initial_span_s = float(initial_span_s)
-        self.options.marginalize_landmarks = bool(marginalize_landmarks)
-        self.options.solver.max_iterations = int(max_iterations)
+        self.options = smoother_options(window, max_iterations, marginalize_landmarks)
+        self.initial_span_s = float(initial_span_s)
         self.keyframe_every = int(keyframe_every)
         self.camera, self.focal = camera, float(focal)
-
-    def _whitening(self, uv: np.ndarray):
-        return None if self.camera is None else pixel_whitening(self.camera, self.focal, uv)
 
     def run(self, imu_t_ns, imu_acc, imu_gyro, tracks, x0: KeyframeState, P0: np.ndarray,
             progress: bool = False, on_estimate: Callable[[OnlineEstimate], None] | None = None) -> VioResult:
         """Runs the fixed-lag smoother from the first frame (state x0, prior covariance P0 15x15) over
         every keyframe of `tracks` (previo.datasets.Tracks or [(t_ns, ids, uv)]) inside the IMU span.
         on_estimate(OnlineEstimate): each frame's online estimate as soon as it is made, keyframes (the
-        smoother's latest) and the frames between them (refined against the window's points,
-        FixedLagSmoother.refine_frame)."""
+        smoother's latest, with its marginal covariance) and the frames between them (refined against the
+        window's points, KeyframeLoop.frame)."""
         imu = ImuStream(imu_t_ns, imu_acc, imu_gyro)
         every = [f for f in frames_of(tracks) if imu.t[0] <= f[0] <= imu.t[-1]]
         frames = every[:: self.keyframe_every]
         if not frames:
             raise ValueError("Vio.run: no frame inside the IMU time span")
-        s = FixedLagSmoother(self.vision, self.options)
+        loop = KeyframeLoop(imu, self.params, self.vision, self.options, self.camera, self.focal,
+                            on_estimate=on_estimate, keyframe_covariance=True)
         t0, ids0, uv0 = frames[0]
-        s.initialize(t0 * 1e-9, x0, np.asarray(P0, float), ids0, uv0, self._whitening(uv0))
-        times, reports = [0.0], []
+        loop.start(t0, x0, P0, ids0, uv0, self.initial_span_s)
         it = frames[1:]
         if progress:
             from tqdm import tqdm
 
             it = tqdm(it, desc="vio", unit="kf")
-        prev_t = t0
-        if on_estimate is not None:
-            on_estimate(OnlineEstimate(t0, s.latest.x, _nav_covariance(s), True))
         between = iter(every[1:])
         for t, ids, uv in it:
             if on_estimate is not None:  # the frames before this keyframe, against the current window
                 for tf, idf, uvf in between:
                     if tf >= t:
                         break
-                    x = s.latest.x
-                    r = s.refine_frame(imu.preintegrate(self.params, prev_t, tf, x.bias_acc, x.bias_gyro), idf, uvf,
-                                       self._whitening(uvf))
-                    on_estimate(OnlineEstimate(tf, r.x, np.array(r.covariance), False))
-            x = s.latest.x
-            pim = imu.preintegrate(self.params, prev_t, t, x.bias_acc, x.bias_gyro)
-            start = time.perf_counter()
-            up = s.add_keyframe(t * 1e-9, pim, ids, uv, self._whitening(uv))
-            times.append(time.perf_counter() - start)
-            reports.append(up.report)
-            if on_estimate is not None:
-                on_estimate(OnlineEstimate(t, s.latest.x, _nav_covariance(s), True))
-            prev_t = t
-        hist, causal = s.history(), s.causal_history()
-        try:
-            cov = s.latest_covariance()
-        except RuntimeError:  # singular final window (marginalCovariance says so)
-            cov = None
-        return VioResult(np.array([f[0] for f in frames], dtype=np.int64), [h.x for h in hist], [h.x for h in causal],
-                         np.array(times), reports, s.num_resets, cov)
-
-
-def _nav_covariance(s: FixedLagSmoother) -> np.ndarray | None:
-    """The [dphi, dp, dv] block of the latest keyframe's marginal (None: singular window)."""
-    try:
-        return np.array(s.latest_covariance())[:9, :9]
-    except RuntimeError:
-        return None
+                    loop.frame(tf, idf, uvf)
+            loop.add_keyframe(t, ids, uv)
+        cov, resets = loop.covariance(), loop.num_resets()
+        smoothed, causal = loop.close()
+        return VioResult(np.array([f[0] for f in frames], dtype=np.int64), smoothed, causal,
+                         np.array([0.0, *loop.update_time_s]), loop.reports, resets, cov)
 
 
 def batch_problem(imu_params, T_BC, imu_t_ns, imu_acc, imu_gyro, tracks, initial: list, P0: np.ndarray,

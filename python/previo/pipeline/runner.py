@@ -22,14 +22,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from previo.backend import (
-    FixedLagOptions,
-    FixedLagSmoother,
     ImuStream,
+    KeyframeLoop,
     KeyframeState,
-    pixel_whitening,
+    OnlineEstimate,
+    StandstillSettings,
+    smoother_options,
     vision_options,
 )
-from previo.backend.standstill import detect_standstill, interval_at_rest, median_disparity, standstill_init
+from previo.backend.standstill import detect_standstill, standstill_init
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import initialize_in_motion, refine_window
@@ -93,11 +94,6 @@ class RunResult:
         return self.data_s / self.cpu_s if self.cpu_s > 0 else float("nan")
 
 
-def _copy(x) -> KeyframeState:
-    """A KeyframeState detached from the smoother (`latest` is a view into its window, which changes)."""
-    return KeyframeState(np.array(x.R), np.array(x.p), np.array(x.v), np.array(x.bias_acc), np.array(x.bias_gyro))
-
-
 def _yaw_alignment(R_ref: np.ndarray, R: np.ndarray) -> np.ndarray:
     """The rotation about world z closest to taking R to R_ref (2-D Procrustes of R_ref R^T)."""
     M = R_ref @ R.T
@@ -122,11 +118,11 @@ class Pipeline:
         focal = self.focal = float(calibration.camera.intrinsics[0])
         self.vision = vision_options(calibration.T_BC, b.pixel_sigma / focal, b.model, b.loss, b.loss_threshold,
                                      b.min_parallax_deg)
-        self.options = FixedLagOptions()
-        self.options.window = b.window
-        self.options.max_speed = b.max_speed
-        self.options.solver.max_iterations = b.max_iterations
-        self.options.zero_velocity_sigma = self.cfg.tracking.zero_velocity_sigma
+        self.options = smoother_options(b.window, b.max_iterations, max_speed=b.max_speed,
+                                        zero_velocity_sigma=self.cfg.tracking.zero_velocity_sigma)
+        trk, ini = self.cfg.tracking, self.cfg.init
+        self.standstill = StandstillSettings(ini.standstill_acc_dev, ini.standstill_gyro_dev, trk.still_disparity_px,
+                                             trk.min_features, trk.onset_lookback_s) if trk.zero_velocity else None
         self.log = log or (lambda m: None)
         dt = np.diff(imu.t_ns)
         check_imu_gap_setting(dt, self.cfg.tracking.max_imu_gap_s)
@@ -139,7 +135,9 @@ class Pipeline:
 
     # ----------------------------------------------------------------------------------------------
     def _reset_state(self):
-        self.smoother = None
+        # the back-end's keyframe loop: its smoother runs from each (re-)initialization to the segment's end
+        self.loop = KeyframeLoop(self.imu, self.params, self.vision, self.options, self.calibration.camera, self.focal,
+                                 self.standstill, on_estimate=self._on_estimate, event=self.event)
         self.segment: Segment | None = None
         self.segments: list[Segment] = []
         self.frames: list[FrameEstimate] = []
@@ -148,23 +146,20 @@ class Pipeline:
         self.reference: KeyframeState | None = None  # gauge (position, yaw) for a re-initialization
         self.reference_t: int = 0  # its time
         self.lost_since: int | None = None
-        self.last_kf_t: int | None = None
-        self.last_kf: FrameInput | None = None  # the last keyframe's observations
-        self.still_anchor: FrameInput | None = None  # first keyframe of the current still stretch
-        self.refine_failed = False  # the window's covariance was singular once (logged once per segment)
 
     def bias_gyro(self) -> np.ndarray:
-        return np.array(self.smoother.latest.x.bias_gyro) if self.smoother is not None else np.zeros(3)
+        return np.array(self.loop.latest.bias_gyro) if self.loop.smoother is not None else np.zeros(3)
 
     def camera_pose(self, t_ns: int) -> np.ndarray | None:
         """T_WC at t_ns: the latest smoothed keyframe propagated by the IMU, through T_BC (the front-end's pose
         for re-observing old landmarks); None before an initialization, while tracking is lost, and where the
         IMU does not cover t_ns."""
-        if self.smoother is None or self.lost_since is not None or not (self.imu.t[0] <= t_ns <= self.imu.t[-1]):
+        if self.loop.smoother is None or self.lost_since is not None or not (self.imu.t[0] <= t_ns <= self.imu.t[-1]):
             return None
-        if self.last_kf_t is None or t_ns < self.last_kf_t or any(self.last_kf_t <= a < t_ns for a, _ in self._gaps):
+        t_kf = self.loop.t_kf
+        if t_ns < t_kf or any(t_kf <= a < t_ns for a, _ in self._gaps):
             return None
-        x = self._propagate(t_ns)
+        x = self.loop.propagate(t_ns)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = x.R, x.p
         return T @ np.asarray(self.calibration.T_BC, float)
@@ -253,9 +248,9 @@ class Pipeline:
         t = fr.t_ns
         if not (self.imu.t[0] <= t <= self.imu.t[-1]) or any(a < t < b for a, b in self._gaps):
             return "no_imu"
-        if self.smoother is None:
+        if self.loop.smoother is None:
             return self._initialize(fr)
-        _, seg, t_kf = self._live()
+        _, t_kf = self._live()
         gap = next(((a, b) for a, b in self._gaps if t_kf <= a < t), None)
         if gap is not None:
             self.event(t, "imu_gap", f"IMU gap of {(gap[1] - gap[0]) * 1e-9:.3f} s since the last keyframe: "
@@ -278,135 +273,63 @@ class Pipeline:
                        f"(> max_imu_only_s = {self.cfg.tracking.max_imu_only_s} s): re-initializing")
             self._lose(t, propagate=True)
             return self._initialize(fr) if usable else "lost"
-        if self.lost_since is None and usable:
-            x, cov = self._refine(fr)
-        else:
-            x, cov = self._propagate(t), None
-        self._emit(FrameEstimate(t, "imu_only" if self.lost_since is not None else "tracking", False,
-                                 len(self.segments), len(seg.causal) - 1, x, cov))
+        try:  # refined against the window while tracking, else IMU-propagated (emitted by _on_estimate)
+            self.loop.frame(t, fr.ids, fr.xn, refine=self.lost_since is None and usable)
+        except ValueError as e:  # bad input (e.g. a degenerate IMU noise model), as for a keyframe
+            raise PipelineStop(f"back-end failed at t = {t} ns: {e}") from None
         return "posed"
 
-    def _live(self) -> tuple[FixedLagSmoother, Segment, int]:
-        """The running smoother, its segment and the last keyframe stamp (after an initialization)."""
-        if self.smoother is None or self.segment is None or self.last_kf_t is None:
+    def _live(self) -> tuple[Segment, int]:
+        """The current segment and the last keyframe stamp (after an initialization)."""
+        if self.loop.smoother is None or self.segment is None:
             raise PipelineStop("internal: no initialized segment")
-        return self.smoother, self.segment, self.last_kf_t
+        return self.segment, self.loop.t_kf
 
-    def _propagate(self, t: int) -> KeyframeState:
-        sm, _, t_kf = self._live()
-        x = _copy(sm.latest.x)
-        if t == t_kf:
-            return x
-        pim = self.imu.preintegrate(self.params, t_kf, t, x.bias_acc, x.bias_gyro)
-        R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
-        return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)
-
-    def _refine(self, fr: FrameInput) -> tuple[KeyframeState, np.ndarray | None]:
-        """The online estimate of a frame between keyframes: the IMU prediction from the latest keyframe
-        refined against the frame's observations of the window's points (docs/backend.md, "The online
-        estimate"); the plain prediction if the window's covariance is singular."""
-        sm, _, t_kf = self._live()
-        x = sm.latest.x
-        if fr.t_ns == t_kf:
-            return _copy(x), None
-        pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
-        try:
-            r = sm.refine_frame(pim, fr.ids, fr.xn, self._whitening(fr.xn))
-        except ValueError as e:  # bad input (e.g. a degenerate IMU noise model), as for a keyframe
-            raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
-        except RuntimeError as e:
-            if not self.refine_failed:
-                self.event(fr.t_ns, "refine_skipped", f"frames are IMU-propagated until the next keyframe: {e}")
-                self.refine_failed = True
-            return self._propagate(fr.t_ns), None
-        return _copy(r.x), np.array(r.covariance)
-
-    def _emit(self, estimate: FrameEstimate) -> None:
+    def _on_estimate(self, e: OnlineEstimate) -> None:
+        """The keyframe loop's online estimate of a frame, as a FrameEstimate of the current segment."""
+        seg, _ = self._live()
+        if e.keyframe:
+            seg.keyframe_t_ns.append(e.t_ns)
+            seg.causal.append(e.x)
+        status = "imu_only" if self.lost_since is not None and not e.keyframe else "tracking"
+        estimate = FrameEstimate(e.t_ns, status, e.keyframe, len(self.segments), len(seg.causal) - 1, e.x, e.covariance)
         self.frames.append(estimate)
         if self.on_estimate is not None:
             self.on_estimate(estimate)
 
-    def _whitening(self, xn: np.ndarray) -> np.ndarray:
-        """Per-observation whitening: the tracker's pixel noise through the lens distortion."""
-        return pixel_whitening(self.calibration.camera, self.focal, xn)
-
-    def _stationary(self, fr: FrameInput) -> bool:
-        """Whether the body is at rest at this keyframe: the IMU since the last keyframe looks at rest and
-        the tracks have not moved since the still stretch began (docs/pipeline.md, "Standstill and motion
-        onset")."""
-        trk, ini = self.cfg.tracking, self.cfg.init
-        if not trk.zero_velocity or self.last_kf is None:
-            return False
-        sm, _, t_kf = self._live()
-        x = sm.latest.x
-        acc, gyro, _ = self.imu.samples(t_kf, fr.t_ns)
-        if not interval_at_rest(acc, gyro, x.R, x.bias_acc, x.bias_gyro, self.params.gravity,
-                                ini.standstill_acc_dev, ini.standstill_gyro_dev):
-            return False
-        for ref in (self.still_anchor, self.last_kf):
-            if ref is None:
-                continue
-            d, n = median_disparity(ref.ids, ref.xn, fr.ids, fr.xn)
-            if n >= self.cfg.tracking.min_features:
-                return d * self.focal < trk.still_disparity_px
-        return False
-
     def _add_keyframe(self, fr: FrameInput) -> None:
-        sm, seg, t_kf = self._live()
-        x = sm.latest.x
-        still = self._stationary(fr)
-        pim = self.imu.preintegrate(self.params, t_kf, fr.t_ns, x.bias_acc, x.bias_gyro)
+        seg, _ = self._live()
         try:
-            up = sm.add_keyframe(fr.t_ns * 1e-9, pim, fr.ids, fr.xn, self._whitening(fr.xn), stationary=still)
-            if not still and self.still_anchor is not None:  # motion onset: the last keyframes may have moved
-                back = self.cfg.tracking.onset_lookback_s
-                released = sm.release_stationary(fr.t_ns * 1e-9 - back)
-                self.event(fr.t_ns, "motion_onset", f"after {(fr.t_ns - self.still_anchor.t_ns) * 1e-9:.2f} s at "
-                           f"rest; zero-velocity factors of {released} keyframe(s) of the last {back} s released")
+            up = self.loop.add_keyframe(fr.t_ns, fr.ids, fr.xn)
         except (ValueError, RuntimeError) as e:
             raise PipelineStop(f"back-end failed at t = {fr.t_ns} ns: {e}") from None
-        if still and self.still_anchor is None:
-            self.still_anchor = self.last_kf
-            self.event(fr.t_ns, "standstill", "at rest (IMU and tracks): zero-velocity factors")
-        elif not still:
-            self.still_anchor = None
-        if (warning := self.monitor.update(fr.t_ns, up.report.final_cost, len(fr.ids))) is not None:
-            self.event(fr.t_ns, "inconsistent", warning)
         if up.reset:
             seg.resets += 1
-            self.event(fr.t_ns, "smoother_reset", f"divergence reset of the window ({up.report.message or up.report.status})")
-        self.last_kf_t = fr.t_ns
-        self.last_kf = fr
-        xn = _copy(sm.latest.x)
-        seg.keyframe_t_ns.append(fr.t_ns)
-        seg.causal.append(xn)
-        self.refine_failed = False
-        self._emit(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), len(seg.causal) - 1, xn))
 
     # ----------------------------------------------------------------------------------------------
     def _lose(self, t: int, propagate: bool) -> None:
         """Closes the segment; the last estimate (propagated to t when possible) becomes the gauge reference."""
-        ref = _copy(self._live()[0].latest.x)
-        self.reference_t = self._live()[2]
+        self._live()
+        ref, self.reference_t = self.loop.latest, self.loop.t_kf
         if propagate:
-            ref, self.reference_t = self._propagate(t), t
+            ref, self.reference_t = self.loop.propagate(t), t
         self._close_segment()
         self.reference = ref
         self.lost_since = None
 
     def _close_segment(self) -> None:
-        if self.smoother is None:
+        if self.loop.smoother is None:
             return
-        sm, seg, _ = self._live()
-        hist = sm.history()
+        seg, _ = self._live()
+        seg.resets = max(seg.resets, self.loop.num_resets())
+        hist, _ = self.loop.close()
         if len(hist) == len(seg.causal) + 1:  # the run stopped inside an update (its keyframe is not posed)
             hist = hist[:-1]
-        seg.smoothed = [_copy(h.x) for h in hist]
-        seg.resets = max(seg.resets, sm.num_resets)
+        seg.smoothed = hist
         if len(hist) != len(seg.causal):
             raise PipelineStop(f"internal: smoother history has {len(hist)} keyframes, expected {len(seg.causal)}")
         self.segments.append(seg)
-        self.smoother, self.segment, self.buffer = None, None, []
+        self.segment, self.buffer = None, []
 
     def _initialize(self, fr: FrameInput) -> str:
         """Tries to initialize at this frame (standstill) or over the buffered frames (in motion)."""
@@ -488,18 +411,12 @@ class Pipeline:
 
     def _start(self, fr: FrameInput, x0: KeyframeState, P0: np.ndarray, method: str, detail: str,
                span_s: float = 0.0) -> None:
-        self.options.initial_span_s = span_s
-        self.smoother = FixedLagSmoother(self.vision, self.options)
-        self.monitor = ConsistencyMonitor(self.options.window)
-        self.smoother.initialize(fr.t_ns * 1e-9, x0, np.asarray(P0, float), fr.ids, fr.xn, self._whitening(fr.xn))
-        self.segment = Segment(fr.t_ns, method, [fr.t_ns], [x0])
-        self.last_kf_t = fr.t_ns
-        self.last_kf = fr
-        self.still_anchor = fr if method.endswith("standstill") and self.cfg.tracking.zero_velocity else None
+        self.segment = Segment(fr.t_ns, method)
         self.buffer = []
         self.reference = None
         self.lost_since = None
-        self._emit(FrameEstimate(fr.t_ns, "tracking", True, len(self.segments), 0, x0))
+        self.loop.start(fr.t_ns, x0, P0, fr.ids, fr.xn, span_s, at_rest=method.endswith("standstill"),
+                        monitor=ConsistencyMonitor(self.options.window))
         self.event(fr.t_ns, "initialized", f"{method}: {detail}")
 
 
@@ -522,7 +439,5 @@ def smoothed_states(result: RunResult, imu: ImuStream, params) -> list[KeyframeS
         if f.t_ns == t_kf:
             out.append(x)
             continue
-        pim = imu.preintegrate(params, t_kf, f.t_ns, x.bias_acc, x.bias_gyro)
-        R, p, v = pim.predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)
-        out.append(KeyframeState(R, p, v, x.bias_acc, x.bias_gyro))
+        out.append(imu.propagate(params, x, t_kf, f.t_ns))
     return out
