@@ -9,6 +9,7 @@ import os
 import time
 
 from previo.datasets import write_euroc, write_rosbag
+from previo.datasets.csvio import progress_bars
 from previo.sim import SCENARIOS, scenario, simulate
 
 
@@ -40,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"scenario '{s.name}' has a bearings-only camera (no image size): it cannot be rendered")
     data = simulate(s, imu_noise=not args.no_imu_noise, camera_noise=not args.no_camera_noise,
                     progress=not args.quiet)
-    mav0 = write_euroc(data, args.out, progress=not args.quiet)
+    with progress_bars(not args.quiet):  # write_table's bars too
+        mav0 = write_euroc(data, args.out, progress=not args.quiet)
     written = [mav0]
     if args.render:
         _render(s, data, mav0, args.quiet)

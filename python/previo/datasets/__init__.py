@@ -30,13 +30,14 @@ from previo.datasets.tracks import (
                                          FrameObservations,
                                          Landmarks,
                                          Tracks,
+                                         TrackStream,
                                          read_tracks,
                                          write_tracks,
 )
 
 __all__ = [
     "Calibration", "CameraModel", "Dataset", "DatasetError", "DatasetWarning", "FrameObservations", "Frames",
-    "GroundTruth", "ImuData", "Landmarks", "Tracks", "load_euroc", "load_rosbag", "load_track_file",
+    "GroundTruth", "ImuData", "Landmarks", "TrackStream", "Tracks", "load_euroc", "load_rosbag", "load_track_file",
     "read_camchain_yaml", "read_camera_yaml",
     "read_euroc_groundtruth", "read_euroc_imu", "read_imu_yaml", "read_tracks", "read_tum", "read_yaml",
     "write_euroc", "write_euroc_groundtruth", "write_euroc_imu", "write_rosbag", "write_tracks", "write_tum",

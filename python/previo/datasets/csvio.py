@@ -80,6 +80,19 @@ def _data_chunks(path):
             yield numbers, lines, size
 
 
+def row_chunks(path, fields: list[str], optional_from: int | None = None, progress=None):
+    """Yields the rows of a table as read_table reads them (same checks and messages), CHUNK_ROWS at a
+    time: (t_ns int64 (n,), values float (n, k), line numbers (n,)); progress(characters) after each."""
+    for k, (numbers, lines, size) in enumerate(_data_chunks(path)):
+        if progress is not None:
+            progress(size)
+        if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
+            numbers, lines = numbers[1:], lines[1:]  # header without '#'
+        if lines:
+            t, v = _parse_rows(path, fields, numbers, lines, optional_from)
+            yield t, v, np.asarray(numbers)
+
+
 def read_table(path, fields: list[str], optional_from: int | None = None, allow_empty: bool = False):
     """Reads rows `t_ns, f1, ..., fk` (fields names all k+1 columns, the first the timestamp).
 
@@ -87,25 +100,16 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     `optional_from` on may be empty strings (read as NaN, not an error); all others must be finite numbers.
     A header line starting with '#' is skipped; a first line that is not numeric is treated as a header too.
     """
-    ts, vs, ns = [], [], []
     total = os.path.getsize(path) if os.path.exists(path) else 0
     bar = tqdm(total=total, unit="B", unit_scale=True, desc=f"reading {os.path.basename(os.fspath(path))}",
                disable=total < PROGRESS_BYTES or not _BARS["on"], leave=False)
-    for k, (numbers, lines, size) in enumerate(_data_chunks(path)):
-        bar.update(size)
-        if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
-            numbers, lines = numbers[1:], lines[1:]  # header without '#'
-        if lines:
-            t, v = _parse_rows(path, fields, numbers, lines, optional_from)
-            ts.append(t)
-            vs.append(v)
-            ns.append(np.asarray(numbers))
+    chunks = list(row_chunks(path, fields, optional_from, bar.update))
     bar.close()
-    if not ts:
+    if not chunks:
         if allow_empty:
             return np.zeros(0, np.int64), np.zeros((0, len(fields) - 1)), np.zeros(0, int)
         raise DatasetError(path, "no data rows")
-    return np.concatenate(ts), np.concatenate(vs), np.concatenate(ns)
+    return tuple(np.concatenate(c) for c in zip(*chunks))
 
 
 def _parse_rows(path, fields, numbers, lines, optional_from):

@@ -10,7 +10,7 @@ from previo.datasets.calibration import Calibration
 from previo.datasets.frames import Frames
 from previo.datasets.groundtruth import GroundTruth
 from previo.datasets.imu import ImuData
-from previo.datasets.tracks import Landmarks, Tracks
+from previo.datasets.tracks import Landmarks, Tracks, TrackStream
 
 
 @dataclass
@@ -23,7 +23,7 @@ class Dataset:
     imu: ImuData
     calibration: Calibration | None = None
     frames: Frames | None = None
-    tracks: Tracks | None = None
+    tracks: Tracks | TrackStream | None = None
     ground_truth: GroundTruth | None = None
     landmarks: Landmarks | None = None
     meta: dict = field(default_factory=dict)

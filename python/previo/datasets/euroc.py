@@ -33,6 +33,8 @@ from previo.datasets.frames import Frames
 from previo.datasets.groundtruth import read_euroc_groundtruth, write_euroc_groundtruth
 from previo.datasets.imu import read_euroc_imu, write_euroc_imu
 from previo.datasets.tracks import (
+    Tracks,
+    TrackStream,
     read_landmarks,
     read_tracks,
     write_landmarks,
@@ -80,8 +82,10 @@ def read_camera_list(path) -> tuple[np.ndarray, list[str], np.ndarray]:
     return t, names, np.array(lines)
 
 
-def load_euroc(path, missing_images: str = "error") -> Dataset:
-    """Reads a EuRoC ASL folder (the sequence folder or its mav0/). Images are loaded lazily."""
+def load_euroc(path, missing_images: str = "error", streaming: bool = False) -> Dataset:
+    """Reads a EuRoC ASL folder (the sequence folder or its mav0/). Images are loaded lazily. streaming
+    (a run on a long recording): the tracks too when cam0/data.csv lists the frames (TrackStream, read
+    frame by frame as they are used), and the ground truth is left unread (ground_truth None)."""
     if missing_images not in ("error", "drop"):
         raise ValueError("missing_images must be 'error' or 'drop'")
     mav0 = _mav0(path)
@@ -120,13 +124,17 @@ def load_euroc(path, missing_images: str = "error") -> Dataset:
 
     gt = None
     gt_csv = os.path.join(mav0, "state_groundtruth_estimate0", "data.csv")
-    if os.path.exists(gt_csv):
+    if os.path.exists(gt_csv) and not streaming:
         gt = read_euroc_groundtruth(gt_csv)
 
-    tracks, landmarks = None, None
+    tracks: Tracks | TrackStream | None = None
+    landmarks = None
     tr_csv = os.path.join(mav0, "tracks0", "data.csv")
     if os.path.exists(tr_csv):
-        tracks = read_tracks(tr_csv, frames.t_ns if frames is not None else None)
+        if streaming and frames is not None:
+            tracks = TrackStream(tr_csv, frames.t_ns)
+        else:
+            tracks = read_tracks(tr_csv, frames.t_ns if frames is not None else None)
         lm_csv = os.path.join(mav0, "tracks0", "landmarks.csv")
         if os.path.exists(lm_csv):
             landmarks = read_landmarks(lm_csv)
@@ -163,6 +171,9 @@ def write_euroc(dataset: Dataset, out, progress: bool = False) -> str:
                     "T_BS:\n  cols: 4\n  rows: 4\n  data: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, "
                     "0.0, 0.0, 0.0, 1.0]\n")
     bar.update(2)
+    if isinstance(dataset.tracks, TrackStream):
+        raise ValueError(f"write_euroc: the tracks of {dataset.name} are streamed from {dataset.tracks.path} "
+                         "(load_euroc(..., streaming=True)), not in memory: load it without streaming")
     if dataset.tracks is not None:
         write_tracks(os.path.join(mav0, "tracks0", "data.csv"), dataset.tracks)
         if dataset.landmarks is not None:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.csvio import read_table, write_table
+from previo.datasets.csvio import read_table, row_chunks, write_table
 from previo.datasets.errors import DatasetError
 
 TRACK_FIELDS = ["timestamp", "frame", "track_id", "u", "v", "x_n", "y_n", "b_x", "b_y", "b_z", "outlier"]
@@ -154,13 +154,9 @@ def write_tracks(path, tracks: Tracks) -> None:
     write_table(path, TRACK_HEADER, t, vals, blank_nan=True, int_cols=(0, 1, 9))
 
 
-def read_tracks(path, frame_t_ns=None) -> Tracks:
-    """Reads a track file. frame_t_ns: the full frame list (e.g. from cam0/data.csv); each row's timestamp
-    must equal frame_t_ns[frame]. Without it, the frames are the distinct stamps of the file (frames
-    without observations are then unknown)."""
-    t, x, lines = read_table(path, TRACK_FIELDS, optional_from=3, allow_empty=frame_t_ns is not None)
-    frame = x[:, 0]
-    tid = x[:, 1]
+def _check_rows(path, t, x, lines):
+    """The per-row checks of a track file's rows (t, values, line numbers from read_table): integer frame
+    and track ids, unit bearings, a normalized coordinate for every forward bearing."""
     for j, name in ((0, "frame"), (1, "track_id")):
         col = x[:, j]
         bad = np.isnan(col) | (col != np.round(col)) | (col < 0)
@@ -182,7 +178,34 @@ def read_tracks(path, frame_t_ns=None) -> Tracks:
         if bad.any():
             raise DatasetError(path, "missing normalized coordinate of a forward bearing",
                                line=int(lines[int(np.argmax(bad))]), field=name)
-    frame = frame.astype(np.int64)
+
+
+def _check_frames(path, t, frame, tid, lines, frame_t_ns):
+    """Rows against the frame list: a frame index inside it, its stamp, no track twice in one frame."""
+    if frame.size and frame.max() >= frame_t_ns.shape[0]:
+        i = int(np.argmax(frame >= frame_t_ns.shape[0]))
+        raise DatasetError(path, f"frame {frame[i]} beyond the {frame_t_ns.shape[0]} frames", line=int(lines[i]), field="frame")
+    mism = frame_t_ns[frame] != t if frame.size else np.zeros(0, bool)
+    if mism.any():
+        i = int(np.argmax(mism))
+        raise DatasetError(path, f"timestamp {t[i]} differs from frame {frame[i]}'s stamp {frame_t_ns[frame[i]]}",
+                           line=int(lines[i]), field="timestamp")
+    order = np.lexsort((tid, frame))
+    dup = (np.diff(frame[order]) == 0) & (np.diff(tid[order]) == 0)
+    if dup.any():
+        i = int(order[np.argmax(dup) + 1])
+        raise DatasetError(path, f"track {int(tid[i])} observed twice in frame {frame[i]}", line=int(lines[i]), field="track_id")
+
+
+def read_tracks(path, frame_t_ns=None) -> Tracks:
+    """Reads a track file. frame_t_ns: the full frame list (e.g. from cam0/data.csv); each row's timestamp
+    must equal frame_t_ns[frame]. Without it, the frames are the distinct stamps of the file (frames
+    without observations are then unknown)."""
+    t, x, lines = read_table(path, TRACK_FIELDS, optional_from=3, allow_empty=frame_t_ns is not None)
+    _check_rows(path, t, x, lines)
+    frame = x[:, 0].astype(np.int64)
+    tid = x[:, 1]
+    b = x[:, 6:9]
     if frame_t_ns is None:
         if np.any(np.diff(frame) < 0):
             i = int(np.argmax(np.diff(frame) < 0)) + 1
@@ -198,22 +221,92 @@ def read_tracks(path, frame_t_ns=None) -> Tracks:
                                "(cam0/data.csv) to read this file", field="frame")
         frame_t_ns = t[starts]
     frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
-    if frame.size and frame.max() >= frame_t_ns.shape[0]:
-        i = int(np.argmax(frame >= frame_t_ns.shape[0]))
-        raise DatasetError(path, f"frame {frame[i]} beyond the {frame_t_ns.shape[0]} frames", line=int(lines[i]), field="frame")
-    mism = frame_t_ns[frame] != t if frame.size else np.zeros(0, bool)
-    if mism.any():
-        i = int(np.argmax(mism))
-        raise DatasetError(path, f"timestamp {t[i]} differs from frame {frame[i]}'s stamp {frame_t_ns[frame[i]]}",
-                           line=int(lines[i]), field="timestamp")
-    order = np.lexsort((tid, frame))
-    dup = (np.diff(frame[order]) == 0) & (np.diff(tid[order]) == 0)
-    if dup.any():
-        i = int(order[np.argmax(dup) + 1])
-        raise DatasetError(path, f"track {int(tid[i])} observed twice in frame {frame[i]}", line=int(lines[i]), field="track_id")
+    _check_frames(path, t, frame, tid, lines, frame_t_ns)
     out = x[:, 9]
     outlier = None if np.isnan(out).any() else out.astype(bool)
     return Tracks(frame_t_ns, frame, tid.astype(np.int64), x[:, 4:6], x[:, 2:4], outlier, b)
+
+
+class TrackStream:
+    """A track file read frame by frame as it is used (`previo run` on long recordings: memory bounded by
+    one chunk of rows, the first frame after one chunk): frames i = 0..F-1 of the frame list frame_t_ns
+    (cam0/data.csv), each a FrameObservations, in order; going back re-reads the file from its start.
+    The rows are checked as read_tracks checks them, with the same messages naming the file and line,
+    and must be sorted by frame (the file's format): a bad row stops the iteration where it is met. The
+    observations' outlier flags are not kept."""
+
+    def __init__(self, path, frame_t_ns):
+        self.path = path
+        self.frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
+        self._cursor = None  # (next frame index, its generator)
+        self._last: FrameObservations | None = None
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.frame_t_ns.shape[0])
+
+    def __len__(self) -> int:
+        return self.num_frames
+
+    def __iter__(self):
+        return (self[i] for i in range(self.num_frames))
+
+    def __getitem__(self, i: int) -> FrameObservations:
+        if not -self.num_frames <= i < self.num_frames:
+            raise IndexError(f"frame {i} out of range ({self.num_frames} frames)")
+        i %= self.num_frames
+        if self._last is not None and self._last.index == i:
+            return self._last
+        if self._cursor is None or self._cursor[0] > i:
+            self._cursor = [0, self._frames()]
+        try:
+            while self._cursor[0] <= i:
+                frame = self._last = next(self._cursor[1])
+                self._cursor[0] += 1
+        except DatasetError:
+            self._cursor = None  # a bad row: met again (and raised again) by the next read past it
+            raise
+        return frame
+
+    def _frames(self):
+        """FrameObservations of frames 0, 1, ... in order (empty where a frame has no rows)."""
+        nxt = 0  # the next frame to yield
+        held = None  # (t, x, lines) of the last frame of the previous chunk, which may go on
+        for t, x, lines in row_chunks(self.path, TRACK_FIELDS, optional_from=3):
+            if held is not None:
+                t, x, lines = np.concatenate([held[0], t]), np.concatenate([held[1], x]), np.concatenate([held[2], lines])
+            _check_rows(self.path, t, x, lines)
+            frame = x[:, 0].astype(np.int64)
+            back = np.flatnonzero(np.diff(frame) < 0)
+            if back.size or (frame.size and frame[0] < nxt):
+                i = int(back[0]) + 1 if back.size else 0
+                raise DatasetError(self.path, "rows not sorted by frame (a track file's rows are, docs/datasets.md)",
+                                   line=int(lines[i]), field="frame")
+            done = int(np.searchsorted(frame, frame[-1])) if frame.size else 0  # rows of complete frames
+            held = (t[done:], x[done:], lines[done:])
+            yield from self._split(t[:done], x[:done], lines[:done], frame[:done], nxt)
+            nxt = int(frame[done - 1]) + 1 if done else nxt
+        if held is not None:
+            frame = held[1][:, 0].astype(np.int64)
+            yield from self._split(*held, frame, nxt)
+            nxt = int(frame[-1]) + 1 if frame.size else nxt
+        for k in range(nxt, self.num_frames):
+            yield self._frame(k, np.zeros((0, 10)))
+
+    def _split(self, t, x, lines, frame, first):
+        """The frames first..max(frame) of complete rows, checked against the frame list."""
+        tid = x[:, 1]
+        _check_frames(self.path, t, frame, tid, lines, self.frame_t_ns)
+        order = np.lexsort((tid, frame))
+        x, frame = x[order], frame[order]
+        last = int(frame[-1]) if frame.size else first - 1
+        starts = np.searchsorted(frame, np.arange(first, last + 2))
+        for k in range(first, last + 1):
+            yield self._frame(k, x[starts[k - first]:starts[k - first + 1]])
+
+    def _frame(self, k: int, x: np.ndarray) -> FrameObservations:
+        return FrameObservations(k, int(self.frame_t_ns[k]), x[:, 1].astype(np.int64), np.ascontiguousarray(x[:, 4:6]),
+                                 np.ascontiguousarray(x[:, 2:4]), np.ascontiguousarray(x[:, 6:9]))
 
 
 def write_landmarks(path, lm: Landmarks) -> None:

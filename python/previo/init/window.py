@@ -45,9 +45,14 @@ def window_from_measurements(imu: ImuData, frame_t_ns, bearings, gravity: float 
         raise ValueError(f"bearings must have shape (n_i, N_f, 3) with n_i = len(frame_t_ns) = {frame_t_ns.shape[0]}, "
                          f"got {b.shape}")
     t0 = frame_t_ns[0]
+    # only the samples that hold over the frames' span (and one more each side): the same window in time
+    # bounded by the window, not by the stream (an hour of IMU was copied on every call)
+    i0 = max(int(np.searchsorted(imu.t_ns, t0, side="right")) - 2, 0)
+    i1 = int(np.searchsorted(imu.t_ns, frame_t_ns[-1], side="left")) + 2
+    t, acc, gyro = imu.t_ns[i0:i1], imu.acc[i0:i1], imu.gyro[i0:i1]
     params = ImuParams(**_NOISE_FREE, gravity=gravity)
     return InitWindow.preintegrate(
-        params, (imu.t_ns - t0) * 1e-9, np.ascontiguousarray(imu.acc), np.ascontiguousarray(imu.gyro),
+        params, (t - t0) * 1e-9, np.ascontiguousarray(acc), np.ascontiguousarray(gyro),
         (frame_t_ns - t0) * 1e-9, np.ascontiguousarray(b.reshape(-1, 3)),
         np.zeros(3) if bias_acc is None else np.asarray(bias_acc, float),
         np.zeros(3) if bias_gyro is None else np.asarray(bias_gyro, float))

@@ -53,7 +53,7 @@ def open_dataset(path, imu_yaml=None, calib=None, groundtruth=None) -> RunInput:
         raise FileNotFoundError(f"dataset {path} not found")
     gt = None
     if os.path.isdir(path) and not os.path.exists(os.path.join(path, "metadata.yaml")):
-        ds, kind = load_euroc(path), "euroc"
+        ds, kind = load_euroc(path, streaming=True), "euroc"  # tracks read as the run uses them
         cand = os.path.join(ds.path or path, "mav0", "state_groundtruth_estimate0", "data.csv")
         if not os.path.exists(cand):
             cand = os.path.join(path, "state_groundtruth_estimate0", "data.csv")

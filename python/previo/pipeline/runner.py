@@ -338,7 +338,7 @@ class Pipeline:
             self.buffer = []
             return "uninitialized"
         re = "re-" if self.reference is not None else ""
-        sel = self.imu.t >= fr.t_ns
+        sel = slice(int(np.searchsorted(self.imu.t, fr.t_ns)), None)  # the samples from the frame on (views)
         try:
             t_end = detect_standstill(self.imu.t[sel], self.imu.acc[sel], self.imu.gyro[sel],
                                       window_s=ini.standstill_window_s, gyro_dev_max=ini.standstill_gyro_dev,

@@ -5,8 +5,9 @@ from __future__ import annotations
 import os
 import warnings
 
-from previo.datasets.csvio import progress_bars
 from previo.datasets.coverage import span_mismatch
+from previo.datasets.csvio import progress_bars
+from previo.datasets.errors import DatasetError
 from previo.pipeline.config import PipelineConfig, load_config
 from previo.pipeline.inputs import RunInput, frame_source, num_frames, open_dataset
 from previo.pipeline.output import write_run
@@ -72,7 +73,10 @@ def run_dataset(dataset, out_dir, config: PipelineConfig | str | None = None, im
             bar.close()
             bar = None
     if source_name == "tracks" and ds.tracks is not None:
-        check_time_offset(ds.imu, ds.tracks, result, log)
+        try:
+            check_time_offset(ds.imu, ds.tracks, result, log)
+        except DatasetError as e:  # a bad row in the streamed tracks' first minute (the run stopped there too)
+            log(f"time offset check: skipped: {e}")
     if not result.frames and result.stopped is None:
         result.stopped = _no_pose_cause(result, run, cfg)
     smoothed = smoothed_states(result, pipe.imu, run.imu_params)
