@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from previo.datasets import csvio, load_euroc, write_euroc
+from previo.datasets import load_euroc, write_euroc
 from previo.datasets.errors import DatasetError
 from previo.datasets.tracks import TrackStream, read_tracks
 from previo.sim import scenario, simulate
@@ -35,7 +35,7 @@ def test_the_stream_gives_the_frames_of_the_whole_file_reader(folder, tmp_path, 
     """Chunks of 7 rows (frames straddle them), a frame without rows, going back to an earlier frame."""
     path, frame_t = _copy_tracks(folder, tmp_path, lambda rows: [r for r in rows if r.split(",")[1] != "5"])
     whole = read_tracks(path, frame_t)
-    monkeypatch.setattr(csvio, "CHUNK_ROWS", 7)
+    monkeypatch.setattr(TrackStream, "chunk_rows", 7)
     stream = TrackStream(path, frame_t)
     assert stream.num_frames == whole.num_frames > 20 and whole[5].ids.size == 0
     frames = list(stream)
@@ -59,7 +59,7 @@ def test_a_bad_row_is_named_by_file_and_line_as_the_whole_file_reader_names_it(f
     path, frame_t = _copy_tracks(folder, tmp_path, edit)
     with pytest.raises(DatasetError) as whole:
         read_tracks(path, frame_t)
-    monkeypatch.setattr(csvio, "CHUNK_ROWS", 50)
+    monkeypatch.setattr(TrackStream, "chunk_rows", 50)
     seen = []
     with pytest.raises(DatasetError) as streamed:
         for f in TrackStream(path, frame_t):

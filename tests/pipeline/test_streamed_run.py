@@ -28,7 +28,7 @@ def test_the_streamed_run_equals_the_whole_file_run(folder, tmp_path, monkeypatc
     from previo.datasets.tracks import Tracks, TrackStream
     from previo.pipeline import inputs
 
-    monkeypatch.setattr(csvio, "CHUNK_ROWS", 500)
+    monkeypatch.setattr(TrackStream, "chunk_rows", 500)
     streamed, _ = run_dataset(folder, tmp_path / "a")
     assert isinstance(inputs.open_dataset(folder).dataset.tracks, TrackStream)
     monkeypatch.setattr(inputs, "load_euroc", lambda path, streaming: load_euroc(path))
@@ -41,7 +41,9 @@ def test_the_streamed_run_equals_the_whole_file_run(folder, tmp_path, monkeypatc
 def test_a_bad_track_row_late_in_the_file_stops_the_run_there(folder, tmp_path, capsys, monkeypatch):
     import shutil
 
-    monkeypatch.setattr(csvio, "CHUNK_ROWS", 500)  # the file in many chunks, as a long one is
+    from previo.datasets.tracks import TrackStream
+
+    monkeypatch.setattr(TrackStream, "chunk_rows", 500)  # the file in many chunks, as a long one is
     src = tmp_path / "ds"
     shutil.copytree(folder, src)
     path = src / "mav0" / "tracks0" / "data.csv"

@@ -29,7 +29,8 @@ def progress_bars(on: bool):
         _BARS["on"] = before
 
 
-CHUNK_ROWS = 200_000  # rows parsed or written at a time: bounded memory on hour-long streams
+CHUNK_ROWS = 200_000  # rows parsed at a time: bounded memory on hour-long streams
+WRITE_ROWS = 20_000  # rows formatted at a time (~17 MB of text for 17 columns)
 PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stderr) while read or written
 
 
@@ -59,9 +60,9 @@ def read_text(path) -> str:
             raise not_text(path) from None
 
 
-def _data_chunks(path):
+def _data_chunks(path, rows: int):
     """Yields (line numbers, stripped lines, characters read) of the non-empty, non-comment lines,
-    CHUNK_ROWS at a time."""
+    `rows` at a time."""
     with open_text(path) as f:
         numbers, lines, size, i = [], [], 0, 0
         try:
@@ -71,7 +72,7 @@ def _data_chunks(path):
                 if s and not s.startswith("#"):
                     numbers.append(i)
                     lines.append(s)
-                    if len(lines) == CHUNK_ROWS:
+                    if len(lines) == rows:
                         yield numbers, lines, size
                         numbers, lines, size = [], [], 0
         except UnicodeDecodeError:
@@ -80,10 +81,11 @@ def _data_chunks(path):
             yield numbers, lines, size
 
 
-def row_chunks(path, fields: list[str], optional_from: int | None = None, progress=None):
-    """Yields the rows of a table as read_table reads them (same checks and messages), CHUNK_ROWS at a
-    time: (t_ns int64 (n,), values float (n, k), line numbers (n,)); progress(characters) after each."""
-    for k, (numbers, lines, size) in enumerate(_data_chunks(path)):
+def row_chunks(path, fields: list[str], optional_from: int | None = None, progress=None, rows: int | None = None):
+    """Yields the rows of a table as read_table reads them (same checks and messages), `rows` (default
+    CHUNK_ROWS) at a time: (t_ns int64 (n,), values float (n, k), line numbers (n,)); progress(characters)
+    after each."""
+    for k, (numbers, lines, size) in enumerate(_data_chunks(path, rows or CHUNK_ROWS)):
         if progress is not None:
             progress(size)
         if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
@@ -183,13 +185,13 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
     t_ns = np.asarray(t_ns, dtype=np.int64)
     values = np.asarray(values, dtype=float)
     values = values.reshape(len(t_ns), values.shape[-1] if values.ndim == 2 else -1)  # -1: ambiguous with 0 rows
-    rows = range(0, len(t_ns), CHUNK_ROWS)
+    rows = range(0, len(t_ns), WRITE_ROWS)
     big = len(t_ns) * (values.shape[1] + 1) * 18 > PROGRESS_BYTES  # ~18 characters a cell
     with open(path, "w", encoding="utf-8") as f:
         f.write("#" + header + "\n")
         for r0 in tqdm(rows, desc=f"writing {os.path.basename(os.fspath(path))}", unit="chunk", disable=not (big and _BARS["on"]),
                        leave=False):
-            f.writelines(_format_rows(t_ns[r0:r0 + CHUNK_ROWS], values[r0:r0 + CHUNK_ROWS], blank_nan, int_cols))
+            f.writelines(_format_rows(t_ns[r0:r0 + WRITE_ROWS], values[r0:r0 + WRITE_ROWS], blank_nan, int_cols))
 
 
 def _format_rows(t_ns, values, blank_nan, int_cols):

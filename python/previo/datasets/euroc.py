@@ -172,7 +172,7 @@ def write_euroc(dataset: Dataset, out, progress: bool = False) -> str:
                     "0.0, 0.0, 0.0, 1.0]\n")
     bar.update(2)
     if isinstance(dataset.tracks, TrackStream):
-        raise ValueError(f"write_euroc: the tracks of {dataset.name} are streamed from {dataset.tracks.path} "
+        raise TypeError(f"write_euroc: the tracks of {dataset.name} are streamed from {dataset.tracks.path} "
                          "(load_euroc(..., streaming=True)), not in memory: load it without streaming")
     if dataset.tracks is not None:
         write_tracks(os.path.join(mav0, "tracks0", "data.csv"), dataset.tracks)

@@ -235,6 +235,8 @@ class TrackStream:
     and must be sorted by frame (the file's format): a bad row stops the iteration where it is met. The
     observations' outlier flags are not kept."""
 
+    chunk_rows = 20_000  # rows parsed at a time (~100 frames of 200 observations; ~10 MB while parsed)
+
     def __init__(self, path, frame_t_ns):
         self.path = path
         self.frame_t_ns = np.asarray(frame_t_ns, dtype=np.int64)
@@ -272,7 +274,7 @@ class TrackStream:
         """FrameObservations of frames 0, 1, ... in order (empty where a frame has no rows)."""
         nxt = 0  # the next frame to yield
         held = None  # (t, x, lines) of the last frame of the previous chunk, which may go on
-        for t, x, lines in row_chunks(self.path, TRACK_FIELDS, optional_from=3):
+        for t, x, lines in row_chunks(self.path, TRACK_FIELDS, optional_from=3, rows=self.chunk_rows):
             if held is not None:
                 t, x, lines = np.concatenate([held[0], t]), np.concatenate([held[1], x]), np.concatenate([held[2], lines])
             _check_rows(self.path, t, x, lines)
