@@ -20,18 +20,13 @@ HALF_WINDOW = 5  # the median of 2 * 5 + 1 samples (55 ms at 200 Hz): a short sp
 # MH_04 landing included): 28.6 m/s^2 and 1.66 rad/s.
 ACC_BOUND = 50.0  # m/s^2
 GYRO_BOUND = 10.0  # rad/s
-CHUNK = 100_000  # samples screened at a time (bounded memory on hour-long streams)
 
 
 def _local_median(x: np.ndarray) -> np.ndarray:
-    """Per axis, the median of x over [k - HALF_WINDOW, k + HALF_WINDOW] (edge-padded), in chunks."""
-    pad = np.pad(x, ((HALF_WINDOW, HALF_WINDOW), (0, 0)), mode="edge")
-    out = np.empty_like(x)
-    for a in range(0, len(x), CHUNK):
-        b = min(a + CHUNK, len(x))
-        win = np.lib.stride_tricks.sliding_window_view(pad[a:b + 2 * HALF_WINDOW], 2 * HALF_WINDOW + 1, axis=0)
-        out[a:b] = np.median(win, axis=-1)
-    return out
+    """Per axis, the median of x over [k - HALF_WINDOW, k + HALF_WINDOW] (edge-padded)."""
+    from scipy.ndimage import median_filter
+
+    return median_filter(x, size=(2 * HALF_WINDOW + 1, 1), mode="nearest")
 
 
 def screen_imu(imu: ImuData, log: Callable[[str], None] | None = None) -> tuple[ImuData, list[dict]]:
