@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo.datasets.csvio import read_table, read_text, write_table
+from previo.datasets.csvio import WRITE_ROWS, read_table, read_text, write_table
 from previo.datasets.errors import DatasetError, short_repr
 from previo.datasets.rotations import quat_to_rot, slerp
 
@@ -187,7 +187,10 @@ def read_tum(path) -> GroundTruth:
 def write_tum(path, gt: GroundTruth) -> None:
     """TUM file of gt (time text from integer ns, so read_tum(write_tum(gt)) is exact)."""
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
-    pq = np.hstack([gt.p, gt.q[:, [1, 2, 3, 0]]]).astype(str)
     with open(path, "w", encoding="utf-8") as f:
         f.write("# timestamp tx ty tz qx qy qz qw\n")
-        f.writelines(ns_to_seconds_text(t) + " " + " ".join(r) + "\n" for t, r in zip(gt.t_ns.tolist(), pq.tolist()))
+        for a in range(0, len(gt.t_ns), WRITE_ROWS):  # the text of WRITE_ROWS rows at a time (bounded memory)
+            rows = slice(a, a + WRITE_ROWS)
+            pq = np.hstack([gt.p[rows], gt.q[rows][:, [1, 2, 3, 0]]]).astype(str)
+            f.writelines(ns_to_seconds_text(t) + " " + " ".join(r) + "\n"
+                         for t, r in zip(gt.t_ns[rows].tolist(), pq.tolist()))

@@ -57,9 +57,14 @@ def estimate_time_offset(imu, tracks) -> TimeOffset | None:
     t0, t1, rate = visual_rates(tracks)
     if len(rate) < 20 or np.std(rate) == 0:
         return None
-    ti = (imu.t_ns - imu.t_ns[0]) * 1e-9
-    cum = np.vstack([np.zeros(3), np.cumsum(0.5 * (imu.gyro[1:] + imu.gyro[:-1]) * np.diff(ti)[:, None], axis=0)])
-    a, b = (t0 - imu.t_ns[0]) * 1e-9, (t1 - imu.t_ns[0]) * 1e-9
+    # the IMU over the frames' span and the offsets searched, not the whole stream (bounded memory)
+    margin = int((MAX_S + 0.1) * 1e9)
+    i0 = max(int(np.searchsorted(imu.t_ns, t0[0] - margin)) - 1, 0)
+    i1 = int(np.searchsorted(imu.t_ns, t1[-1] + margin, side="right")) + 1
+    t_ns, gyro = imu.t_ns[i0:i1], imu.gyro[i0:i1]
+    ti = (t_ns - t_ns[0]) * 1e-9
+    cum = np.vstack([np.zeros(3), np.cumsum(0.5 * (gyro[1:] + gyro[:-1]) * np.diff(ti)[:, None], axis=0)])
+    a, b = (t0 - t_ns[0]) * 1e-9, (t1 - t_ns[0]) * 1e-9
 
     def score(tau: float) -> TimeOffset | None:
         lo, hi = a + tau, b + tau
