@@ -158,7 +158,7 @@ class KeyframeLoop:
         the latest keyframe refined against the frame's observations of the window's points
         (docs/backend.md, "The online estimate"), or the plain prediction when not `refine` or when the
         window's covariance is singular (event refine_skipped). Raises the smoother's ValueError."""
-        x, cov = self.propagate(t_ns), None
+        x, cov = None, None
         if refine and t_ns != self.t_kf:
             sm = self._sm()
             k = sm.latest.x
@@ -170,7 +170,7 @@ class KeyframeLoop:
                 if not self.refine_failed:
                     self.event(t_ns, "refine_skipped", f"frames are IMU-propagated until the next keyframe: {e}")
                     self.refine_failed = True
-        est = OnlineEstimate(int(t_ns), x, cov, False)
+        est = OnlineEstimate(int(t_ns), self.propagate(t_ns) if x is None else x, cov, False)
         if self.on_estimate is not None:
             self.on_estimate(est)
         return est
