@@ -15,10 +15,10 @@ from previo._core import (
     init_build_xi,
 )
 from previo.init.closed_form import closed_form, resolvability, solve_window
-from previo.init.gravity import gravity_aligned_rotation, yaw_alignment
+from previo.geometry.gravity import gravity_aligned_rotation, yaw_alignment
 from previo.init.in_motion import InitStatus, InMotionInit, initialize_in_motion
 from previo.init.refine import WindowRefinement, gauge_prior, refine_window
-from previo.init.standstill import (
+from previo.backend.standstill import (
     StandstillResult,
     detect_standstill,
     interval_at_rest,

@@ -15,9 +15,9 @@ import numpy as np
 from previo import NavState
 from previo.datasets.imu import ImuData
 from previo.init.closed_form import closed_form
-from previo.init.gravity import gravity_aligned_rotation
+from previo.geometry.gravity import gravity_aligned_rotation
 from previo.init.robust import robust_solution
-from previo.init.standstill import is_standstill
+from previo.backend.standstill import is_standstill
 from previo.init.window import camera_transform, window_from_measurements
 
 

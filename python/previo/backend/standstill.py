@@ -19,7 +19,7 @@ import numpy as np
 
 from previo._core import KeyframeState
 from previo.datasets.imu import ImuData
-from previo.init.gravity import gravity_aligned_rotation
+from previo.geometry.gravity import gravity_aligned_rotation
 
 WINDOW_S = 0.5        # still-test window [s]
 GYRO_DEV_MAX = 0.01   # largest deviation of a window's mean rate from the first window's [rad/s]
