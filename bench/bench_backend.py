@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 from previo import sim
+from previo.sim.reobserved import one_id_per_point
 from previo.backend import KeyframeState, SolverOptions, Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
 from previo.datasets import GroundTruth
@@ -40,25 +41,6 @@ MIN_OBS_ISAM2 = 5  # a landmark enters ISAM2 at this many observations (fewer: i
 
 def _traj(xs, t):
     return GroundTruth(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
-
-
-def reobserved(tracks, landmarks, points):
-    """Tracks relabelled so that all tracks of one simulated point (`points` (P, 3); `landmarks`: the
-    dataset's track_id -> p_W) share its index as landmark id; a second view of a point in one frame is
-    dropped."""
-    from previo.datasets.tracks import Tracks
-
-    nearest = np.argmin(((landmarks.p_W[:, None, :] - points[None]) ** 2).sum(-1), axis=1)
-    point_of = dict(zip(landmarks.track_id.tolist(), nearest.tolist()))
-    ids = np.array([point_of[int(t)] for t in tracks.track_id])
-    order = np.lexsort((ids, tracks.frame))
-    keep = order[np.r_[True, (np.diff(tracks.frame[order]) != 0) | (np.diff(ids[order]) != 0)]]
-    keep.sort()
-    out = Tracks(tracks.frame_t_ns, tracks.frame[keep], ids[keep], tracks.xn[keep], tracks.uv[keep],
-                 None if tracks.outlier is None else tracks.outlier[keep], tracks.bearing[keep])
-    order = np.lexsort((out.track_id, out.frame))
-    return Tracks(out.frame_t_ns, out.frame[order], out.track_id[order], out.xn[order], out.uv[order],
-                  None if out.outlier is None else out.outlier[order], out.bearing[order])
 
 
 def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2, vision="projection"):
@@ -180,7 +162,7 @@ def main(argv=None) -> int:
     sc = dataclasses.replace(sc, vision=dataclasses.replace(sc.vision, max_features=40, outlier_fraction=0.0))
     d = sim.simulate(sc)
     if args.reobserved:
-        d.tracks = reobserved(d.tracks, d.landmarks, np.asarray(sc.landmarks, float))
+        d.tracks = one_id_per_point(d.tracks, d.landmarks, sc.landmarks)
     gt, imu = d.ground_truth, d.imu
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = d.calibration.R_BC, d.calibration.t_BC

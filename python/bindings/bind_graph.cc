@@ -326,8 +326,11 @@ void bindGraph(nb::module_& m) {
       .def_rw("wildfire_threshold", &IncrementalOptions::wildfire_threshold)
       .def_rw("passes", &IncrementalOptions::passes)
       .def_rw("zero_velocity_sigma", &IncrementalOptions::zero_velocity_sigma)
-      .def_rw("cached_keyframes", &IncrementalOptions::cached_keyframes);
+      .def_rw("cached_keyframes", &IncrementalOptions::cached_keyframes)
+      .def_rw("report_keyframes", &IncrementalOptions::report_keyframes);
   nb::class_<IncrementalUpdate>(m, "IncrementalUpdate")
+      .def_ro("report", &IncrementalUpdate::report)
+      .def_ro("reset", &IncrementalUpdate::reset)
       .def_ro("elimination", &IncrementalUpdate::elimination)
       .def_ro("relinearized", &IncrementalUpdate::relinearized)
       .def_ro("solved", &IncrementalUpdate::solved)

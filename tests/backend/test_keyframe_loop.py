@@ -10,7 +10,7 @@ import pathlib
 ROOT = pathlib.Path(__file__).resolve().parents[2] / "python" / "previo"
 LOOP = ROOT / "backend" / "keyframe_loop.py"
 API = {"initialize", "add_keyframe", "latest", "history", "causal_history", "latest_covariance", "refine_frame",
-       "release_stationary", "num_resets"}
+       "release_stationary", "num_resets", "num_keyframes", "converge"}
 
 
 def _calls_of(name: str) -> list[tuple[str, str]]:
@@ -32,6 +32,7 @@ def _calls_of(name: str) -> list[tuple[str, str]]:
 
 def test_the_smoother_is_built_only_by_make_smoother():
     assert _calls_of("FixedLagSmoother") == [("backend/keyframe_loop.py", "make_smoother")]
+    assert _calls_of("IncrementalSmoother") == [("backend/keyframe_loop.py", "make_smoother")]
 
 
 def test_the_loop_uses_only_the_listed_smoother_api():

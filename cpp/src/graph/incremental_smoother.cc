@@ -11,6 +11,7 @@
 #include "previo/imu/bias_factor.h"
 #include "previo/imu/imu_factor.h"
 #include "previo/vision/landmark_block.h"
+#include "previo/vision/projection.h"
 
 namespace previo {
 
@@ -28,6 +29,7 @@ IncrementalSmoother::IncrementalSmoother(const VisionOptions& vision, const Incr
   if (!(options.wildfire_threshold >= 0.0)) throw std::invalid_argument("IncrementalOptions.wildfire_threshold must be >= 0");
   if (options.passes < 1) throw std::invalid_argument("IncrementalOptions.passes must be >= 1");
   if (options.cached_keyframes < 0) throw std::invalid_argument("IncrementalOptions.cached_keyframes must be >= 0");
+  if (options.report_keyframes < 1) throw std::invalid_argument("IncrementalOptions.report_keyframes must be >= 1");
   if (!(options.zero_velocity_sigma > 0.0)) throw std::invalid_argument("IncrementalOptions.zero_velocity_sigma must be > 0");
 }
 
@@ -260,15 +262,30 @@ void IncrementalSmoother::eliminateAndSolve(double wildfire, IncrementalUpdate* 
   ++up->passes;
 }
 
+// A landmark's point at the current estimates: a projection point is its linearization point plus its
+// step; a structureless one is re-triangulated at the estimates of its views (its linearization point
+// lags them by up to the relinearization threshold). `est`: the linearization points, with the estimates
+// of the views written in as needed. False if the landmark takes no part or does not triangulate.
+bool IncrementalSmoother::pointAtEstimates(const Track& tr, std::vector<KeyframeState>* est, Vec3* p) const {
+  if (tr.point >= 0 && tr.hold < 0) {
+    *p = tr.theta + tree_.step(tr.point);
+    return true;
+  }
+  if (tr.factor < 0) return false;
+  if (est->empty()) *est = theta_;
+  for (const Observation& o : tr.l.obs) (*est)[o.keyframe] = estimate(o.keyframe);
+  Landmark l = tr.l;
+  if (!triangulateLandmark(vision_, *est, &l)) return false;
+  *p = l.point;
+  return true;
+}
+
 void IncrementalSmoother::updatePoints() {
   points_.clear();
-  for (int id : landmarks_of_.back()) {
-    const Track& tr = tracks_.at(id);
-    if (tr.point >= 0 && tr.hold < 0)
-      points_[id] = tr.theta + tree_.step(tr.point);
-    else if (tr.factor >= 0)
-      points_[id] = tr.l.point;
-  }
+  std::vector<KeyframeState> est;
+  Vec3 p;
+  for (int id : landmarks_of_.back())
+    if (pointAtEstimates(tracks_.at(id), &est, &p)) points_[id] = p;
 }
 
 void IncrementalSmoother::initialize(double t, const KeyframeState& x0, const Mat15& cov,
@@ -324,7 +341,50 @@ IncrementalUpdate IncrementalSmoother::addKeyframe(double t, const Preintegrated
   updatePoints();
   causal_.push_back(latest());
   up.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  up.report.status = SolveStatus::kConverged;
+  up.report.iterations = up.report.linearizations = up.passes;
+  up.report.final_cost = recentCost(opt_.report_keyframes);
+  up.report.time_s = up.time_s;
+  up.report.active_landmarks = static_cast<int>(points_.size());
   return up;
+}
+
+double IncrementalSmoother::recentCost(int keyframes) const {
+  const int k0 = std::max(0, numKeyframes() - keyframes);
+  std::map<int, KeyframeState> x;
+  for (int k = k0; k < numKeyframes(); ++k) x[k] = estimate(k);
+  double c = 0.0;
+  std::set<int> done;
+  std::vector<KeyframeState> est;
+  for (int k = k0; k < numKeyframes(); ++k) {
+    for (int i : kf_factors_of_[k]) {
+      const KfFactor& f = kf_factors_[i];
+      if (f.handle < 0 || !done.insert(i).second) continue;
+      const KeyframeState* xs[kFactorMaxKeys];
+      bool inside = true;
+      for (std::size_t a = 0; a < f.f->keys().size(); ++a) {
+        inside = inside && f.f->keys()[a] >= k0;
+        if (inside) xs[a] = &x[f.f->keys()[a]];
+      }
+      if (inside) c += 0.5 * f.f->residual(xs).squaredNorm();
+    }
+    for (int id : landmarks_of_[k]) {
+      const auto pt = points_.find(id);
+      Vec3 p;
+      if (pt != points_.end())
+        p = pt->second;
+      else if (!pointAtEstimates(tracks_.at(id), &est, &p))
+        continue;
+      const Track& tr = tracks_.at(id);
+      for (const Observation& o : tr.l.obs) {
+        if (o.keyframe != k) continue;
+        Projection pr;
+        if (!project(x[k].nav, vision_.camera, p, o.uv, vision_.triangulation.min_depth, &pr)) continue;
+        c += 0.5 * vision_.loss.rho(((1.0 / vision_.sigma) * o.W * pr.r).squaredNorm());
+      }
+    }
+  }
+  return c;
 }
 
 int IncrementalSmoother::releaseStationary(double t) {

@@ -29,7 +29,14 @@ from previo._core import (
     marginal_covariance,
     solve,
 )
-from previo.backend.keyframe_loop import KeyframeLoop, OnlineEstimate, StandstillSettings, make_smoother, smoother_options
+from previo.backend.keyframe_loop import (
+    KeyframeLoop,
+    OnlineEstimate,
+    StandstillSettings,
+    incremental_options,
+    make_smoother,
+    smoother_options,
+)
 from previo.backend.keyframes import ImuStream, frames_of, pixel_whitening, vision_options
 from previo.backend.vio import Vio, VioResult, batch_problem
 
@@ -38,5 +45,6 @@ __all__ = [
     "ImuStream", "IncrementalOptions", "IncrementalSmoother", "KeyframeFactor", "KeyframeLoop", "KeyframeState",
     "LossKind", "OnlineEstimate", "PriorFactor", "Problem", "SolveReport", "SolveStatus", "SolverOptions",
     "StandstillSettings", "Vio", "VioResult", "VisionModel", "VisionOptions", "batch_problem", "frames_of",
-    "make_smoother", "marginal_covariance", "pixel_whitening", "smoother_options", "solve", "vision_options",
+    "incremental_options", "make_smoother", "marginal_covariance", "pixel_whitening", "smoother_options", "solve",
+    "vision_options",
 ]

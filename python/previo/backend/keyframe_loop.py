@@ -7,7 +7,8 @@ against the window (or IMU-propagated), and every online estimate handed to a ca
 The loop uses only this API of the smoother, so any smoother class offering it can be built by
 `make_smoother`: initialize(t_s, x0, P0, ids, uv, W), add_keyframe(t_s, pim, ids, uv, W, stationary=) ->
 update (.report, .reset), latest (.x), history(), causal_history(), latest_covariance(),
-refine_frame(pim, ids, uv, W) -> (.x, .covariance), release_stationary(t_s) -> count, num_resets.
+refine_frame(pim, ids, uv, W) -> (.x, .covariance), release_stationary(t_s) -> count, num_resets; of the
+incremental smoother also num_keyframes and converge(max_passes, tol) (its memory bound and final MAP).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo._core import FixedLagOptions, FixedLagSmoother, KeyframeState
+from previo._core import FixedLagOptions, FixedLagSmoother, IncrementalOptions, IncrementalSmoother, KeyframeState
 from previo.backend.keyframes import ImuStream, pixel_whitening
 from previo.backend.standstill import interval_at_rest, median_disparity
 
@@ -57,9 +58,29 @@ def smoother_options(window: int, max_iterations: int, marginalize_landmarks: bo
     return o
 
 
-def make_smoother(vision, options: FixedLagOptions, initial_span_s: float = 0.0) -> FixedLagSmoother:
-    """The one place a smoother is built: from the vision options, the smoother options and the span
-    before the first marginalization (set on `options`, FixedLagOptions.initial_span_s)."""
+def incremental_options(zero_velocity_sigma: float | None = None, report_keyframes: int | None = None,
+                        relinearize_threshold: float = 0.01, passes: int = 2) -> IncrementalOptions:
+    """The options of the incremental smoother over the whole run (IncrementalOptions,
+    docs/incremental_smoothing.md; report_keyframes: the consistency monitor's window); None keeps the
+    default. The online estimate asks for a tighter relinearization than the C++ default (0.05, one pass):
+    the new keyframe is relinearized within its own update (V1_01 track file, online ATE 2.71 instead of
+    3.17 cm, docs/pipeline.md "Smoother")."""
+    o = IncrementalOptions()
+    o.relinearize_threshold = float(relinearize_threshold)
+    o.passes = int(passes)
+    if zero_velocity_sigma is not None:
+        o.zero_velocity_sigma = zero_velocity_sigma
+    if report_keyframes is not None:
+        o.report_keyframes = int(report_keyframes)
+    return o
+
+
+def make_smoother(vision, options: FixedLagOptions | IncrementalOptions, initial_span_s: float = 0.0):
+    """The one place a smoother is built, by the kind of its options: the fixed-lag window
+    (FixedLagOptions; initial_span_s: the span before its first marginalization, set on `options`) or the
+    incremental smoother over the whole run (IncrementalOptions; it marginalizes nothing)."""
+    if isinstance(options, IncrementalOptions):
+        return IncrementalSmoother(vision, options)
     options.initial_span_s = float(initial_span_s)
     return FixedLagSmoother(vision, options)
 
@@ -73,24 +94,29 @@ class KeyframeLoop:
     """One smoother run at a time over an IMU stream.
 
     imu: ImuStream; params: previo.ImuParams; vision: VisionOptions; options: FixedLagOptions (see
-    smoother_options); camera / focal: a previo.datasets.CameraModel whose distortion turns the pixel
+    smoother_options) or IncrementalOptions (incremental_options), which choose the smoother; camera / focal: a previo.datasets.CameraModel whose distortion turns the pixel
     noise into per-observation whitening (pixel_whitening), or None for isotropic noise in normalized
     coordinates; standstill: zero-velocity keyframes (None: never); on_estimate(OnlineEstimate): every
     online estimate as it is made; keyframe_covariance: give keyframe estimates their marginal covariance;
     event(t_ns, kind, message): the loop's events (standstill, motion_onset, inconsistent, smoother_reset,
-    refine_skipped)."""
+    refine_skipped, smoother_restart); max_keyframes: with the incremental smoother (IncrementalOptions), a
+    run with more keyframes continues in a new smoother from the latest estimate and its marginal, which
+    bounds the memory (docs/pipeline.md, "Smoother")."""
 
-    def __init__(self, imu: ImuStream, params, vision, options: FixedLagOptions, camera=None, focal: float = 1.0,
+    def __init__(self, imu: ImuStream, params, vision, options: FixedLagOptions | IncrementalOptions, camera=None,
+                 focal: float = 1.0,
                  standstill: StandstillSettings | None = None,
                  on_estimate: Callable[[OnlineEstimate], None] | None = None, keyframe_covariance: bool = False,
-                 event: Callable[[int, str, str], None] | None = None):
+                 event: Callable[[int, str, str], None] | None = None, max_keyframes: int = 3000):
         self.imu, self.params, self.vision, self.options = imu, params, vision, options
+        self.max_keyframes = int(max_keyframes)
+        self._done: tuple[list[KeyframeState], list[KeyframeState]] = ([], [])  # finished parts of a full run
         self.camera, self.focal = camera, float(focal)
         self.standstill = standstill
         self.on_estimate = on_estimate
         self.keyframe_covariance = keyframe_covariance
         self.event = event or (lambda t, kind, message: None)
-        self.smoother: FixedLagSmoother | None = None
+        self.smoother: FixedLagSmoother | IncrementalSmoother | None = None
         self.update_time_s: list[float] = []  # wall time of each add_keyframe (solve + marginalization)
         self.reports: list = []
 
@@ -101,6 +127,7 @@ class KeyframeLoop:
         run starts a still stretch (a standstill initialization); monitor: an object whose
         update(t_ns, final_cost, observations) returns a warning or None after each keyframe."""
         sm = self.smoother = make_smoother(self.vision, self.options, initial_span_s)
+        self._done = ([], [])
         self.monitor = monitor
         sm.initialize(t_ns * 1e-9, x0, np.asarray(P0, float), ids, xn, self.whitening(xn))
         self.t_kf, self.last_kf = int(t_ns), (int(t_ns), ids, xn)  # last_kf, still_anchor: (t_ns, ids, xn)
@@ -151,7 +178,26 @@ class KeyframeLoop:
         self.t_kf, self.last_kf = int(t_ns), (int(t_ns), ids, xn)
         self.refine_failed = False
         self._emit_keyframe(t_ns)
+        if isinstance(sm, IncrementalSmoother) and sm.num_keyframes >= self.max_keyframes:
+            self._restart(t_ns, ids, xn)
         return up
+
+    def _restart(self, t_ns: int, ids: np.ndarray, xn: np.ndarray) -> None:
+        """A new incremental smoother from the latest keyframe, its estimate and marginal as the prior; the
+        finished part keeps its final estimates (converged first)."""
+        sm = self._sm()
+        assert isinstance(sm, IncrementalSmoother)
+        sm.converge(5, 1e-6)
+        x, P = self.latest, np.array(sm.latest_covariance())
+        hist, causal = self._done
+        hist += [_copy(h.x) for h in sm.history()][:-1]  # the latest keyframe starts the next part
+        causal += [_copy(h.x) for h in sm.causal_history()][:-1]
+        fresh = make_smoother(self.vision, self.options)
+        fresh.initialize(t_ns * 1e-9, x, 0.5 * (P + P.T), ids, xn, self.whitening(xn))
+        self.smoother = fresh
+        self.event(t_ns, "smoother_restart", f"{sm.num_keyframes} keyframes in the incremental smoother: it continues "
+                   "in a new one from the latest estimate and its marginal (landmarks seen before are not tied to "
+                   "the new part)")
 
     def frame(self, t_ns: int, ids: np.ndarray, xn: np.ndarray, refine: bool = True) -> OnlineEstimate:
         """The online estimate of a frame between keyframes, handed to on_estimate: the IMU prediction from
@@ -177,9 +223,15 @@ class KeyframeLoop:
 
     # ----------------------------------------------------------------------------------------------
     def close(self) -> tuple[list[KeyframeState], list[KeyframeState]]:
-        """Ends the run: (smoothed, causal) states of its keyframes (history(), causal_history())."""
+        """Ends the run: (smoothed, causal) states of its keyframes (history(), causal_history()). The
+        incremental smoother is first relinearized to convergence, so that the smoothed states are the
+        MAP of the whole run (IncrementalSmoother.converge)."""
         sm, self.smoother = self._sm(), None
-        return [_copy(h.x) for h in sm.history()], [_copy(h.x) for h in sm.causal_history()]
+        if isinstance(sm, IncrementalSmoother):
+            sm.converge(5, 1e-6)
+        hist, causal = self._done
+        self._done = ([], [])
+        return hist + [_copy(h.x) for h in sm.history()], causal + [_copy(h.x) for h in sm.causal_history()]
 
     def num_resets(self) -> int:
         return self._sm().num_resets
@@ -191,7 +243,7 @@ class KeyframeLoop:
         except RuntimeError:  # singular window (marginalCovariance says so)
             return None
 
-    def _sm(self) -> FixedLagSmoother:
+    def _sm(self) -> FixedLagSmoother | IncrementalSmoother:
         if self.smoother is None:
             raise RuntimeError("KeyframeLoop: no smoother run (start() first)")
         return self.smoother

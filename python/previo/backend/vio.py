@@ -15,7 +15,7 @@ from previo._core import (
     PriorFactor,
     Problem,
 )
-from previo.backend.keyframe_loop import KeyframeLoop, OnlineEstimate, smoother_options
+from previo.backend.keyframe_loop import KeyframeLoop, OnlineEstimate, incremental_options, smoother_options
 from previo.backend.keyframes import (
     ImuStream,
     frames_of,
@@ -54,24 +54,28 @@ class Vio:
     sigmas); keyframe_every: use every k-th frame as a keyframe; camera: a previo.datasets.CameraModel
     whose distortion turns the pixel noise into per-observation whitening (pixel_whitening), or None for
     noise isotropic in normalized coordinates; initial_span_s: no marginalization before the window spans
-    this long (FixedLagOptions.initial_span_s; for starts in motion)."""
+    this long (FixedLagOptions.initial_span_s; for starts in motion); smoother: "fixed-lag" (the window)
+    or "full" (incremental smoothing over the whole run, docs/incremental_smoothing.md)."""
 
     def __init__(self, imu_params, T_BC, pixel_sigma: float = 1.0, focal: float = 458.0, window: int = 10,
                  model: str = "structureless", loss: str = "cauchy", loss_threshold: float = 3.0,
                  keyframe_every: int = 1, marginalize_landmarks: bool = True, max_iterations: int = 8,
-                 min_parallax_deg: float = 1.0, camera=None, initial_span_s: float = 0.0):
+                 min_parallax_deg: float = 1.0, camera=None, initial_span_s: float = 0.0, smoother: str = "fixed-lag"):
         if keyframe_every < 1:
             raise ValueError("keyframe_every must be >= 1")
+        if smoother not in ("fixed-lag", "full"):
+            raise ValueError(f"smoother must be 'fixed-lag' or 'full', got {smoother!r}")
         self.params = imu_params
         self.vision = vision_options(T_BC, pixel_sigma / focal, model, loss, loss_threshold, min_parallax_deg)
-        self.options = smoother_options(window, max_iterations, marginalize_landmarks)
+        self.options = (incremental_options(report_keyframes=window) if smoother == "full"
+                        else smoother_options(window, max_iterations, marginalize_landmarks))
         self.initial_span_s = float(initial_span_s)
         self.keyframe_every = int(keyframe_every)
         self.camera, self.focal = camera, float(focal)
 
     def run(self, imu_t_ns, imu_acc, imu_gyro, tracks, x0: KeyframeState, P0: np.ndarray,
             progress: bool = False, on_estimate: Callable[[OnlineEstimate], None] | None = None) -> VioResult:
-        """Runs the fixed-lag smoother from the first frame (state x0, prior covariance P0 15x15) over
+        """Runs the smoother from the first frame (state x0, prior covariance P0 15x15) over
         every keyframe of `tracks` (previo.datasets.Tracks or [(t_ns, ids, uv)]) inside the IMU span.
         on_estimate(OnlineEstimate): each frame's online estimate as soon as it is made, keyframes (the
         smoother's latest, with its marginal covariance) and the frames between them (refined against the

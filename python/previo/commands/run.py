@@ -14,6 +14,8 @@ from previo.pipeline.session import open_input
 def run(args: argparse.Namespace) -> int:
     previous = check_run_dir(args.out)  # before any work; the old run is removed once the inputs opened
     config = load_config(args.config)
+    if args.smoother is not None:
+        config.backend.smoother = args.smoother
     progress = not args.quiet and sys.stderr.isatty()
     dataset = open_input(args.dataset, args.imu_yaml, args.calib, args.groundtruth, progress)
     if previous and not args.quiet:
@@ -55,6 +57,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calib", help="camera sensor.yaml or Kalibr camchain.yaml (needed for ROS bags)")
     p.add_argument("--groundtruth", help="reference trajectory recorded in run.json for `previo report` "
                    "(default: the EuRoC folder's state_groundtruth_estimate0)")
+    p.add_argument("--smoother", choices=("fixed-lag", "full"),
+                   help="the back-end (config key backend.smoother, default fixed-lag): the fixed-lag window, or "
+                        "incremental smoothing over the whole run (trajectory.txt its final estimate, "
+                        "trajectory_causal.txt the online one; docs/pipeline.md)")
     p.add_argument("--timing", action="store_true", help="print per-stage median timings")
     p.add_argument("--quiet", action="store_true", help="no log lines and no progress bar")
     p.set_defaults(func=run)

@@ -46,7 +46,9 @@ class Dataset:
             ngap = int(np.sum(d > 1.5 * np.median(d))) if d.size else 0
             out.append(f"cam0: {len(f)} frames, {f.rate_hz:.2f} Hz, {f.duration:.3f} s, "
                        f"{'images' if f.has_images else 'no images (timestamps only)'}, {ngap} gap(s)")
-        if self.tracks is not None:
+        if isinstance(self.tracks, TrackStream):
+            out.append(f"tracks: streamed from {self.tracks.path} (read during the run)")
+        elif self.tracks is not None:
             t = self.tracks
             lens = t.track_lengths()
             per = t.observations_per_frame()

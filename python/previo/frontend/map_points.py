@@ -103,6 +103,7 @@ class LandmarkMap:
         self.n_found = np.concatenate((self.n_found, np.zeros(n, np.int64)))
         self.n_failed = np.concatenate((self.n_failed, np.zeros(n, np.int64)))
         self.slot = np.concatenate((self.slot, self._slots(n, np.asarray(tiles).shape[1:])))
+        assert self._store is not None  # _slots made room
         self._store[self.slot[base:]] = tiles
         self._row.update(zip(ids.tolist(), range(base, base + n)))
 

@@ -110,7 +110,6 @@ class Reprojector:
         rows, uv = self.candidates(lmap, R_WC, p_WC, live_ids, live_px, top, n_search)
         if len(rows) == 0:
             return _empty()
-        assert lmap.tiles is not None  # a non-empty map has its tiles
         kfs = [lmap.keyframes[int(k)] for k in lmap.kf[rows]]
         R_ref = np.array([k.R_WC for k in kfs])
         ref_c = lmap.ref_c[rows]

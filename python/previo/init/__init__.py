@@ -14,10 +14,6 @@ from previo._core import (
     Resolvability,
     init_build_xi,
 )
-from previo.init.closed_form import closed_form, resolvability, solve_window
-from previo.geometry.gravity import gravity_aligned_rotation, yaw_alignment
-from previo.init.in_motion import InitStatus, InMotionInit, initialize_in_motion
-from previo.init.refine import WindowRefinement, gauge_prior, refine_window
 from previo.backend.standstill import (
     StandstillResult,
     detect_standstill,
@@ -26,6 +22,10 @@ from previo.backend.standstill import (
     median_disparity,
     standstill_init,
 )
+from previo.geometry.gravity import gravity_aligned_rotation, yaw_alignment
+from previo.init.closed_form import closed_form, resolvability, solve_window
+from previo.init.in_motion import InitStatus, InMotionInit, initialize_in_motion
+from previo.init.refine import WindowRefinement, gauge_prior, refine_window
 from previo.init.window import (
     camera_transform,
     window_from_measurements,

@@ -13,11 +13,11 @@ from enum import Enum
 import numpy as np
 
 from previo import NavState
-from previo.datasets.imu import ImuData
-from previo.init.closed_form import closed_form
-from previo.geometry.gravity import gravity_aligned_rotation
-from previo.init.robust import robust_solution
 from previo.backend.standstill import is_standstill
+from previo.datasets.imu import ImuData
+from previo.geometry.gravity import gravity_aligned_rotation
+from previo.init.closed_form import closed_form
+from previo.init.robust import robust_solution
 from previo.init.window import camera_transform, window_from_measurements
 
 

@@ -18,6 +18,7 @@ from previo._core import (
     VisionModel,
     VisionOptions,
 )
+from previo.datasets.tracks import Tracks
 from previo.geometry.rotations import quat_to_rot
 from previo.sim import scenario, simulate
 
@@ -96,12 +97,14 @@ def make_sequence(num_frames: int, samples_per_frame: int = 10, seed: int = 0, i
         raise ValueError("make_sequence: camera stamps do not fall on every K-th IMU stamp")
     gt = d.ground_truth
     assert gt.v is not None and gt.b_a is not None and gt.b_g is not None  # a simulation's full ground truth
+    tracks = d.tracks
+    assert isinstance(tracks, Tracks)  # a simulation's tracks are whole
     obs = []
     for j in range(num_frames):
-        sel = d.tracks.frame == j
-        xn = d.tracks.xn[sel]
+        sel = tracks.frame == j
+        xn = tracks.xn[sel]
         ok = np.all(np.isfinite(xn), axis=1)
-        obs.append((d.tracks.track_id[sel][ok].astype(np.int64), np.ascontiguousarray(xn[ok], dtype=float)))
+        obs.append((tracks.track_id[sel][ok].astype(np.int64), np.ascontiguousarray(xn[ok], dtype=float)))
     T_BC = s.vision.T_BC
     depth = _depths(d, obs, frames, T_BC, depth_sigma if camera_noise else 0.0, seed) if rgbd else None
     vo = VisionOptions()

@@ -39,6 +39,11 @@ class InputConfig:
 
 @dataclass
 class BackendConfig:
+    # The smoother (docs/pipeline.md, "Smoother"): "fixed-lag" (the window below) or "full" (incremental
+    # smoothing over the whole run, docs/incremental_smoothing.md), which continues in a new smoother
+    # after full_max_keyframes keyframes (its memory bound).
+    smoother: str = "fixed-lag"
+    full_max_keyframes: int = 3000
     # Fixed-lag smoother (previo.backend): keyframes in the window, pixel noise, landmark model, robust loss.
     window: int = 20
     pixel_sigma: float = 0.5
@@ -109,6 +114,7 @@ class TrackingConfig:
 
 _SECTIONS = {"input": InputConfig, "backend": BackendConfig, "init": InitConfig, "tracking": TrackingConfig}
 _CHOICES = {("input", "source"): ("auto", "images", "tracks"), ("backend", "model"): ("structureless", "landmark"),
+            ("backend", "smoother"): ("fixed-lag", "full"),
             ("backend", "loss"): ("cauchy", "huber", "none")}
 
 
@@ -116,7 +122,7 @@ _CHOICES = {("input", "source"): ("auto", "images", "tracks"), ("backend", "mode
 # the run hang or allocate without bound (docs/pipeline.md, Configuration); keys not listed must be > 0.
 _RANGES = {
     ("input", "keyframe_every"): (1, 1000), ("input", "start_s"): (0.0, 1e7), ("input", "end_s"): (0.0, 1e7),
-    ("backend", "window"): (2, 1000), ("backend", "pixel_sigma"): (1e-3, 100.0),
+    ("backend", "window"): (2, 1000), ("backend", "full_max_keyframes"): (10, 10_000_000), ("backend", "pixel_sigma"): (1e-3, 100.0),
     ("backend", "loss_threshold"): (1e-3, 1e3), ("backend", "max_iterations"): (1, 1000),
     ("backend", "min_parallax_deg"): (0.0, 90.0), ("backend", "max_speed"): (1e-3, 1e4),
     ("init", "standstill_window_s"): (1e-3, 60.0), ("init", "in_motion_min_frames"): (3, 1000),

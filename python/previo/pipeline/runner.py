@@ -22,11 +22,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from previo.backend import (
+    FixedLagOptions,
     ImuStream,
+    IncrementalOptions,
     KeyframeLoop,
     KeyframeState,
     OnlineEstimate,
     StandstillSettings,
+    incremental_options,
     smoother_options,
     vision_options,
 )
@@ -117,8 +120,12 @@ class Pipeline:
         focal = self.focal = float(calibration.camera.intrinsics[0])
         self.vision = vision_options(calibration.T_BC, b.pixel_sigma / focal, b.model, b.loss, b.loss_threshold,
                                      b.min_parallax_deg)
-        self.options = smoother_options(b.window, b.max_iterations, max_speed=b.max_speed,
-                                        zero_velocity_sigma=self.cfg.tracking.zero_velocity_sigma)
+        self.options: FixedLagOptions | IncrementalOptions
+        if b.smoother == "full":
+            self.options = incremental_options(self.cfg.tracking.zero_velocity_sigma, report_keyframes=b.window)
+        else:
+            self.options = smoother_options(b.window, b.max_iterations, max_speed=b.max_speed,
+                                            zero_velocity_sigma=self.cfg.tracking.zero_velocity_sigma)
         trk, ini = self.cfg.tracking, self.cfg.init
         self.standstill = StandstillSettings(ini.standstill_acc_dev, ini.standstill_gyro_dev, trk.still_disparity_px,
                                              trk.min_features, trk.onset_lookback_s) if trk.zero_velocity else None
@@ -136,7 +143,8 @@ class Pipeline:
     def _reset_state(self):
         # the back-end's keyframe loop: its smoother runs from each (re-)initialization to the segment's end
         self.loop = KeyframeLoop(self.imu, self.params, self.vision, self.options, self.calibration.camera, self.focal,
-                                 self.standstill, on_estimate=self._on_estimate, event=self.event)
+                                 self.standstill, on_estimate=self._on_estimate, event=self.event,
+                                 max_keyframes=self.cfg.backend.full_max_keyframes)
         self.segment: Segment | None = None
         self.segments: list[Segment] = []
         self.frames: list[FrameEstimate] = []
@@ -415,7 +423,7 @@ class Pipeline:
         self.reference = None
         self.lost_since = None
         self.loop.start(fr.t_ns, x0, P0, fr.ids, fr.xn, span_s, at_rest=method.endswith("standstill"),
-                        monitor=ConsistencyMonitor(self.options.window))
+                        monitor=ConsistencyMonitor(self.cfg.backend.window))
         self.event(fr.t_ns, "initialized", f"{method}: {detail}")
 
 

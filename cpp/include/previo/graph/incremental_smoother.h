@@ -37,9 +37,16 @@ struct IncrementalOptions {
   // Memory: cliques of keyframes (and their points) older than this many keyframes keep no cached
   // separator information (BayesTree::setCacheBoundary); 0 keeps it all.
   int cached_keyframes = 100;
+  // Keyframes whose factors' cost the update reports (IncrementalUpdate.report.final_cost).
+  int report_keyframes = 10;
 };
 
 struct IncrementalUpdate {
+  // As FixedLagUpdate's: status converged, final_cost the cost of the factors of the last
+  // IncrementalOptions.report_keyframes keyframes at the new estimate (the consistency monitor's window),
+  // time_s as below. A full smoother is never reset.
+  SolveReport report;
+  bool reset = false;
   EliminationStats elimination;  // summed over the passes
   int relinearized = 0;          // keyframes and points whose linearization point moved
   int solved = 0;                // nodes back-substituted
@@ -115,6 +122,10 @@ class IncrementalSmoother {
   int relinearize(double tol);
   void eliminateAndSolve(double wildfire, IncrementalUpdate* up);
   void updatePoints();
+  bool pointAtEstimates(const Track& tr, std::vector<KeyframeState>* est, Vec3* p) const;
+  // Cost at the current estimates of the keyframe factors within the last `keyframes` keyframes and of
+  // their observations (robust loss).
+  double recentCost(int keyframes) const;
 
   VisionOptions vision_;
   IncrementalOptions opt_;
