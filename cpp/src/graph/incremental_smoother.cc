@@ -29,7 +29,7 @@ IncrementalSmoother::IncrementalSmoother(const VisionOptions& vision, const Incr
   if (!(options.wildfire_threshold >= 0.0)) throw std::invalid_argument("IncrementalOptions.wildfire_threshold must be >= 0");
   if (options.passes < 1) throw std::invalid_argument("IncrementalOptions.passes must be >= 1");
   if (options.cached_keyframes < 0) throw std::invalid_argument("IncrementalOptions.cached_keyframes must be >= 0");
-  if (options.report_keyframes < 1) throw std::invalid_argument("IncrementalOptions.report_keyframes must be >= 1");
+  if (options.report_keyframes < 0) throw std::invalid_argument("IncrementalOptions.report_keyframes must be >= 0");
   if (!(options.zero_velocity_sigma > 0.0)) throw std::invalid_argument("IncrementalOptions.zero_velocity_sigma must be > 0");
 }
 
@@ -213,9 +213,13 @@ void IncrementalSmoother::addObservations(int k, const std::vector<std::pair<int
   }
 }
 
-int IncrementalSmoother::relinearize(double tol) {
+int IncrementalSmoother::relinearize(double tol, bool whole_run) {
   std::set<int> kfs, pts;
-  for (int k = 0; k < numKeyframes(); ++k) {
+  // Within the cached keyframes only, unless asked for the whole run: relinearizing an older variable
+  // would re-eliminate its clique's subtree, whose cached information was dropped (a spike in proportion
+  // to the run's length); its estimate still moves by its step.
+  const int k0 = whole_run || opt_.cached_keyframes == 0 ? 0 : std::max(0, numKeyframes() - opt_.cached_keyframes);
+  for (int k = k0; k < numKeyframes(); ++k) {
     Vec15 d;
     d << tree_.step(pose_node_[k]), tree_.step(motion_node_[k]);
     if (d.cwiseAbs().maxCoeff() > tol) {
@@ -225,7 +229,8 @@ int IncrementalSmoother::relinearize(double tol) {
       kfs.insert(k);
     }
   }
-  for (const auto& pn : point_track_) {
+  for (auto it = point_track_.lower_bound(k0 > 0 ? pose_node_[k0] : 0); it != point_track_.end(); ++it) {
+    const auto& pn = *it;
     const Eigen::VectorXd& s = tree_.step(pn.first);
     if (s.cwiseAbs().maxCoeff() > tol) {
       tracks_[pn.second].theta += s;
@@ -280,12 +285,15 @@ bool IncrementalSmoother::pointAtEstimates(const Track& tr, std::vector<Keyframe
   return true;
 }
 
-void IncrementalSmoother::updatePoints() {
+const std::map<int, Vec3>& IncrementalSmoother::points() const {
+  if (points_valid_) return points_;
+  points_valid_ = true;
   points_.clear();
   std::vector<KeyframeState> est;
   Vec3 p;
   for (int id : landmarks_of_.back())
     if (pointAtEstimates(tracks_.at(id), &est, &p)) points_[id] = p;
+  return points_;
 }
 
 void IncrementalSmoother::initialize(double t, const KeyframeState& x0, const Mat15& cov,
@@ -302,7 +310,7 @@ void IncrementalSmoother::initialize(double t, const KeyframeState& x0, const Ma
   addObservations(0, obs, whitening);
   IncrementalUpdate up;
   eliminateAndSolve(opt_.wildfire_threshold, &up);
-  updatePoints();
+  points_valid_ = false;
   causal_.push_back(latest());
 }
 
@@ -317,7 +325,7 @@ IncrementalUpdate IncrementalSmoother::addKeyframe(double t, const Preintegrated
   checkKeyframeObservations(kWho, obs, whitening);
   const auto t0 = std::chrono::steady_clock::now();
   IncrementalUpdate up;
-  up.relinearized += relinearize(opt_.relinearize_threshold);
+  up.relinearized += relinearize(opt_.relinearize_threshold, false);
   const KeyframeState prev = estimate(numKeyframes() - 1);
   const KeyframeState predicted(pim.predict(prev.nav, prev.ba, prev.bg), prev.ba, prev.bg);
   if (!(predicted.nav.p.allFinite() && predicted.nav.v.allFinite() && predicted.nav.R.allFinite()))
@@ -333,19 +341,18 @@ IncrementalUpdate IncrementalSmoother::addKeyframe(double t, const Preintegrated
   addObservations(k, obs, whitening);
   eliminateAndSolve(opt_.wildfire_threshold, &up);
   while (up.passes < opt_.passes) {
-    const int moved = relinearize(opt_.relinearize_threshold);
+    const int moved = relinearize(opt_.relinearize_threshold, false);
     if (moved == 0) break;
     up.relinearized += moved;
     eliminateAndSolve(opt_.wildfire_threshold, &up);
   }
-  updatePoints();
+  points_valid_ = false;
   causal_.push_back(latest());
   up.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   up.report.status = SolveStatus::kConverged;
   up.report.iterations = up.report.linearizations = up.passes;
-  up.report.final_cost = recentCost(opt_.report_keyframes);
+  if (opt_.report_keyframes > 0) up.report.final_cost = recentCost(opt_.report_keyframes);
   up.report.time_s = up.time_s;
-  up.report.active_landmarks = static_cast<int>(points_.size());
   return up;
 }
 
@@ -369,9 +376,9 @@ double IncrementalSmoother::recentCost(int keyframes) const {
       if (inside) c += 0.5 * f.f->residual(xs).squaredNorm();
     }
     for (int id : landmarks_of_[k]) {
-      const auto pt = points_.find(id);
+      const auto pt = points().find(id);
       Vec3 p;
-      if (pt != points_.end())
+      if (pt != points().end())
         p = pt->second;
       else if (!pointAtEstimates(tracks_.at(id), &est, &p))
         continue;
@@ -403,7 +410,7 @@ int IncrementalSmoother::releaseStationary(double t) {
   if (released > 0) {
     IncrementalUpdate up;
     eliminateAndSolve(opt_.wildfire_threshold, &up);
-    updatePoints();
+    points_valid_ = false;
   }
   return released;
 }
@@ -412,11 +419,11 @@ int IncrementalSmoother::converge(int max_passes, double tol) {
   if (theta_.empty()) throw std::logic_error("IncrementalSmoother::converge before initialize()");
   int passes = 0;
   IncrementalUpdate up;
-  while (passes < max_passes && relinearize(tol) > 0) {
+  while (passes < max_passes && relinearize(tol, true) > 0) {
     eliminateAndSolve(0.0, &up);
     ++passes;
   }
-  updatePoints();
+  points_valid_ = false;
   return passes;
 }
 
@@ -432,15 +439,15 @@ FrameRefinement IncrementalSmoother::refineFrame(const PreintegratedImu& pim, co
   checkKeyframeObservations(kWho, obs, whitening);
   std::map<int, Mat3> point_info;
   for (const auto& o : obs) {
-    const auto pt = points_.find(o.first);
-    if (pt == points_.end()) continue;
+    const auto pt = points().find(o.first);
+    if (pt == points().end()) continue;
     const std::vector<Observation>& views = tracks_.at(o.first).l.obs;
     Mat3& H = point_info[o.first];
     H.setZero();
     for (std::size_t a = views.size() > kPointCovarianceViews ? views.size() - kPointCovarianceViews : 0; a < views.size(); ++a)
       H += pointInformation(vision_, estimate(views[a].keyframe).nav, views[a].uv, views[a].W, pt->second);
   }
-  return refineAfterKeyframe(vision_, latest().x, latestCovariance(), pim, obs, whitening, points_, point_info);
+  return refineAfterKeyframe(vision_, latest().x, latestCovariance(), pim, obs, whitening, points(), point_info);
 }
 
 Problem IncrementalSmoother::problem() const {

@@ -35,10 +35,12 @@ struct IncrementalOptions {
   // Velocity sigma [m/s] of the zero-velocity factor on a keyframe added as stationary.
   double zero_velocity_sigma = 0.01;
   // Memory: cliques of keyframes (and their points) older than this many keyframes keep no cached
-  // separator information (BayesTree::setCacheBoundary); 0 keeps it all.
+  // separator information (BayesTree::setCacheBoundary), and the updates relinearize only the variables
+  // within it (converge() relinearizes the whole run); 0 keeps everything and relinearizes everything.
   int cached_keyframes = 100;
-  // Keyframes whose factors' cost the update reports (IncrementalUpdate.report.final_cost).
-  int report_keyframes = 10;
+  // Keyframes whose factors' cost the update reports (IncrementalUpdate.report.final_cost; 0: none,
+  // the cost is then 0). The pipeline's consistency monitor asks for its window.
+  int report_keyframes = 0;
 };
 
 struct IncrementalUpdate {
@@ -85,7 +87,7 @@ class IncrementalSmoother {
   FrameRefinement refineFrame(const PreintegratedImu& pim, const std::vector<std::pair<int, Vec2>>& observations,
                               const std::vector<Mat2>& whitening = {});
   // Points of the active landmarks seen by the latest keyframe, world frame.
-  const std::map<int, Vec3>& points() const { return points_; }
+  const std::map<int, Vec3>& points() const;  // computed on first use after an update
   int numResets() const { return 0; }  // the full smoother never resets (API parity with the fixed-lag one)
 
   // The same graph as a batch Problem at the current estimates (for the batch solver and its marginals):
@@ -118,10 +120,10 @@ class IncrementalSmoother {
   // views; projection: the views in `keyframes`, all if empty).
   void relinearizeLandmark(int id, Track& tr, const std::set<int>* keyframes = nullptr);
   bool observationFactor(const Track& tr, std::size_t a, HessianFactor* f) const;
-  // Moves the linearization point of every variable whose step exceeds tol; relinearizes their factors.
-  int relinearize(double tol);
+  // Moves the linearization point of every variable whose step exceeds tol (of the cached keyframes and
+  // their points, or of the whole run); relinearizes their factors.
+  int relinearize(double tol, bool whole_run);
   void eliminateAndSolve(double wildfire, IncrementalUpdate* up);
-  void updatePoints();
   bool pointAtEstimates(const Track& tr, std::vector<KeyframeState>* est, Vec3* p) const;
   // Cost at the current estimates of the keyframe factors within the last `keyframes` keyframes and of
   // their observations (robust loss).
@@ -140,7 +142,8 @@ class IncrementalSmoother {
   std::map<int, int> point_track_;              // point node -> landmark id
   std::map<int, int> zero_velocity_;            // keyframe -> index into kf_factors_
   std::vector<KeyframeEstimate> causal_;
-  std::map<int, Vec3> points_;
+  mutable std::map<int, Vec3> points_;
+  mutable bool points_valid_ = false;
 };
 
 }  // namespace previo
