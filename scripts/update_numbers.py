@@ -114,11 +114,26 @@ def parse_martinelli_ekf(out: str) -> dict:
 SCALES_PCT = (80, 90, 100, 110, 120, 130)
 
 
+def parse_incremental_growth(out: str) -> dict:
+    """Rows `keyframes tail-median tail-p95 median p95 tree-MB KB/keyframe RSS-MB` of
+    bench/bench_incremental_growth.py -> tail_med_{n}, tail_p95_{n}, med_{n}, p95_{n}, tree_mb_{n},
+    kb_per_kf_{n}, rss_mb_{n} (n: the keyframes asked for, 600 for 601)."""
+    v: dict = {}
+    row = r"^\s+(\d+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+(\d+)\s*$"
+    for m in re.finditer(row, out, re.MULTILINE):
+        n = int(m.group(1)) - 1
+        keys = ("tail_med", "tail_p95", "med", "p95", "tree_mb", "kb_per_kf", "rss_mb")
+        v.update({f"{k}_{n}": float(x) for k, x in zip(keys, m.groups()[1:], strict=True)})
+    return v
+
+
 # name -> (arguments of `previo`, parser, what it costs)
 MEASUREMENTS = {
     "liu-table1": (["reproduce", "liu-table1", "--out", "{tmp}/liu"], parse_liu_table1, "~5 s CPU"),
     "demo": (["demo", "--out", "{tmp}/demo", "--quiet"], parse_demo, "~30 s CPU"),
     "martinelli-ekf": (["reproduce", "martinelli-ekf", "--out", "{tmp}/ekf"], parse_martinelli_ekf, "~90 s CPU"),
+    "incremental-growth": (["bench", "--dir", str(REPO), "incremental_growth"], parse_incremental_growth,
+                           "~2 min CPU, ~2 GB"),
 }
 
 
