@@ -12,6 +12,7 @@ import pytest
 from conftest import position_errors
 from previo.datasets import Frames, ImuData
 from previo.pipeline import open_dataset, run_dataset
+from previo.pipeline.runner import FrameStatus
 
 pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
@@ -65,7 +66,7 @@ def test_long_black_interval_reinitializes(rendered_flight, tmp_path):
     assert "reinit_needed" in _kinds(s)
     assert [g["method"] for g in s["segments"]] == ["standstill", "re-in-motion"]  # measured: at 6.0 s
     # IMU-only poses only within the bound: none later than max_imu_only_s after the last keyframe.
-    lost = [f for f in result.frames if f.status == "imu_only"]
+    lost = [f for f in result.frames if f.status == FrameStatus.IMU_ONLY]
     assert lost and (lost[-1].t_ns - lost[0].t_ns) * 1e-9 <= 1.0 + 1e-9
     # Everything before the loss is kept in the written trajectory.
     traj = np.loadtxt(tmp_path / "trajectory.txt")

@@ -23,7 +23,7 @@ import numpy as np
 from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
 from previo.geometry.rotations import rot_to_quat
 from previo.pipeline.config import PipelineConfig, write_config
-from previo.pipeline.runner import RunResult
+from previo.pipeline.runner import FrameStatus, RunResult
 
 # What write_run and `previo report` put in a run directory: a directory holding only these is a previo
 # run, which a new run into it replaces whole (docs/pipeline.md, "Run directory").
@@ -113,7 +113,7 @@ def write_run(out_dir, result: RunResult, smoothed: list, config: PipelineConfig
     write_tum(os.path.join(out_dir, "keyframes.txt"), _gt(kf_t, [x for s in result.segments for x in s.smoothed]))
     with open(os.path.join(out_dir, "frames.csv"), "w", encoding="utf-8") as f:
         f.write("t_ns,status,keyframe,segment\n")
-        f.writelines(f"{r.t_ns},{r.status},{int(r.keyframe)},{r.segment}\n" for r in result.frames)
+        f.writelines(f"{r.t_ns},{r.status.value},{int(r.keyframe)},{r.segment}\n" for r in result.frames)
     with open(os.path.join(out_dir, "timing.csv"), "w", encoding="utf-8") as f:
         f.write("t_ns,load_ms,frontend_ms,backend_ms,total_ms\n")
         f.writelines(f"{int(r[0])}," + ",".join(f"{x:.4f}" for x in r[1:]) + "\n" for r in result.timing)
@@ -129,7 +129,7 @@ def write_run(out_dir, result: RunResult, smoothed: list, config: PipelineConfig
         "segments": [{"t0_ns": s.t0_ns, "method": s.method, "keyframes": len(s.keyframe_t_ns), "resets": s.resets}
                      for s in result.segments],
         "reinitializations": max(0, len(result.segments) - 1),
-        "imu_only_frames": sum(f.status == "imu_only" for f in result.frames),
+        "imu_only_frames": sum(f.status == FrameStatus.IMU_ONLY for f in result.frames),
         "events": result.events,
         "timing": timing_summary(result),
         "wall_s": result.wall_s,

@@ -18,6 +18,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from previo.backend import (
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Tracks
 from previo.init import (
+    InitStatus,
     detect_standstill,
     initialize_in_motion,
     refine_window,
@@ -55,12 +57,27 @@ class PipelineStop(RuntimeError):
     """A stage failed: the run stops, what was estimated before is kept."""
 
 
+class FrameStatus(str, Enum):
+    """How a frame was posed: TRACKING, a keyframe solved by the smoother or a frame refined against its
+    points; IMU_ONLY, tracking lost, IMU-propagated from the last keyframe. A str (frames.csv holds the value)."""
+
+    TRACKING = "tracking"
+    IMU_ONLY = "imu_only"
+
+
+class StepOutcome(str, Enum):
+    """What one input frame came to (the run's frame counts, run.json "frames")."""
+
+    POSED = "posed"
+    NO_IMU = "no_imu"
+    UNINITIALIZED = "uninitialized"
+    LOST = "lost"
+
+
 @dataclass
 class FrameEstimate:
     t_ns: int
-    # "tracking": a keyframe solved by the smoother, or a frame refined against the window's points;
-    # "imu_only": tracking lost, IMU-propagated from the last keyframe
-    status: str
+    status: FrameStatus
     keyframe: bool
     segment: int
     anchor: int  # keyframe index within the segment the pose is propagated from
@@ -235,7 +252,7 @@ class Pipeline:
                 stopped = f"internal error at t = {fr.t_ns} ns: {type(e).__name__}: {e}"
                 break
             b_ms = (time.perf_counter() - b_start) * 1e3
-            counts[status] = counts.get(status, 0) + 1
+            counts[status.value] = counts.get(status.value, 0) + 1
             load = fr.load_ms if np.isfinite(fr.load_ms) else 0.0
             timing.append((fr.t_ns, fr.load_ms, fr.frontend_ms, b_ms,
                            load + (fr.frontend_ms if np.isfinite(fr.frontend_ms) else 0.0) + b_ms))
@@ -250,11 +267,11 @@ class Pipeline:
         return RunResult(self.frames, self.segments, self.events, timing, counts, stopped, wall, data_s, self.params, cpu)
 
     # ----------------------------------------------------------------------------------------------
-    def _step(self, fr: FrameInput) -> str:
+    def _step(self, fr: FrameInput) -> StepOutcome:
         """One frame; returns its status for the counts: posed, uninitialized, lost, no_imu."""
         t = fr.t_ns
         if not (self.imu.t[0] <= t <= self.imu.t[-1]) or any(a < t < b for a, b in self._gaps):
-            return "no_imu"
+            return StepOutcome.NO_IMU
         if self.loop.smoother is None:
             return self._initialize(fr)
         _, t_kf = self._live()
@@ -270,7 +287,7 @@ class Pipeline:
                 self.event(t, "tracking_recovered", f"after {(t - self.lost_since) * 1e-9:.3f} s of IMU-only propagation")
                 self.lost_since = None
             self._add_keyframe(fr)
-            return "posed"
+            return StepOutcome.POSED
         if not usable and self.lost_since is None:
             self.lost_since = t
             why = ", ".join(fl for fl in fr.flags if fl in ("black", "frozen")) or f"{len(fr.ids)} features"
@@ -279,12 +296,12 @@ class Pipeline:
             self.event(t, "reinit_needed", f"no vision for {(t - t_kf) * 1e-9:.3f} s "
                        f"(> max_imu_only_s = {self.cfg.tracking.max_imu_only_s} s): re-initializing")
             self._lose(t, propagate=True)
-            return self._initialize(fr) if usable else "lost"
+            return self._initialize(fr) if usable else StepOutcome.LOST
         try:  # refined against the window while tracking, else IMU-propagated (emitted by _on_estimate)
             self.loop.frame(t, fr.ids, fr.xn, refine=self.lost_since is None and usable)
         except ValueError as e:  # bad input (e.g. a degenerate IMU noise model), as for a keyframe
             raise PipelineStop(f"back-end failed at t = {t} ns: {e}") from None
-        return "posed"
+        return StepOutcome.POSED
 
     def _live(self) -> tuple[Segment, int]:
         """The current segment and the last keyframe stamp (after an initialization)."""
@@ -298,7 +315,7 @@ class Pipeline:
         if e.keyframe:
             seg.keyframe_t_ns.append(e.t_ns)
             seg.causal.append(e.x)
-        status = "imu_only" if self.lost_since is not None and not e.keyframe else "tracking"
+        status = FrameStatus.IMU_ONLY if self.lost_since is not None and not e.keyframe else FrameStatus.TRACKING
         estimate = FrameEstimate(e.t_ns, status, e.keyframe, len(self.segments), len(seg.causal) - 1, e.x, e.covariance)
         self.frames.append(estimate)
         if self.on_estimate is not None:
@@ -338,12 +355,12 @@ class Pipeline:
         self.segments.append(seg)
         self.segment, self.buffer = None, []
 
-    def _initialize(self, fr: FrameInput) -> str:
+    def _initialize(self, fr: FrameInput) -> StepOutcome:
         """Tries to initialize at this frame (standstill) or over the buffered frames (in motion)."""
         ini = self.cfg.init
         if len(fr.ids) < self.cfg.tracking.min_features:
             self.buffer = []
-            return "uninitialized"
+            return StepOutcome.UNINITIALIZED
         re = "re-" if self.reference is not None else ""
         sel = slice(int(np.searchsorted(self.imu.t, fr.t_ns)), None)  # the samples from the frame on (views)
         try:
@@ -368,20 +385,20 @@ class Pipeline:
             self._start(fr, x0, r.covariance, f"{re}standstill",
                         f"still for {(t_end - fr.t_ns) * 1e-9:.2f} s ({r.samples} IMU samples), "
                         f"b_g = {np.round(x0.bias_gyro, 5).tolist()}")
-            return "posed"
+            return StepOutcome.POSED
         if not ini.in_motion:
             self.buffer = []
-            return "uninitialized"
+            return StepOutcome.UNINITIALIZED
         self.buffer.append(fr)
         if len(self.buffer) < ini.in_motion_min_frames:
-            return "uninitialized"
+            return StepOutcome.UNINITIALIZED
         res = initialize_in_motion(self.imu_data, _tracks_of(self.buffer), self.calibration,
                                    min_frames=ini.in_motion_min_frames, max_frames=ini.in_motion_max_frames,
                                    imu_params=self.params)
-        if res.status != "unique" or res.state is None or res.bias_acc is None or res.bias_gyro is None:
+        if res.status != InitStatus.UNIQUE or res.state is None or res.bias_acc is None or res.bias_gyro is None:
             if len(self.buffer) >= ini.in_motion_max_frames:
                 self.buffer.pop(0)
-            return "uninitialized"
+            return StepOutcome.UNINITIALIZED
         first, rest = self.buffer[0], self.buffer[1:]
         sig_yaw, sig_pos = ini.sigma_yaw, ini.sigma_pos
         carried = self._carried(first.t_ns)
@@ -395,7 +412,7 @@ class Pipeline:
         except RuntimeError:  # singular window information (marginalCovariance): wait for more frames
             if len(self.buffer) >= ini.in_motion_max_frames:
                 self.buffer.pop(0)
-            return "uninitialized"
+            return StepOutcome.UNINITIALIZED
         x0, P0 = ref.states[0], ref.prior_covariance
         if carried is not None:  # yaw and position of the reference; v <- v + dv is in world axes
             A = yaw_alignment(carried.state.R, np.asarray(x0.R))
@@ -407,7 +424,7 @@ class Pipeline:
         self._start(first, x0, P0, f"{re}in-motion", res.reason, span_s=ini.in_motion_span_s)
         for f in rest:  # replay the window's frames through the smoother (their information enters once)
             self._step(f)
-        return "posed"
+        return StepOutcome.POSED
 
     def _carried(self, t: int) -> CarriedReference | None:
         """The reference carried to t for a re-initialization starting there (None for a first start)."""
