@@ -107,7 +107,7 @@ class KeyframeLoop:
                  focal: float = 1.0,
                  standstill: StandstillSettings | None = None,
                  on_estimate: Callable[[OnlineEstimate], None] | None = None, keyframe_covariance: bool = False,
-                 event: Callable[[int, str, str], None] | None = None, max_keyframes: int = 3000):
+                 event: Callable[[int, str, str], None] | None = None, max_keyframes: int = 1000):
         self.imu, self.params, self.vision, self.options = imu, params, vision, options
         self.max_keyframes = int(max_keyframes)
         self._done: tuple[list[KeyframeState], list[KeyframeState]] = ([], [])  # finished parts of a full run

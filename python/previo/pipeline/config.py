@@ -43,7 +43,7 @@ class BackendConfig:
     # smoothing over the whole run, docs/incremental_smoothing.md), which continues in a new smoother
     # after full_max_keyframes keyframes (its memory bound).
     smoother: str = "fixed-lag"
-    full_max_keyframes: int = 3000
+    full_max_keyframes: int = 1000
     # Fixed-lag smoother (previo.backend): keyframes in the window, pixel noise, landmark model, robust loss.
     window: int = 20
     pixel_sigma: float = 0.5
