@@ -27,7 +27,7 @@ from previo import sim
 from previo.sim.reobserved import one_id_per_point
 from previo.backend import KeyframeState, SolverOptions, Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
-from previo.datasets import GroundTruth
+from previo.datasets import Trajectory
 from previo.geometry.rotations import quat_to_rot, rot_to_quat
 from previo.eval.metrics import ate
 
@@ -40,7 +40,7 @@ MIN_OBS_ISAM2 = 5  # a landmark enters ISAM2 at this many observations (fewer: i
 
 
 def _traj(xs, t):
-    return GroundTruth(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+    return Trajectory(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
 def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2, vision="projection"):

@@ -19,7 +19,7 @@ import numpy as np
 from previo._core import PriorFactor, SolverOptions, solve
 from previo.backend import batch_problem
 from previo.init.standstill import detect_standstill, standstill_init
-from previo.datasets.groundtruth import GroundTruth
+from previo.datasets.trajectory import Trajectory
 from previo.geometry.rotations import rot_to_quat
 from previo.eval.metrics import ate, load_trajectory
 from previo.pipeline.config import PipelineConfig
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
     ref = load_trajectory(gt_path)
 
     def traj(t, xs):
-        return GroundTruth(np.array(t, np.int64), np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+        return Trajectory(np.array(t, np.int64), np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
     t_best = [t for t, _, _ in best]
     rows = [("causal MAP of the whole history (best online)", traj(t_best, [x for _, x, _ in best])),

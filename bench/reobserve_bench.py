@@ -242,10 +242,10 @@ def motion_prior_table(seconds: float, seed: int) -> None:
 
 
 def _trajectory(stamps: np.ndarray, xs: list):
-    from previo.datasets.groundtruth import GroundTruth
+    from previo.datasets.trajectory import Trajectory
     from previo.geometry.rotations import rot_to_quat
 
-    return GroundTruth(stamps, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+    return Trajectory(stamps, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
 def batch_ate(seconds: float, seed: int) -> None:

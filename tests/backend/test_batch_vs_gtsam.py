@@ -11,7 +11,7 @@ import pytest
 
 from previo.backend import Vio, batch_problem, solve
 from previo.backend import gtsam_reference as ref
-from previo.datasets import GroundTruth
+from previo.datasets import Trajectory
 from previo.geometry.rotations import rot_to_quat
 from previo.eval.metrics import ate
 
@@ -21,7 +21,7 @@ KF_EVERY = 2  # 20 Hz camera -> 10 Hz keyframes
 
 
 def _traj(xs, t):
-    return GroundTruth(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
+    return Trajectory(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 from previo.cli import main
-from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
+from previo.datasets import Trajectory, write_euroc_groundtruth, write_tum
 from previo.eval.report import _timing_stages, crop_reference
 
 S = 1_000_000_000
@@ -20,7 +20,7 @@ def circle(t_s):
     n = len(t)
     p = np.c_[np.cos(0.3 * t), np.sin(0.3 * t), 0.1 * t]
     b = np.tile([0.01, -0.02, 0.03], (n, 1))
-    return GroundTruth((t * S).astype(np.int64) + 7 * S, p, np.tile([1.0, 0, 0, 0], (n, 1)), np.zeros((n, 3)), b, b)
+    return Trajectory((t * S).astype(np.int64) + 7 * S, p, np.tile([1.0, 0, 0, 0], (n, 1)), np.zeros((n, 3)), b, b)
 
 
 def test_reference_cropped_to_the_estimate_with_a_margin():

@@ -11,7 +11,7 @@ import pytest
 from previo.cli import main
 from previo.datasets import (
     Frames,
-    GroundTruth,
+    Trajectory,
     load_euroc,
     load_rosbag,
     read_tum,
@@ -82,7 +82,7 @@ def test_tum_round_trip_is_exact(sim_data, tmp_path):
         _same(getattr(back, k), getattr(gt, k))
     assert back.v is None
     # epoch-sized stamps keep every nanosecond (a float64 of seconds would not)
-    odd = GroundTruth(np.array([1403715273262142976, 1403715273262142977]), np.zeros((2, 3)), [[1, 0, 0, 0]] * 2)
+    odd = Trajectory(np.array([1403715273262142976, 1403715273262142977]), np.zeros((2, 3)), [[1, 0, 0, 0]] * 2)
     write_tum(path, odd)
     _same(read_tum(path).t_ns, odd.t_ns)
 

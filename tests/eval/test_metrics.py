@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from previo.cli import main
-from previo.datasets import GroundTruth, write_tum
+from previo.datasets import Trajectory, write_tum
 from previo.geometry.rotations import quat_to_rot, rot_to_quat
 from previo.eval import ate, fig7_segment_lengths, load_trajectory, rpe
 from previo.eval.metrics import align_trajectory
@@ -15,14 +15,14 @@ def circle(n=400, noise=0.0, seed=0):
     p = np.c_[3 * np.cos(a), 3 * np.sin(a), 1 + 0.3 * np.sin(3 * a)] + rng.normal(scale=noise, size=(n, 3))
     yaw = a + np.pi / 2
     q = np.c_[np.cos(yaw / 2), np.zeros(n), np.zeros(n), np.sin(yaw / 2)]
-    return GroundTruth(t, p, q)
+    return Trajectory(t, p, q)
 
 
 def transformed(gt, yaw, t, s=1.0, tilt=0.0):
     c, sn = np.cos(yaw), np.sin(yaw)
     R = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]]) @ np.array(
         [[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
-    return GroundTruth(gt.t_ns, s * gt.p @ R.T + t, rot_to_quat(R[None] @ quat_to_rot(gt.q)))
+    return Trajectory(gt.t_ns, s * gt.p @ R.T + t, rot_to_quat(R[None] @ quat_to_rot(gt.q)))
 
 
 def test_alignments_remove_exactly_their_gauge():
@@ -53,9 +53,9 @@ def test_ate_of_noise_is_its_rms_and_window_crops():
 
 def test_rpe_of_a_scaled_trajectory_is_proportional_to_length():
     n = 400  # a straight flight: chord = path length, so a 2% scale error is 2% at every length
-    ref = GroundTruth(np.arange(n) * 50_000_000, np.c_[np.linspace(0, 20, n), np.zeros(n), np.ones(n)],
+    ref = Trajectory(np.arange(n) * 50_000_000, np.c_[np.linspace(0, 20, n), np.zeros(n), np.ones(n)],
                       np.tile([1.0, 0, 0, 0], (n, 1)))
-    est = GroundTruth(ref.t_ns, 1.02 * ref.p, ref.q)
+    est = Trajectory(ref.t_ns, 1.02 * ref.p, ref.q)
     res = rpe(est, ref, lengths=[2.0, 8.0])
     assert [s.length for s in res] == [2.0, 8.0]
     for s in res:
@@ -65,7 +65,7 @@ def test_rpe_of_a_scaled_trajectory_is_proportional_to_length():
 
 def test_association_errors_are_clear():
     ref = circle()
-    shifted = GroundTruth(ref.t_ns + 10**12, ref.p, ref.q)
+    shifted = Trajectory(ref.t_ns + 10**12, ref.p, ref.q)
     with pytest.raises(ValueError, match="same clock"):
         ate(shifted, ref)
     with pytest.raises(ValueError, match="alignment"):
@@ -97,7 +97,7 @@ def test_tum_round_trip_through_eval(tmp_path):
 
 def test_a_trajectory_that_never_moves_gives_a_clear_error():
     n = 50
-    still = GroundTruth(np.arange(n) * 50_000_000, np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1)))
+    still = Trajectory(np.arange(n) * 50_000_000, np.zeros((n, 3)), np.tile([1.0, 0, 0, 0], (n, 1)))
     with pytest.raises(ValueError, match="cannot se3-align"):
         ate(still, still, "se3")
     assert ate(still, still, "none").rmse == 0.0

@@ -3,7 +3,7 @@ import json
 import numpy as np
 
 from previo.cli import main
-from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
+from previo.datasets import Trajectory, write_euroc_groundtruth, write_tum
 
 
 def fake_run(tmp_path, with_gt=True):
@@ -13,13 +13,13 @@ def fake_run(tmp_path, with_gt=True):
     p = np.c_[np.cos(a), np.sin(a), np.zeros(n)]
     q = np.tile([1.0, 0, 0, 0], (n, 1))
     bias = np.tile([0.01, -0.02, 0.03], (n, 1))
-    gt = GroundTruth(t, p, q, np.zeros((n, 3)), bias, bias)
-    est = GroundTruth(t, p + 0.01, q, np.zeros((n, 3)), bias * 1.1, bias * 0.9)
+    gt = Trajectory(t, p, q, np.zeros((n, 3)), bias, bias)
+    est = Trajectory(t, p + 0.01, q, np.zeros((n, 3)), bias * 1.1, bias * 0.9)
     run = tmp_path / "run"
     run.mkdir()
     write_tum(run / "trajectory.txt", est)
     wobble = 0.02 * np.c_[np.sin(7 * a), np.zeros(n), np.zeros(n)]  # the online estimate: worse
-    write_tum(run / "trajectory_causal.txt", GroundTruth(t, p + 0.01 + wobble, q, np.zeros((n, 3)), bias, bias))
+    write_tum(run / "trajectory_causal.txt", Trajectory(t, p + 0.01 + wobble, q, np.zeros((n, 3)), bias, bias))
     write_euroc_groundtruth(run / "states.csv", est)
     np.savetxt(run / "timing.csv", np.c_[t, np.full(n, 2.0), np.full(n, 1.0)], delimiter=",",
                header="t_ns,frontend_ms,backend_ms", comments="", fmt=["%d", "%.3f", "%.3f"])

@@ -22,7 +22,7 @@ from previo.backend.keyframes import (
     pixel_whitening,
     vision_options,
 )
-from previo.datasets.groundtruth import GroundTruth
+from previo.datasets.trajectory import Trajectory
 from previo.geometry.rotations import rot_to_quat
 
 
@@ -38,9 +38,9 @@ class VioResult:
     # singular (a degenerate window: the estimates are still returned, without a covariance).
     latest_covariance: np.ndarray | None = None
 
-    def trajectory(self, causal: bool = False) -> GroundTruth:
+    def trajectory(self, causal: bool = False) -> Trajectory:
         xs = self.causal_states if causal else self.states
-        return GroundTruth(self.t_ns, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])),
+        return Trajectory(self.t_ns, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])),
                            np.array([x.v for x in xs]), np.array([x.bias_gyro for x in xs]),
                            np.array([x.bias_acc for x in xs]))
 

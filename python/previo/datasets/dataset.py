@@ -8,9 +8,9 @@ import numpy as np
 
 from previo.datasets.calibration import Calibration
 from previo.datasets.frames import Frames
-from previo.datasets.groundtruth import GroundTruth
 from previo.datasets.imu import ImuData
 from previo.datasets.tracks import Landmarks, Tracks, TrackStream
+from previo.datasets.trajectory import Trajectory
 
 
 @dataclass
@@ -24,7 +24,7 @@ class Dataset:
     calibration: Calibration | None = None
     frames: Frames | None = None
     tracks: Tracks | TrackStream | None = None
-    ground_truth: GroundTruth | None = None
+    ground_truth: Trajectory | None = None
     landmarks: Landmarks | None = None
     meta: dict = field(default_factory=dict)
     path: str | None = None

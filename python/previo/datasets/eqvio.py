@@ -19,9 +19,9 @@ from previo.datasets.camera import CameraModel
 from previo.datasets.csvio import not_text, open_text
 from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError, short_repr
-from previo.datasets.groundtruth import _seconds_to_ns
 from previo.datasets.imu import ImuData, check_imu
 from previo.datasets.tracks import Tracks
+from previo.datasets.trajectory import _seconds_to_ns
 from previo.geometry.rotations import quat_to_rot
 
 _IMU_COLS = ["gx", "gy", "gz", "ax", "ay", "az"]

@@ -30,7 +30,6 @@ from previo.datasets.csvio import read_text
 from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError, DatasetWarning
 from previo.datasets.frames import Frames
-from previo.datasets.groundtruth import read_euroc_groundtruth, write_euroc_groundtruth
 from previo.datasets.imu import read_euroc_imu, write_euroc_imu
 from previo.datasets.tracks import (
     Tracks,
@@ -40,6 +39,7 @@ from previo.datasets.tracks import (
     write_landmarks,
     write_tracks,
 )
+from previo.datasets.trajectory import read_euroc_groundtruth, write_euroc_groundtruth
 
 
 def _mav0(path) -> str:

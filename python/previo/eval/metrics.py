@@ -6,7 +6,7 @@
   the RMSE/mean/median/max of the position errors.
 - RPE: relative translation error over segments of given path length (Forster et al. Fig. 7 uses
   {10, 40, 90, 160, 250, 360} m; `fig7_segment_lengths` scales that progression to a sequence).
-Trajectories in memory are previo.datasets.GroundTruth (t_ns, p, q wxyz); files are TUM or EuRoC csv.
+Trajectories in memory are previo.datasets.Trajectory (t_ns, p, q wxyz); files are TUM or EuRoC csv.
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from previo.datasets import GroundTruth, read_euroc_groundtruth, read_tum
+from previo.datasets import Trajectory, read_euroc_groundtruth, read_tum
 from previo.geometry.rotations import quat_to_rot, rot_to_quat
 
 ALIGNMENTS = ("se3", "sim3", "posyaw", "none")
 
 
-def load_trajectory(path) -> GroundTruth:
+def load_trajectory(path) -> Trajectory:
     """A TUM file (`t x y z qx qy qz qw`) or an EuRoC ground-truth / state csv (`t_ns, p, q_wxyz, ...`)."""
     path = pathlib.Path(path)
     if not path.exists():
@@ -67,7 +67,7 @@ class RpeResult:
         return 100.0 * self.mean / self.length
 
 
-def _evo(traj: GroundTruth, t0_ns: int):
+def _evo(traj: Trajectory, t0_ns: int):
     from evo.core.trajectory import PoseTrajectory3D
 
     return PoseTrajectory3D(positions_xyz=np.array(traj.p, dtype=float),
@@ -75,7 +75,7 @@ def _evo(traj: GroundTruth, t0_ns: int):
                             timestamps=(traj.t_ns - t0_ns) * 1e-9)
 
 
-def _associate(est: GroundTruth, ref: GroundTruth, max_diff: float):
+def _associate(est: Trajectory, ref: Trajectory, max_diff: float):
     from evo.core import sync
 
     t0 = int(ref.t_ns[0])
@@ -114,7 +114,7 @@ def _fit(src: np.ndarray, dst: np.ndarray, align: str):
     return np.eye(3), np.zeros(3), 1.0
 
 
-def ate(est: GroundTruth, ref: GroundTruth, align: str = "se3", window: tuple[float, float] | None = None,
+def ate(est: Trajectory, ref: Trajectory, align: str = "se3", window: tuple[float, float] | None = None,
         max_diff: float = 0.01) -> AteResult:
     """Absolute trajectory error of `est` against `ref` (see module docstring). `window` is
     (start, end) in seconds after the reference's first stamp."""
@@ -142,7 +142,7 @@ def metrics_dict(a: AteResult, segments: list[RpeResult], window: tuple[float, f
                     "segments": [{**vars(s), "percent": s.percent} for s in segments]}}
 
 
-def path_length(traj: GroundTruth) -> float:
+def path_length(traj: Trajectory) -> float:
     return float(np.linalg.norm(np.diff(traj.p, axis=0), axis=1).sum())
 
 
@@ -152,7 +152,7 @@ def fig7_segment_lengths(total_length: float) -> list[float]:
     return [0.5 * total_length * k * k / 36.0 for k in range(1, 7)]
 
 
-def rpe(est: GroundTruth, ref: GroundTruth, lengths: list[float] | None = None, max_diff: float = 0.01,
+def rpe(est: Trajectory, ref: Trajectory, lengths: list[float] | None = None, max_diff: float = 0.01,
         window: tuple[float, float] | None = None, align: str = "se3") -> list[RpeResult]:
     """Relative translation error over segments of the given path lengths (m), evo's RPE with
     delta_unit = meters: every pair of associated poses whose reference path length between them is
@@ -190,9 +190,9 @@ def rpe(est: GroundTruth, ref: GroundTruth, lengths: list[float] | None = None, 
     return out
 
 
-def align_trajectory(est: GroundTruth, ref: GroundTruth, align: str = "se3", max_diff: float = 0.01) -> GroundTruth:
+def align_trajectory(est: Trajectory, ref: Trajectory, align: str = "se3", max_diff: float = 0.01) -> Trajectory:
     """The whole estimate moved by the alignment fitted on its poses associated with `ref` (for plots)."""
     r, e = _associate(est, ref, max_diff)
     R, tr, s = _fit(e.positions_xyz, r.positions_xyz, align)
-    return GroundTruth(est.t_ns, s * est.p @ R.T + tr, rot_to_quat(R[None] @ quat_to_rot(est.q)), est.v, est.b_g,
+    return Trajectory(est.t_ns, s * est.p @ R.T + tr, rot_to_quat(R[None] @ quat_to_rot(est.q)), est.v, est.b_g,
                        est.b_a)

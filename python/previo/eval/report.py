@@ -18,7 +18,7 @@ import pathlib
 
 import numpy as np
 
-from previo.datasets import GroundTruth, read_euroc_groundtruth
+from previo.datasets import Trajectory, read_euroc_groundtruth
 from previo.eval.metrics import align_trajectory, ate, load_trajectory
 from previo.eval.run_table import run_table_rows
 
@@ -42,13 +42,13 @@ def _save(fig, path: pathlib.Path) -> str:
     return path.name
 
 
-def crop_reference(ref: GroundTruth, est: GroundTruth) -> GroundTruth:
+def crop_reference(ref: Trajectory, est: Trajectory) -> Trajectory:
     """The reference states within the estimate's span widened by REFERENCE_MARGIN (at least 1 s)."""
     t0, t1 = int(est.t_ns[0]), int(est.t_ns[-1])
     m = max(1_000_000_000, int(REFERENCE_MARGIN * (t1 - t0)))
     keep = (ref.t_ns >= t0 - m) & (ref.t_ns <= t1 + m)
     pick = lambda a: None if a is None else a[keep]
-    return GroundTruth(ref.t_ns[keep], ref.p[keep], ref.q[keep], pick(ref.v), pick(ref.b_g), pick(ref.b_a))
+    return Trajectory(ref.t_ns[keep], ref.p[keep], ref.q[keep], pick(ref.v), pick(ref.b_g), pick(ref.b_a))
 
 
 def _trajectory_plot(out, est, ref):

@@ -20,7 +20,7 @@ import os
 
 import numpy as np
 
-from previo.datasets import GroundTruth, write_euroc_groundtruth, write_tum
+from previo.datasets import Trajectory, write_euroc_groundtruth, write_tum
 from previo.geometry.rotations import rot_to_quat
 from previo.pipeline.config import PipelineConfig, write_config
 from previo.pipeline.runner import FrameStatus, RunResult
@@ -63,11 +63,11 @@ def replace_run_dir(out_dir, previous: list[str]) -> None:
     os.makedirs(out_dir, exist_ok=True)
 
 
-def _gt(t_ns, states) -> GroundTruth:
+def _gt(t_ns, states) -> Trajectory:
     if not states:
         z = np.zeros((0, 3))
-        return GroundTruth(np.zeros(0, np.int64), z, np.zeros((0, 4)), z, z, z)
-    return GroundTruth(np.asarray(t_ns, np.int64), np.array([x.p for x in states]),
+        return Trajectory(np.zeros(0, np.int64), z, np.zeros((0, 4)), z, z, z)
+    return Trajectory(np.asarray(t_ns, np.int64), np.array([x.p for x in states]),
                        rot_to_quat(np.array([x.R for x in states])), np.array([x.v for x in states]),
                        np.array([x.bias_gyro for x in states]), np.array([x.bias_acc for x in states]))
 

@@ -6,10 +6,10 @@ from previo.sim.imu import ImuSimulation, synthesize_imu
 from previo.sim.scenarios import SCENARIOS, Scenario, scenario
 from previo.sim.simulate import simulate, truth_trajectory
 from previo.sim.trajectory import (
+                                   ContinuousTrajectory,
                                    PiecewiseTrajectory,
                                    Signal,
                                    SmoothTrajectory,
-                                   Trajectory,
                                    TrajectorySample,
                                    discretize,
 )
@@ -17,12 +17,12 @@ from previo.sim.vision import VisionConfig, room_landmarks, simulate_tracks
 
 __all__ = [
                                    "SCENARIOS",
+                                   "ContinuousTrajectory",
                                    "ImuSimulation",
                                    "PiecewiseTrajectory",
                                    "Scenario",
                                    "Signal",
                                    "SmoothTrajectory",
-                                   "Trajectory",
                                    "TrajectorySample",
                                    "VisionConfig",
                                    "discretize",

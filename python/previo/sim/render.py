@@ -299,7 +299,7 @@ def frame_stamps(times, t0_ns: int = 0) -> np.ndarray:
 def render_frames(renderer: Renderer, trajectory, times, seed: int = 0, exposure_s: float = 0.0,
                   blur_samples: int = 5, gain_sigma: float = 0.02, noise_sigma: float = 2.0, t0_ns: int = 0):
     """Yields (t_ns, uint8 image) for the trajectory (an object with evaluate(t) -> .R, .p, e.g.
-    previo.sim.trajectory.Trajectory) at times [s]; exposure_s > 0 adds motion blur over
+    previo.sim.trajectory.ContinuousTrajectory) at times [s]; exposure_s > 0 adds motion blur over
     [t - exposure_s/2, t + exposure_s/2] with blur_samples poses. Deterministic for a seed."""
     times = np.asarray(times, float)
     if times.ndim != 1 or np.any(np.diff(times) <= 0):

@@ -22,7 +22,7 @@ from previo.datasets.camera import (
     CameraModel,
 )
 from previo.geometry.rotations import quat_to_rot
-from previo.sim.trajectory import Signal, SmoothTrajectory, Trajectory
+from previo.sim.trajectory import ContinuousTrajectory, Signal, SmoothTrajectory
 from previo.sim.vision import VisionConfig, room_landmarks
 
 # EuRoC imu0/sensor.yaml (ADIS16448)
@@ -45,7 +45,7 @@ class Scenario:
 
     name: str
     seed: int
-    trajectory: Trajectory
+    trajectory: ContinuousTrajectory
     duration: float
     imu_rate_hz: float
     camera_rate_hz: float

@@ -8,7 +8,7 @@ from __future__ import annotations
 from previo.datasets.calibration import Calibration
 from previo.datasets.dataset import Dataset
 from previo.datasets.frames import Frames
-from previo.datasets.groundtruth import GroundTruth
+from previo.datasets.trajectory import Trajectory
 from previo.geometry.rotations import rot_to_quat
 from previo.sim.imu import synthesize_imu
 from previo.sim.scenarios import Scenario, streams
@@ -30,7 +30,7 @@ def simulate(s: Scenario, imu_noise: bool = True, camera_noise: bool = True, pro
     truth = truth_trajectory(s)
     sim = synthesize_imu(truth, t, s.imu_params, rng["imu"], s.bias_acc0, s.bias_gyro0, noise=imu_noise)
     n = len(sim.imu)
-    gt = GroundTruth(t[:n], truth.p[:n], rot_to_quat(truth.R[:n]), truth.v[:n], sim.bias_gyro, sim.bias_acc)
+    gt = Trajectory(t[:n], truth.p[:n], rot_to_quat(truth.R[:n]), truth.v[:n], sim.bias_gyro, sim.bias_acc)
     frames_t = s.camera_stamps
     tracks, landmarks = simulate_tracks(truth, frames_t, s.t0_ns, s.landmarks, s.vision, rng["camera"],
                                         noise=camera_noise, progress=progress)

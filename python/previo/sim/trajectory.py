@@ -47,7 +47,7 @@ class TrajectorySample:
     omega: np.ndarray
 
 
-class Trajectory(ABC):
+class ContinuousTrajectory(ABC):
     """Base class: a motion defined on [t_start, t_end] seconds (t_start = 0 for the scenarios)."""
 
     t_start: float = 0.0
@@ -131,7 +131,7 @@ def _rot_x(a):
     return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
 
 
-class SmoothTrajectory(Trajectory):
+class SmoothTrajectory(ContinuousTrajectory):
     """p(t) from a `Signal` in R^3; R_WB(t) = Rz(yaw) Ry(pitch) Rx(roll) R_base with (yaw, pitch, roll)
     from a `Signal` in R^3. omega is exact: for R_e = Rz Ry Rx the body rate is
     [roll' - sin(pitch) yaw', cos(roll) pitch' + sin(roll) cos(pitch) yaw', -sin(roll) pitch' + cos(roll)
@@ -166,7 +166,7 @@ class SmoothTrajectory(Trajectory):
 # Piecewise constant-acceleration, constant-rate trajectories (exact for the zero-order-hold IMU model)
 
 
-class PiecewiseTrajectory(Trajectory):
+class PiecewiseTrajectory(ContinuousTrajectory):
     """Knots t (K+1,) [s], states at the knots R (K+1,3,3), p (K+1,3), v (K+1,3), and held inputs on
     [t_k, t_k+1): a (K,3) world acceleration (no gravity), omega (K,3) body rate. See the module docstring."""
 
@@ -214,7 +214,7 @@ class PiecewiseTrajectory(Trajectory):
         return TrajectorySample(t=t, R=R, p=p, v=v, a=a.copy(), omega=w.copy())
 
 
-def discretize(traj: Trajectory, t) -> PiecewiseTrajectory:
+def discretize(traj: ContinuousTrajectory, t) -> PiecewiseTrajectory:
     """The piecewise trajectory on knots t that has exactly traj's R and v at every knot:
     omega_k = Log(R_k^T R_k+1) / dt_k, a_k = (v_k+1 - v_k) / dt_k, and p by the matching trapezoid
     p_k+1 = p_k + (v_k + v_k+1) dt_k / 2 from p(t_0). Its positions differ from traj's by O(dt^2) (the

@@ -12,7 +12,7 @@ from tqdm import tqdm
 from previo.datasets.camera import CameraModel
 from previo.datasets.tracks import Landmarks, Tracks
 from previo.geometry.rotations import so3_exp
-from previo.sim.trajectory import Trajectory
+from previo.sim.trajectory import ContinuousTrajectory
 
 ROOM = (6.0, 6.0, 3.0)  # x, y extent centered on the origin; z from 0 (floor) to 3 m
 
@@ -81,7 +81,7 @@ def _visibility(cfg: VisionConfig, P_C: np.ndarray, r_max: float) -> np.ndarray:
     return vis
 
 
-def simulate_tracks(traj: Trajectory, frame_t_ns: np.ndarray, t0_ns: int, points_W: np.ndarray,
+def simulate_tracks(traj: ContinuousTrajectory, frame_t_ns: np.ndarray, t0_ns: int, points_W: np.ndarray,
                     cfg: VisionConfig, rng: np.random.Generator, noise: bool = True,
                     progress: bool = False, chunk: int = 200, chunk_obs: int = 500_000) -> tuple[Tracks, Landmarks]:
     """Observations of points_W from the camera at frame_t_ns (trajectory time (t - t0_ns) * 1e-9).

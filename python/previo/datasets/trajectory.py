@@ -1,6 +1,6 @@
-"""Ground truth trajectories in memory (`GroundTruth`) and their files: EuRoC
-state_groundtruth_estimate0/data.csv (`t_ns, p, q_wxyz, v, b_w, b_a`) and TUM (`t x y z qx qy qz qw`,
-time in seconds; read and written exactly through integer nanoseconds)."""
+"""Trajectories in memory (`Trajectory`: an estimate, or the ground truth as one of them) and their files:
+EuRoC state_groundtruth_estimate0/data.csv (`t_ns, p, q_wxyz, v, b_w, b_a`) and TUM (`t x y z qx qy qz
+qw`, time in seconds; read and written exactly through integer nanoseconds)."""
 
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ EUROC_GT_HEADER = (
 
 
 @dataclass
-class GroundTruth:
-    """t_ns int64 (N,) increasing; p (N,3) p_WB; q (N,4) Hamilton (w,x,y,z) of R_WB; v (N,3) world
+class Trajectory:
+    """A sampled trajectory, an estimate's or the ground truth's (docs/conventions.md): t_ns int64 (N,) increasing; p (N,3) p_WB; q (N,4) Hamilton (w,x,y,z) of R_WB; v (N,3) world
     velocity, b_g (N,3), b_a (N,3) biases (each None when the source has none)."""
 
     t_ns: np.ndarray
@@ -43,7 +43,7 @@ class GroundTruth:
                 setattr(self, name, np.asarray(getattr(self, name), dtype=float).reshape(-1, 3))
         n = self.t_ns.shape[0]
         if any(x is not None and x.shape[0] != n for x in (self.p, self.q, self.v, self.b_g, self.b_a)):
-            raise ValueError("GroundTruth: all arrays need the same number of rows as t_ns")
+            raise ValueError("Trajectory: all arrays need the same number of rows as t_ns")
 
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
@@ -57,7 +57,7 @@ class GroundTruth:
     def duration(self) -> float:
         return float((self.t_ns[-1] - self.t_ns[0]) * 1e-9) if len(self) else 0.0
 
-    def interpolate(self, t_ns) -> GroundTruth:
+    def interpolate(self, t_ns) -> Trajectory:
         """Values at the times t_ns: linear in p, v and the biases, slerp in q. Times must lie within
         [t_ns[0], t_ns[-1]] (ValueError otherwise)."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
@@ -74,10 +74,10 @@ class GroundTruth:
         def lin(x):
             return None if x is None else x[i0] + s[:, None] * (x[i1] - x[i0])
 
-        return GroundTruth(t, lin(self.p), slerp(self.q[i0], self.q[i1], s), lin(self.v), lin(self.b_g), lin(self.b_a))
+        return Trajectory(t, lin(self.p), slerp(self.q[i0], self.q[i1], s), lin(self.v), lin(self.b_g), lin(self.b_a))
 
 
-def read_euroc_groundtruth(path) -> GroundTruth:
+def read_euroc_groundtruth(path) -> Trajectory:
     """EuRoC state_groundtruth_estimate0/data.csv (17 columns; also the OpenVINS-corrected files)."""
     t, x, lines = read_table(path, EUROC_GT_FIELDS)
     _check_increasing(t, lines, path)
@@ -86,10 +86,10 @@ def read_euroc_groundtruth(path) -> GroundTruth:
     if bad.any():
         i = int(np.argmax(bad))
         raise DatasetError(path, f"quaternion norm {qn[i]:.6f} is not 1", line=int(lines[i]), field="q_w")
-    return GroundTruth(t, x[:, 0:3], x[:, 3:7], x[:, 7:10], x[:, 10:13], x[:, 13:16])
+    return Trajectory(t, x[:, 0:3], x[:, 3:7], x[:, 7:10], x[:, 10:13], x[:, 13:16])
 
 
-def write_euroc_groundtruth(path, gt: GroundTruth) -> None:
+def write_euroc_groundtruth(path, gt: Trajectory) -> None:
     n = len(gt)
     z = np.full((n, 3), np.nan)
     cols = [gt.p, gt.q, z if gt.v is None else gt.v, z if gt.b_g is None else gt.b_g, z if gt.b_a is None else gt.b_a]
@@ -142,7 +142,7 @@ def ns_to_seconds_text(t_ns: int) -> str:
 TUM_FIELDS = ["timestamp", "x", "y", "z", "qx", "qy", "qz", "qw"]
 
 
-def read_tum(path) -> GroundTruth:
+def read_tum(path) -> Trajectory:
     """TUM trajectory `t x y z qx qy qz qw` (space separated, '#' comments; t in seconds)."""
     text = read_text(path)
     stamps: list[int] = []
@@ -181,10 +181,10 @@ def read_tum(path) -> GroundTruth:
     t = np.array(stamps, dtype=np.int64)
     _check_increasing(t, np.array(lines), path)
     x = np.array(vals)
-    return GroundTruth(t, x[:, 0:3], x[:, [6, 3, 4, 5]])
+    return Trajectory(t, x[:, 0:3], x[:, [6, 3, 4, 5]])
 
 
-def write_tum(path, gt: GroundTruth) -> None:
+def write_tum(path, gt: Trajectory) -> None:
     """TUM file of gt (time text from integer ns, so read_tum(write_tum(gt)) is exact)."""
     os.makedirs(os.path.dirname(os.fspath(path)) or ".", exist_ok=True)
     with open(path, "w", encoding="utf-8") as f:
