@@ -3,7 +3,8 @@ and memory at 600, 3000 and 12000 keyframes of a simulated figure-eight (10 Hz k
 per frame, 1 px), the cost of an update against the length of the run. --reobserved gives every
 observation of one simulated point the same landmark id (all revisits tied together).
 
-Per-update times are wall times of add_keyframe, medians and p95 over the run's last 10% of updates (and
+The keyframe stream and the smoother's options are bench_backend.py's (`incremental_stream`, the C++
+defaults). Per-update times are wall times of add_keyframe, medians and p95 over the run's last 10% of updates (and
 over all); memory: the doubles the Bayes tree holds (conditionals, cached separator information, factors)
 and the process's peak RSS.
 
@@ -14,42 +15,27 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import resource
-import time
 
 import numpy as np
+from bench_backend import P0, incremental_stream
 from previo import sim
-from previo.backend import IncrementalSmoother, KeyframeState, incremental_options, vision_options
-from previo.backend.keyframes import ImuStream, frames_of
+from previo.backend import KeyframeState
 from previo.geometry.rotations import quat_to_rot
 from previo.sim.reobserved import one_id_per_point
 
-P0 = np.diag([1e-6] * 6 + [1e-4] * 3 + [1e-4] * 3 + [1e-6] * 3)
-
 
 def run(keyframes: int, reobserved: bool):
-    duration = keyframes / 10.0
-    sc = sim.scenario("figure-eight", seed=0, duration=duration)
+    sc = sim.scenario("figure-eight", seed=0, duration=keyframes / 10.0)
     sc = dataclasses.replace(sc, vision=dataclasses.replace(sc.vision, max_features=40, outlier_fraction=0.0))
     d = sim.simulate(sc)
     if reobserved:
         d.tracks = one_id_per_point(d.tracks, d.landmarks, sc.landmarks)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = d.calibration.R_BC, d.calibration.t_BC
-    gt, imu = d.ground_truth, d.imu
+    gt = d.ground_truth
     x0 = KeyframeState(quat_to_rot(gt.q[0]), gt.p[0], gt.v[0], gt.b_a[0], gt.b_g[0])
-    stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
-    frames = [f for f in frames_of(d.tracks)[::2] if stream.t[0] <= f[0] <= stream.t[-1]]
-    opt = incremental_options(relinearize_threshold=0.05, passes=1)  # the C++ defaults (as bench_backend)
-    s = IncrementalSmoother(vision_options(T, 1 / 458.0, "landmark", "none"), opt)
-    s.initialize(frames[0][0] * 1e-9, x0, P0, frames[0][1], frames[0][2])
-    times = []
-    for (ta, _, _), (t, ids, uv) in zip(frames, frames[1:], strict=False):
-        x = s.latest.x
-        pim = stream.preintegrate(d.calibration.imu, ta, t, x.bias_acc, x.bias_gyro)
-        t0 = time.perf_counter()
-        s.add_keyframe(t * 1e-9, pim, ids, uv)
-        times.append(time.perf_counter() - t0)
-    return np.array(times), s
+    times, _, _, s = incremental_stream(d.calibration.imu, T, d.imu, d.tracks, x0, P0, model="landmark")
+    return times, s
 
 
 def main(argv=None) -> int:

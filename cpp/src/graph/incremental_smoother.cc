@@ -268,31 +268,38 @@ void IncrementalSmoother::eliminateAndSolve(double wildfire, IncrementalUpdate* 
 }
 
 // A landmark's point at the current estimates: a projection point is its linearization point plus its
-// step; a structureless one is re-triangulated at the estimates of its views (its linearization point
-// lags them by up to the relinearization threshold). `est`: the linearization points, with the estimates
-// of the views written in as needed. False if the landmark takes no part or does not triangulate.
-bool IncrementalSmoother::pointAtEstimates(const Track& tr, std::vector<KeyframeState>* est, Vec3* p) const {
+// step; a structureless one is refined from its triangulated point at the estimates of its views (its
+// linearization point lags them by up to the relinearization threshold). False if the landmark takes no
+// part or its refinement fails.
+bool IncrementalSmoother::pointAtEstimates(const Track& tr, Vec3* p) const {
   if (tr.point >= 0 && tr.hold < 0) {
     *p = tr.theta + tree_.step(tr.point);
     return true;
   }
   if (tr.factor < 0) return false;
-  if (est->empty()) *est = theta_;
-  for (const Observation& o : tr.l.obs) (*est)[o.keyframe] = estimate(o.keyframe);
-  Landmark l = tr.l;
-  if (!triangulateLandmark(vision_, *est, &l)) return false;
-  *p = l.point;
-  return true;
+  std::vector<NavState> navs;
+  std::vector<const NavState*> poses;
+  std::vector<Vec2> uv;
+  std::vector<Mat2> W;
+  navs.reserve(tr.l.obs.size());
+  for (const Observation& o : tr.l.obs) {
+    navs.push_back(estimate(o.keyframe).nav);
+    uv.push_back(o.uv);
+    W.push_back(o.W);
+  }
+  for (const NavState& n : navs) poses.push_back(&n);
+  *p = tr.l.point;
+  const TriangulationOptions& t = vision_.triangulation;
+  return refinePoint(poses, uv, vision_.camera, t.min_depth, t.gauss_newton_iterations, p, vision_.loss, vision_.sigma, &W);
 }
 
 const std::map<int, Vec3>& IncrementalSmoother::points() const {
   if (points_valid_) return points_;
   points_valid_ = true;
   points_.clear();
-  std::vector<KeyframeState> est;
   Vec3 p;
   for (int id : landmarks_of_.back())
-    if (pointAtEstimates(tracks_.at(id), &est, &p)) points_[id] = p;
+    if (pointAtEstimates(tracks_.at(id), &p)) points_[id] = p;
   return points_;
 }
 
@@ -362,7 +369,6 @@ double IncrementalSmoother::recentCost(int keyframes) const {
   for (int k = k0; k < numKeyframes(); ++k) x[k] = estimate(k);
   double c = 0.0;
   std::set<int> done;
-  std::vector<KeyframeState> est;
   for (int k = k0; k < numKeyframes(); ++k) {
     for (int i : kf_factors_of_[k]) {
       const KfFactor& f = kf_factors_[i];
@@ -380,7 +386,7 @@ double IncrementalSmoother::recentCost(int keyframes) const {
       Vec3 p;
       if (pt != points().end())
         p = pt->second;
-      else if (!pointAtEstimates(tracks_.at(id), &est, &p))
+      else if (!pointAtEstimates(tracks_.at(id), &p))
         continue;
       const Track& tr = tracks_.at(id);
       for (const Observation& o : tr.l.obs) {

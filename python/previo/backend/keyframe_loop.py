@@ -85,6 +85,14 @@ def make_smoother(vision, options: FixedLagOptions | IncrementalOptions, initial
     return FixedLagSmoother(vision, options)
 
 
+def _finish(sm) -> tuple[list[KeyframeState], list[KeyframeState]]:
+    """(smoothed, causal) states of a smoother's keyframes; the incremental smoother is first relinearized
+    to convergence, so that its smoothed states are the MAP of its run (IncrementalSmoother.converge)."""
+    if isinstance(sm, IncrementalSmoother):
+        sm.converge(5, 1e-6)
+    return [_copy(h.x) for h in sm.history()], [_copy(h.x) for h in sm.causal_history()]
+
+
 def _copy(x) -> KeyframeState:
     """A KeyframeState detached from the smoother (`latest` is a view into its window, which changes)."""
     return KeyframeState(np.array(x.R), np.array(x.p), np.array(x.v), np.array(x.bias_acc), np.array(x.bias_gyro))
@@ -186,12 +194,10 @@ class KeyframeLoop:
         """A new incremental smoother from the latest keyframe, its estimate and marginal as the prior; the
         finished part keeps its final estimates (converged first)."""
         sm = self._sm()
-        assert isinstance(sm, IncrementalSmoother)
-        sm.converge(5, 1e-6)
+        hist, causal = _finish(sm)
         x, P = self.latest, np.array(sm.latest_covariance())
-        hist, causal = self._done
-        hist += [_copy(h.x) for h in sm.history()][:-1]  # the latest keyframe starts the next part
-        causal += [_copy(h.x) for h in sm.causal_history()][:-1]
+        self._done[0].extend(hist[:-1])  # the latest keyframe starts the next part
+        self._done[1].extend(causal[:-1])
         fresh = make_smoother(self.vision, self.options)
         fresh.initialize(t_ns * 1e-9, x, 0.5 * (P + P.T), ids, xn, self.whitening(xn))
         self.smoother = fresh
@@ -227,11 +233,9 @@ class KeyframeLoop:
         incremental smoother is first relinearized to convergence, so that the smoothed states are the
         MAP of the whole run (IncrementalSmoother.converge)."""
         sm, self.smoother = self._sm(), None
-        if isinstance(sm, IncrementalSmoother):
-            sm.converge(5, 1e-6)
-        hist, causal = self._done
-        self._done = ([], [])
-        return hist + [_copy(h.x) for h in sm.history()], causal + [_copy(h.x) for h in sm.causal_history()]
+        hist, causal = _finish(sm)
+        done, self._done = self._done, ([], [])
+        return done[0] + hist, done[1] + causal
 
     def num_resets(self) -> int:
         return self._sm().num_resets

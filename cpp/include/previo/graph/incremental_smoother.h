@@ -124,7 +124,7 @@ class IncrementalSmoother {
   // their points, or of the whole run); relinearizes their factors.
   int relinearize(double tol, bool whole_run);
   void eliminateAndSolve(double wildfire, IncrementalUpdate* up);
-  bool pointAtEstimates(const Track& tr, std::vector<KeyframeState>* est, Vec3* p) const;
+  bool pointAtEstimates(const Track& tr, Vec3* p) const;
   // Cost at the current estimates of the keyframe factors within the last `keyframes` keyframes and of
   // their observations (robust loss).
   double recentCost(int keyframes) const;
