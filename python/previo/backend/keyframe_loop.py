@@ -194,6 +194,7 @@ class KeyframeLoop:
         """A new incremental smoother from the latest keyframe, its estimate and marginal as the prior; the
         finished part keeps its final estimates (converged first)."""
         sm = self._sm()
+        assert isinstance(sm, IncrementalSmoother)  # only the incremental smoother restarts
         hist, causal = _finish(sm)
         x, P = self.latest, np.array(sm.latest_covariance())
         self._done[0].extend(hist[:-1])  # the latest keyframe starts the next part
