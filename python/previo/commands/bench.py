@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"no benchmark matches '{args.name}' in {bench} (there: "
                              f"{', '.join(s.stem[6:] for s in sorted(bench.glob('bench_*.py')))})")
     extra = args.args
-    sys.path.insert(0, str(bench))  # a benchmark imports its siblings, as under `python bench/NAME.py`
+    sys.path.insert(0, str(bench))  # a benchmark imports its siblings, as when run as a script
     for script in scripts:
         print(f"== {script}" + (f" {' '.join(extra)}" if extra else ""), flush=True)
         sys.argv = [str(script), *extra]
