@@ -15,6 +15,19 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(previo_core PUBLIC -march=native)
   endif()
 endif()
+# The Bayes tree's dense kernels a second time for AVX2 with FMA, chosen at run time when the CPU has
+# them (graph/dense_elimination.h); Eigen is renamed in that object so that no inline function is
+# shared with the baseline build.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_library(previo_dense_avx2 OBJECT src/graph/dense_elimination_kernel.cc)
+  target_compile_options(previo_dense_avx2 PRIVATE -mavx2 -mfma)
+  target_compile_definitions(previo_dense_avx2 PRIVATE PREVIO_DENSE_ISA=avx2 Eigen=previo_eigen_avx2)
+  target_include_directories(previo_dense_avx2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(previo_dense_avx2 PRIVATE Eigen3::Eigen)
+  target_compile_features(previo_dense_avx2 PRIVATE cxx_std_17)
+  target_sources(previo_core PRIVATE $<TARGET_OBJECTS:previo_dense_avx2>)
+  target_compile_definitions(previo_core PRIVATE PREVIO_DENSE_AVX2)
+endif()
 
 # The C++ core for projects that embed it (examples/embed): component `cpp`, which the wheel leaves out
 # (pyproject.toml install.components); `cmake --install <build> --component cpp --prefix <dir>` installs

@@ -1,6 +1,8 @@
 #include "previo/graph/bayes_tree.h"
 
-#include <Eigen/Cholesky>
+#include "previo/graph/dense_elimination.h"
+#include "previo/graph/minimum_degree.h"
+
 #include <algorithm>
 #include <limits>
 #include <stdexcept>
@@ -93,7 +95,7 @@ int BayesTree::numCliques() const {
 std::size_t BayesTree::storedValues() const {
   std::size_t n = 0;
   for (const Clique& c : cliques_)
-    if (c.alive) n += c.R.size() + c.S.size() + c.d.size() + c.U.size() + c.u.size();
+    if (c.alive) n += c.L.size() + c.St.size() + c.d.size() + c.U.size() + c.u.size();
   for (const Factor& f : factors_) n += f.f.H.size() + f.f.g.size();
   return n;
 }
@@ -138,58 +140,26 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
   }
   if (V.empty()) return stats;
 
-  // Local graph of the top's nodes: the factors' and the orphans' separators' couplings.
+  // Local graph of the top's nodes (the factors' and the orphans' separators' couplings), ordered by
+  // constrained minimum degree: the unconstrained nodes, then the `recent` ones, the `last` at the end.
   const int n = static_cast<int>(V.size());
   for (int i = 0; i < n; ++i) order_pos_[V[i]] = i;  // local index for now
-  std::vector<std::vector<int>> adj(n);
+  std::vector<int> weight(n), local;
+  for (int i = 0; i < n; ++i) weight[i] = dim_[V[i]];
+  ordering_.reset(weight);
   auto couple = [&](const std::vector<int>& nodes) {
-    for (int a : nodes)
-      for (int b : nodes)
-        if (a != b) adj[order_pos_[a]].push_back(order_pos_[b]);
+    local.clear();
+    for (int v : nodes) local.push_back(order_pos_[v]);
+    ordering_.addClique(local);
   };
   for (int h : F) couple(factors_[h].f.nodes);
   for (int o : orphans) couple(cliques_[o].separator);
-  for (auto& a : adj) {
-    std::sort(a.begin(), a.end());
-    a.erase(std::unique(a.begin(), a.end()), a.end());
-  }
-
-  // Minimum degree (in scalar dimensions) on the elimination graph, first among the unconstrained
-  // nodes, then among the `recent` ones, the `last` nodes at the end in their order. The elimination
-  // graph also gives each node's structure (its later neighbours).
-  std::vector<char> done(n, 0), constrained(n, 0);
-  for (int v : recent) constrained[order_pos_[v]] = 1;
-  for (int v : last) constrained[order_pos_[v]] = 2;
-  std::vector<long long> degree(n, 0);
-  auto degreeOf = [&](int i) {
-    long long d = 0;
-    for (int j : adj[i]) d += dim_[V[j]];
-    return d;
-  };
-  for (int i = 0; i < n; ++i) degree[i] = degreeOf(i);
+  std::vector<int> group(n, 0), last_local;
+  for (int v : recent) group[order_pos_[v]] = 1;
+  for (int v : last) group[order_pos_[v]] = -1, last_local.push_back(order_pos_[v]);
   std::vector<int> order;
-  std::vector<std::vector<int>> structure(n);
-  order.reserve(n);
-  std::size_t next_last = 0;
-  std::vector<int> merged;
-  for (int step = 0; step < n; ++step) {
-    int pick = -1;
-    for (char level = 0; level < 2 && pick < 0; ++level)
-      for (int i = 0; i < n; ++i)
-        if (!done[i] && constrained[i] == level && (pick < 0 || degree[i] < degree[pick])) pick = i;
-    if (pick < 0) pick = order_pos_[last[next_last++]];
-    done[pick] = 1;
-    order.push_back(pick);
-    structure[pick] = adj[pick];
-    for (int u : adj[pick]) {
-      merged.clear();
-      std::set_union(adj[u].begin(), adj[u].end(), adj[pick].begin(), adj[pick].end(), std::back_inserter(merged));
-      merged.erase(std::remove_if(merged.begin(), merged.end(), [&](int w) { return w == u || w == pick; }), merged.end());
-      adj[u].swap(merged);
-      degree[u] = degreeOf(u);
-    }
-    adj[pick].clear();
-  }
+  std::vector<std::vector<int>> structure;
+  ordering_.eliminate(group, last_local, &order, &structure);
   std::vector<int> pos(n);
   for (int p = 0; p < n; ++p) pos[order[p]] = p;
   for (int i = 0; i < n; ++i) order_pos_[V[i]] = pos[i];
@@ -275,53 +245,76 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
 }
 
 // Assembles the clique's factors and its children's separator information, and eliminates the frontal
-// nodes: F_ff = R^T R, S = R^-T F_fs, d = R^-T b_f, U = F_ss - S^T S, u = b_s - S^T d (b = -g).
+// nodes: F_ff = R^T R, S = R^-T F_fs, d = R^-T b_f, U = F_ss - S^T S, u = b_s - S^T d (b = -g). The
+// assembly lives in scratch memory reused across cliques; the Cholesky factor and the solves work in
+// place, and U is a rank update of its lower triangle.
 void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   int D = 0;
   for (int v : c.frontals) offset_[v] = D, D += dim_[v];
   const int nf = D;
   for (int v : c.separator) offset_[v] = D, D += dim_[v];
   const int ns = D - nf;
-  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(D, D);
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(D);
-  auto scatter = [&](const std::vector<int>& nodes, const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs) {
-    int fi = 0;
+  if (scratch_.rows() < D) scratch_.resize(D, D), scratch_b_.resize(D);
+  auto F = scratch_.topLeftCorner(D, D);
+  auto b = scratch_b_.head(D);
+  F.setZero();
+  b.setZero();
+  // Runs of nodes that are consecutive both in the source and in the clique are added as one block (a
+  // child's separator is mostly in the clique's order).
+  auto scatter = [&](const std::vector<int>& nodes, const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, double sign) {
+    runs_.clear();
+    int src = 0;
     for (int a : nodes) {
-      int fj = 0;
-      for (int bnode : nodes) {
-        F.block(offset_[a], offset_[bnode], dim_[a], dim_[bnode]) += H.block(fi, fj, dim_[a], dim_[bnode]);
-        fj += dim_[bnode];
+      if (!runs_.empty() && runs_.back().dst + runs_.back().len == offset_[a] && runs_.back().src + runs_.back().len == src)
+        runs_.back().len += dim_[a];
+      else
+        runs_.push_back({src, offset_[a], dim_[a]});
+      src += dim_[a];
+    }
+    // H's lower triangle is read: the block of runs (r, q) is H(r, q) below the diagonal, else H(q, r)^T.
+    for (const Run& r : runs_) {
+      for (const Run& q : runs_) {
+        if (q.dst >= r.dst) continue;  // F's lower triangle only
+        if (r.src > q.src)
+          F.block(r.dst, q.dst, r.len, q.len) += H.block(r.src, q.src, r.len, q.len);
+        else
+          F.block(r.dst, q.dst, r.len, q.len) += H.block(q.src, r.src, q.len, r.len).transpose();
       }
-      b.segment(offset_[a], dim_[a]) += rhs.segment(fi, dim_[a]);
-      fi += dim_[a];
+      F.block(r.dst, r.dst, r.len, r.len).triangularView<Eigen::Lower>() += H.block(r.src, r.src, r.len, r.len);
+      b.segment(r.dst, r.len) += sign * rhs.segment(r.src, r.len);
     }
   };
-  for (int h : c.factors) scatter(factors_[h].f.nodes, factors_[h].f.H, -factors_[h].f.g);
-  for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u);
+  for (int h : c.factors) scatter(factors_[h].f.nodes, factors_[h].f.H, factors_[h].f.g, -1.0);
+  for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u, 1.0);
   for (int v : c.frontals) offset_[v] = -1;
   for (int v : c.separator) offset_[v] = -1;
 
-  Eigen::MatrixXd Fff = F.topLeftCorner(nf, nf);
-  Eigen::LLT<Eigen::MatrixXd> llt(Fff);
-  if (llt.info() != Eigen::Success) {
+  auto Fff = F.topLeftCorner(nf, nf);
+  // The kernel factors in place: the lower triangle becomes L, the strict upper one keeps F_ff (copied
+  // there first) to retry with a regularization, with the diagonal kept aside.
+  Fff.triangularView<Eigen::StrictlyUpper>() = Fff.transpose();
+  const Eigen::VectorXd diag = Fff.diagonal();
+  const dense::Kernels& kernel = dense::kernels();
+  const int ld = static_cast<int>(scratch_.rows());
+  if (!kernel.factorFrontal(F.data(), ld, nf)) {
     // A direction that no factor determines (e.g. a node whose factors were all removed): the smallest
     // regularization that makes the block definite, from 1e-9 of its scale up.
     ++stats->regularized;
-    const double scale = std::max(1.0, Fff.diagonal().cwiseAbs().maxCoeff());
-    for (double eps = 1e-9 * scale; llt.info() != Eigen::Success; eps *= 100.0) {
+    const double scale = std::max(1.0, diag.cwiseAbs().maxCoeff());
+    bool ok = false;
+    for (double eps = 1e-9 * scale; !ok; eps *= 100.0) {
+      Fff.triangularView<Eigen::StrictlyLower>() = Fff.transpose();
+      Fff.diagonal() = diag.array() + eps;
       if (eps > 1e3 * scale || !Fff.allFinite()) throw std::runtime_error("BayesTree: a clique's information is not finite");
-      Fff.diagonal().array() += eps;
-      llt.compute(Fff);
+      ok = kernel.factorFrontal(F.data(), ld, nf);
     }
   }
-  const auto L = llt.matrixL();
-  c.R = L.transpose();
-  c.S = L.solve(F.topRightCorner(nf, ns));
-  c.d = L.solve(b.head(nf));
+  kernel.eliminateSeparator(F.data(), ld, nf, ns, b.data());
+  c.L = Fff;
+  c.St = F.bottomLeftCorner(ns, nf);
+  c.d = b.head(nf);
   c.U = F.bottomRightCorner(ns, ns);
-  c.U.noalias() -= c.S.transpose() * c.S;
   c.u = b.tail(ns);
-  c.u.noalias() -= c.S.transpose() * c.d;
   c.fresh = true;
   stats->max_dim = std::max(stats->max_dim, D);
 }
@@ -363,12 +356,12 @@ int BayesTree::solve(double wildfire) {
     bool need = c.fresh || wildfire <= 0.0;
     for (std::size_t k = 0; k < c.separator.size() && !need; ++k) need = changed[c.separator[k]] != 0;
     if (!need) continue;
-    ds.resize(c.S.cols());
+    ds.resize(c.St.rows());
     int o = 0;
     for (int s : c.separator) ds.segment(o, dim_[s]) = step_[s], o += dim_[s];
     Eigen::VectorXd rhs = c.d;
-    rhs.noalias() -= c.S * ds;
-    const Eigen::VectorXd df = c.R.triangularView<Eigen::Upper>().solve(rhs);
+    rhs.noalias() -= c.St.transpose() * ds;
+    const Eigen::VectorXd df = c.L.triangularView<Eigen::Lower>().transpose().solve(rhs);
     o = 0;
     for (int v : c.frontals) {
       const auto nv = df.segment(o, dim_[v]);
@@ -395,8 +388,8 @@ bool BayesTree::inRoot(const std::vector<int>& nodes) const {
 Eigen::MatrixXd BayesTree::rootMarginal(const std::vector<int>& nodes) const {
   if (!inRoot(nodes)) throw std::logic_error("BayesTree::rootMarginal: the nodes are not frontal nodes of one root clique");
   const Clique& c = cliques_[clique_of_[nodes.front()]];
-  const int nf = static_cast<int>(c.R.rows());
-  const Eigen::MatrixXd Rinv = c.R.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(nf, nf));
+  const int nf = static_cast<int>(c.L.rows());
+  const Eigen::MatrixXd Rinv = c.L.triangularView<Eigen::Lower>().transpose().solve(Eigen::MatrixXd::Identity(nf, nf));
   const Eigen::MatrixXd cov = Rinv * Rinv.transpose();
   std::vector<int> at;
   int d = 0;

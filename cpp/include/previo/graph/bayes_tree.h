@@ -14,9 +14,12 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "previo/graph/minimum_degree.h"
+
 namespace previo {
 
-// cost(d) = 1/2 d^T H d + g^T d + const, d the steps of `nodes` stacked in that order (distinct nodes).
+// cost(d) = 1/2 d^T H d + g^T d + const, d the steps of `nodes` stacked in that order (distinct nodes);
+// H is symmetric, and the tree reads its lower triangle.
 struct HessianFactor {
   std::vector<int> nodes;
   Eigen::MatrixXd H;
@@ -84,10 +87,14 @@ class BayesTree {
     std::vector<int> frontals, separator;  // nodes; frontals in elimination order
     int parent = -1;
     std::vector<int> children;
-    Eigen::MatrixXd R, S;  // R (upper triangular) d_f + S d_s = d
+    // The conditional R d_f + S d_s = d, held as L = R^T (lower triangle; the upper one is not used)
+    // and St = S^T.
+    Eigen::MatrixXd L, St;
     Eigen::VectorXd d;
-    Eigen::MatrixXd U;  // information on the separator passed to the parent: U d_s = u (empty for a
-    Eigen::VectorXd u;  // leaf: recomputed from its factors when the parent is eliminated again)
+    // Information on the separator passed to the parent, U d_s = u, U in its lower triangle (empty for
+    // a leaf: recomputed from its factors when the parent is eliminated again).
+    Eigen::MatrixXd U;
+    Eigen::VectorXd u;
     std::vector<int> factors;  // handles assembled here
     bool fresh = true;         // re-eliminated since the last solve
     bool alive = false;
@@ -122,6 +129,13 @@ class BayesTree {
   std::vector<int> roots_;
   std::vector<int> order_pos_;  // scratch: elimination position of a node during eliminate()
   std::vector<int> offset_;     // scratch: offset of a node in the clique being assembled
+  MinimumDegree ordering_;      // scratch: the ordering of the top (eliminate)
+  Eigen::MatrixXd scratch_;     // scratch: a clique's assembled information (eliminateClique)
+  Eigen::VectorXd scratch_b_;
+  struct Run {
+    int src, dst, len;  // scalar offsets in a factor and in the clique, and the length
+  };
+  std::vector<Run> runs_;  // scratch: runs of consecutive nodes of a factor (eliminateClique)
 };
 
 }  // namespace previo
