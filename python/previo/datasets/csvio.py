@@ -9,6 +9,7 @@ import math
 import os
 import warnings
 from contextlib import contextmanager
+from itertools import islice
 
 import numpy as np
 from tqdm import tqdm
@@ -60,37 +61,53 @@ def read_text(path) -> str:
             raise not_text(path) from None
 
 
-def _data_chunks(path, rows: int):
-    """Yields (line numbers, stripped lines, characters read) of the non-empty, non-comment lines,
-    `rows` at a time."""
+def _line_chunks(path, rows: int):
+    """Yields (number of the first line, lines as read) of the file, `rows` lines at a time."""
     with open_text(path) as f:
-        numbers, lines, size, i = [], [], 0, 0
+        first = 1
         try:
-            for i, ln in enumerate(f, start=1):
-                size += len(ln)
-                s = ln.strip()
-                if s and not s.startswith("#"):
-                    numbers.append(i)
-                    lines.append(s)
-                    if len(lines) == rows:
-                        yield numbers, lines, size
-                        numbers, lines, size = [], [], 0
+            while lines := list(islice(f, rows)):
+                yield first, lines
+                first += len(lines)
         except UnicodeDecodeError:
-            raise not_text(path, i + 1) from None
-        if lines:
-            yield numbers, lines, size
+            raise not_text(path, _undecodable_line(path)) from None
+
+
+def _undecodable_line(path) -> int | None:
+    """The number of the first line of the file that is not UTF-8."""
+    with open(path, "rb") as f:
+        for i, ln in enumerate(f, start=1):
+            try:
+                ln.decode("utf-8")
+            except UnicodeDecodeError:
+                return i
+    return None
 
 
 def row_chunks(path, fields: list[str], optional_from: int | None = None, progress=None, rows: int | None = None):
     """Yields the rows of a table as read_table reads them (same checks and messages), `rows` (default
-    CHUNK_ROWS) at a time: (t_ns int64 (n,), values float (n, k), line numbers (n,)); progress(characters)
+    CHUNK_ROWS) lines at a time: (t_ns int64 (n,), values float (n, k), line numbers (n,)); progress(characters)
     after each."""
-    for k, (numbers, lines, size) in enumerate(_data_chunks(path, rows or CHUNK_ROWS)):
+    header = True  # the first data line may be a header without '#'
+    for first, raw in _line_chunks(path, rows or CHUNK_ROWS):
         if progress is not None:
-            progress(size)
-        if k == 0 and not _is_int(lines[0].split(",")[0].strip()):
-            numbers, lines = numbers[1:], lines[1:]  # header without '#'
-        if lines:
+            progress(sum(map(len, raw)))
+        if header:
+            k = 0
+            while k < len(raw) and (not raw[k].strip() or raw[k].lstrip().startswith("#")):
+                k += 1
+            if k == len(raw):
+                continue
+            header = False
+            k += not _is_int(raw[k].split(",")[0])
+            raw, first = raw[k:], first + k
+        plain = _parse_plain(raw, len(fields))
+        if plain is not None:
+            yield plain[0], plain[1], np.arange(first, first + len(raw))
+            continue
+        numbers = [i for i, ln in enumerate(raw, start=first) if ln.strip() and not ln.lstrip().startswith("#")]
+        if numbers:
+            lines = [raw[i - first].strip() for i in numbers]
             t, v = _parse_rows(path, fields, numbers, lines, optional_from)
             yield t, v, np.asarray(numbers)
 
@@ -112,6 +129,25 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
             return np.zeros(0, np.int64), np.zeros((0, len(fields) - 1)), np.zeros(0, int)
         raise DatasetError(path, "no data rows")
     return tuple(np.concatenate(c) for c in zip(*chunks))
+
+
+def _parse_plain(lines: list[str], ncol: int):
+    """(t_ns, values) of lines that are all plain rows (ncol cells each: an integer, then finite numbers),
+    parsed by numpy's C reader; None for anything else (blank, comment or bad lines, empty cells, NaN),
+    which _parse_rows then reads and checks. What this accepts, _parse_rows reads to the same values."""
+    if not lines:
+        return None
+    dtype = np.dtype([("t", np.int64), ("v", np.float64, (ncol - 1,))])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # e.g. numpy's deprecation of '1.0' read as an integer
+            rows = np.loadtxt(lines, delimiter=",", comments=None, dtype=dtype, ndmin=1)
+    except Exception:  # noqa: BLE001 - any text numpy refuses goes to the checked reader, which names it
+        return None
+    values = np.ascontiguousarray(rows["v"]).reshape(len(rows), ncol - 1)
+    if len(rows) != len(lines) or not np.isfinite(values).all():  # blank lines are skipped by loadtxt
+        return None
+    return rows["t"].copy(), values
 
 
 def _parse_rows(path, fields, numbers, lines, optional_from):
