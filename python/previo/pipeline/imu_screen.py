@@ -22,11 +22,22 @@ ACC_BOUND = 50.0  # m/s^2
 GYRO_BOUND = 10.0  # rad/s
 
 
-def _local_median(x: np.ndarray) -> np.ndarray:
-    """Per axis, the median of x over [k - HALF_WINDOW, k + HALF_WINDOW] (edge-padded)."""
-    from scipy.ndimage import median_filter
-
-    return median_filter(x, size=(2 * HALF_WINDOW + 1, 1), mode="nearest")
+def _beyond_local_median(x: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
+    """(indices k, deviations) of the samples whose largest per-axis |x_k - median of x over [k - HALF_WINDOW,
+    k + HALF_WINDOW]| (edge-padded) exceeds bound. The median lies between the window's minimum and
+    maximum, so only samples that far from one of them can qualify; the median is taken at those only
+    (an hour at 200 Hz: a sliding minimum and maximum instead of 720k medians)."""
+    lo, hi = x.copy(), x.copy()  # the window's minimum and maximum (edge padding adds no other value)
+    for s in range(1, HALF_WINDOW + 1):  # in place: an hour's temporaries cost more than the arithmetic
+        for dst, src in ((slice(s, None), slice(None, -s)), (slice(None, -s), slice(s, None))):
+            np.minimum(lo[dst], x[src], out=lo[dst])
+            np.maximum(hi[dst], x[src], out=hi[dst])
+    far = np.maximum(np.subtract(x, lo, out=lo), np.subtract(hi, x, out=hi), out=lo) > bound
+    cand = np.flatnonzero(far[:, 0] | far[:, 1] | far[:, 2])
+    window = np.clip(cand[:, None] + np.arange(-HALF_WINDOW, HALF_WINDOW + 1), 0, len(x) - 1)
+    dev = np.abs(x[cand] - np.median(x[window], axis=1)).max(axis=1) if cand.size else np.zeros(0)
+    keep = dev > bound
+    return cand[keep], dev[keep]
 
 
 def screen_imu(imu: ImuData, log: Callable[[str], None] | None = None) -> tuple[ImuData, list[dict]]:
@@ -37,14 +48,13 @@ def screen_imu(imu: ImuData, log: Callable[[str], None] | None = None) -> tuple[
     acc, gyro = imu.acc.copy(), imu.gyro.copy()
     events: list[dict] = []
     for name, x, bound, unit in (("accelerometer", acc, ACC_BOUND, "m/s^2"), ("gyro", gyro, GYRO_BOUND, "rad/s")):
-        dev = np.abs(x - _local_median(x)).max(axis=1)
-        for k in np.flatnonzero(dev > bound):
+        for k, dev in zip(*_beyond_local_median(x, bound)):
             if 0 < k < len(x) - 1 and np.abs(x[k + 1] - x[k - 1]).max() > 0.5 * bound:
                 continue  # the neighbours differ as much: motion, not a lone bad sample
             lo, hi = max(int(k) - 1, 0), min(int(k) + 1, len(x) - 1)
             bad = x[k].copy()
             x[k] = 0.5 * (x[lo] + x[hi]) if 0 < k < len(x) - 1 else x[hi if k == 0 else lo]
-            msg = (f"{name} sample {np.round(bad, 3).tolist()} {unit} is {dev[k]:.1f} {unit} from its neighbours' "
+            msg = (f"{name} sample {np.round(bad, 3).tolist()} {unit} is {dev:.1f} {unit} from its neighbours' "
                    f"median (> {bound:g}): replaced by their mean {np.round(x[k], 3).tolist()}")
             events.append({"t_ns": int(imu.t_ns[k]), "kind": "imu_outlier", "message": msg})
     if not events:
