@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from previo.datasets import load_euroc, write_euroc
 from previo.datasets.errors import DatasetError
 from previo.datasets.tracks import TrackStream, read_tracks
@@ -80,3 +81,11 @@ def test_rows_out_of_frame_order_are_named(folder, tmp_path):
     with pytest.raises(DatasetError, match=r"rows not sorted by frame") as e:
         list(TrackStream(path, frame_t))
     assert e.value.line == n - 5 and e.value.field == "frame"
+
+
+def test_a_streaming_open_leaves_the_simulated_truth_unread(folder):
+    """load_euroc(streaming=True), what `previo run` opens: tracks streamed, ground truth and landmarks
+    (27 MB for the hour, used by no run) not read; the whole open reads both."""
+    streamed, whole = load_euroc(folder.parent, streaming=True), load_euroc(folder.parent)
+    assert isinstance(streamed.tracks, TrackStream) and streamed.ground_truth is None and streamed.landmarks is None
+    assert whole.ground_truth is not None and whole.landmarks is not None and len(whole.landmarks.track_id) > 10

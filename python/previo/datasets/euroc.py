@@ -85,7 +85,7 @@ def read_camera_list(path) -> tuple[np.ndarray, list[str], np.ndarray]:
 def load_euroc(path, missing_images: str = "error", streaming: bool = False) -> Dataset:
     """Reads a EuRoC ASL folder (the sequence folder or its mav0/). Images are loaded lazily. streaming
     (a run on a long recording): the tracks too when cam0/data.csv lists the frames (TrackStream, read
-    frame by frame as they are used), and the ground truth is left unread (ground_truth None)."""
+    frame by frame as they are used), and the simulated truth is left unread (ground_truth and landmarks None)."""
     if missing_images not in ("error", "drop"):
         raise ValueError("missing_images must be 'error' or 'drop'")
     mav0 = _mav0(path)
@@ -136,7 +136,7 @@ def load_euroc(path, missing_images: str = "error", streaming: bool = False) -> 
         else:
             tracks = read_tracks(tr_csv, frames.t_ns if frames is not None else None)
         lm_csv = os.path.join(mav0, "tracks0", "landmarks.csv")
-        if os.path.exists(lm_csv):
+        if os.path.exists(lm_csv) and not streaming:
             landmarks = read_landmarks(lm_csv)
     root = os.path.dirname(mav0) if os.path.basename(mav0) == "mav0" else mav0
     return Dataset(os.path.basename(os.path.abspath(root)), imu, calibration, frames, tracks, gt, landmarks, path=root)
