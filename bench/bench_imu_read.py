@@ -3,7 +3,10 @@ read it (datasets/csvio.py: plain rows by numpy's C reader, else the checked par
 (pipeline/imu_screen.py: the local median only where a sample is far from its window's extremes), each
 beside the way it replaced, in one process.
 
-    python bench/bench_imu_read.py IMU_CSV [--passes 3]   (e.g. the hour of `previo sim long-run`: mav0/imu0/data.csv)
+    python bench/bench_imu_read.py [IMU_CSV] [--passes 3]   (or: previo bench imu_read -- IMU_CSV)
+
+IMU_CSV: default EuRoC V1_01's imu0/data.csv from ../shared/data (29k rows); the hour of `previo sim
+long-run` is its mav0/imu0/data.csv (720k rows).
 
 Each is run `passes` times; the table gives the median and the least wall time [s], and the ratio of the
 replaced way's median to this one's (1.00 on the replaced way's own row). The two screens are checked to agree.
@@ -12,6 +15,7 @@ replaced way's median to this one's (1.00 on the replaced way's own row). The tw
 from __future__ import annotations
 
 import argparse
+import pathlib
 import statistics
 import time
 
@@ -21,6 +25,7 @@ from scipy.ndimage import median_filter
 from previo.datasets import csvio, read_euroc_imu
 from previo.pipeline import imu_screen
 
+DEFAULT = pathlib.Path(__file__).resolve().parents[1].parent / "shared" / "data" / "euroc" / "V1_01_easy" / "mav0" / "imu0" / "data.csv"
 
 def _every_median(x: np.ndarray, bound: float):
     """The screen's flags by the median of every window (what _beyond_local_median replaced)."""
@@ -41,7 +46,7 @@ def _times(f, passes: int) -> list[float]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("imu_csv")
+    ap.add_argument("imu_csv", nargs="?", default=str(DEFAULT))
     ap.add_argument("--passes", type=int, default=3)
     args = ap.parse_args()
     with csvio.progress_bars(False):
