@@ -1,7 +1,8 @@
 """Strict CSV tables: an int64 nanosecond timestamp column followed by float columns.
 
-`read_table` reports truncated lines, non-numbers and NaN/inf with file, line and field; `write_table`
-writes floats as the shortest text that reads back bit for bit."""
+`read_table` reports truncated lines, non-numbers and NaN/inf with file, line and field (plain rows are
+parsed by numpy's C reader, anything else by the checked parser: docs/datasets.md); `write_table` writes
+floats as the shortest text that reads back bit for bit."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ def progress_bars(on: bool):
         _BARS["on"] = before
 
 
-CHUNK_ROWS = 200_000  # rows parsed at a time: bounded memory on hour-long streams
+CHUNK_ROWS = 200_000  # lines parsed at a time: bounded memory on hour-long streams
 WRITE_ROWS = 20_000  # rows formatted at a time (~17 MB of text for 17 columns)
 PROGRESS_BYTES = 50_000_000  # files larger than this show a progress bar (stderr) while read or written
 
