@@ -106,6 +106,7 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
       if (n < 0 || n >= numNodes()) throw std::invalid_argument("BayesTree::eliminate: unknown node " + std::to_string(n));
   touch(last);
   touch(recent);
+  ++eliminations_;
   EliminationStats stats;
   // The top of the tree: the cliques of the touched nodes and their ancestors.
   std::vector<char> affected(cliques_.size(), 0);
@@ -219,7 +220,7 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
   // Numeric: children before parents (the cliques were made in elimination order). A leaf keeps no
   // separator information (it is recomputed from its factors when its parent needs it again: the
   // Schur complement of a point over its views is most of the tree's memory otherwise), nor does a
-  // clique below the cache boundary.
+  // clique beyond the cache horizon.
   for (int c : fresh) {
     for (int ch : cliques_[c].children)
       if (cliques_[ch].U.size() == 0 && !cliques_[ch].separator.empty()) restoreSeparatorInformation(ch);
@@ -228,7 +229,7 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
   }
   for (int c : fresh)
     if (cliques_[c].U.size() > 0) cached_.push_back(c);
-  if (cache_boundary_ > 0) {  // cliques that fell below the boundary since the last update
+  if (cache_horizon_ > 0) {  // cliques that went beyond the horizon since the last update
     std::size_t keep = 0;
     for (int c : cached_) {
       Clique& q = cliques_[c];
@@ -316,13 +317,18 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   c.U = F.bottomRightCorner(ns, ns);
   c.u = b.tail(ns);
   c.fresh = true;
+  c.stamp = eliminations_;
   stats->max_dim = std::max(stats->max_dim, D);
 }
 
+int BayesTree::eliminationsSince(int node) const {
+  const int c = clique_of_.at(node);
+  return c < 0 ? 0 : eliminations_ - cliques_[c].stamp;
+}
+
 void BayesTree::dropIfNotKept(Clique& c) {
-  bool below = cache_boundary_ > 0;
-  for (int v : c.frontals) below = below && v < cache_boundary_;
-  if (c.parent >= 0 && (c.children.empty() || below)) {
+  const bool stale = cache_horizon_ > 0 && eliminations_ - c.stamp > cache_horizon_;
+  if (c.parent >= 0 && (c.children.empty() || stale)) {
     c.U.resize(0, 0);
     c.u.resize(0);
   }

@@ -176,20 +176,17 @@ void IncrementalSmoother::relinearizeLandmark(int id, Track& tr, const std::set<
     tr.factor = -1;
     return;
   }
+  // The lower triangle only (what the tree reads): H_ac = [a == c] Hpp_a - Hpl_a Hll^-1 Hpl_c^T, c <= a.
   HessianFactor f;
-  f.H.resize(6 * n, 6 * n);
+  f.H.setZero(6 * n, 6 * n);
   f.g.resize(6 * n);
   const Mat3 Hll_inv = ldlt.solve(Mat3::Identity());
   const Vec3 wl = Hll_inv * b.g_l;
   for (std::size_t a = 0; a < n; ++a) {
     f.nodes.push_back(pose_node_[tr.l.obs[a].keyframe]);
     const Mat63 HplHi = Hpl[a] * Hll_inv;
-    for (std::size_t c = a; c < n; ++c) {
-      Mat6 blk = -HplHi * Hpl[c].transpose();
-      if (c == a) blk += Hpp[a];
-      f.H.block<6, 6>(6 * a, 6 * c) = blk;
-      f.H.block<6, 6>(6 * c, 6 * a) = blk.transpose();
-    }
+    for (std::size_t c = 0; c <= a; ++c) f.H.block<6, 6>(6 * a, 6 * c).noalias() = -HplHi * Hpl[c].transpose();
+    f.H.block<6, 6>(6 * a, 6 * a) += Hpp[a];
     f.g.segment<6>(6 * a) = gp[a] - Hpl[a] * wl;
   }
   if (tr.factor >= 0)
@@ -215,9 +212,10 @@ void IncrementalSmoother::addObservations(int k, const std::vector<std::pair<int
 
 int IncrementalSmoother::relinearize(double tol, bool whole_run) {
   std::set<int> kfs, pts;
-  // Within the cached keyframes only, unless asked for the whole run: relinearizing an older variable
-  // would re-eliminate its clique's subtree, whose cached information was dropped (a spike in proportion
-  // to the run's length); its estimate still moves by its step.
+  // Within the cached keyframes and the points they see only, unless asked for the whole run:
+  // relinearizing a variable that no recent update touched would re-eliminate its clique's subtree,
+  // whose cached information was dropped (a spike in proportion to the run's length); its estimate still
+  // moves by its step. An old point seen again is relinearized like a new one.
   const int k0 = whole_run || opt_.cached_keyframes == 0 ? 0 : std::max(0, numKeyframes() - opt_.cached_keyframes);
   for (int k = k0; k < numKeyframes(); ++k) {
     Vec15 d;
@@ -229,14 +227,27 @@ int IncrementalSmoother::relinearize(double tol, bool whole_run) {
       kfs.insert(k);
     }
   }
-  for (auto it = point_track_.lower_bound(k0 > 0 ? pose_node_[k0] : 0); it != point_track_.end(); ++it) {
-    const auto& pn = *it;
-    const Eigen::VectorXd& s = tree_.step(pn.first);
+  auto relinearizePoint = [&](int id) {
+    Track& tr = tracks_.at(id);
+    if (tr.point < 0) return;
+    const Eigen::VectorXd& s = tree_.step(tr.point);
     if (s.cwiseAbs().maxCoeff() > tol) {
-      tracks_[pn.second].theta += s;
-      tree_.clearStep(pn.first);
-      pts.insert(pn.second);
+      tr.theta += s;
+      tree_.clearStep(tr.point);
+      pts.insert(id);
     }
+  };
+  if (k0 == 0) {
+    for (const auto& pn : point_track_) relinearizePoint(pn.second);
+  } else {
+    ++relinearize_pass_;
+    for (int k = k0; k < numKeyframes(); ++k)
+      for (int id : landmarks_of_[k]) {
+        Track& tr = tracks_.at(id);
+        if (tr.checked == relinearize_pass_) continue;
+        tr.checked = relinearize_pass_;
+        relinearizePoint(id);
+      }
   }
   std::set<int> factors, landmarks(pts.begin(), pts.end());
   for (int k : kfs) {
@@ -255,8 +266,7 @@ void IncrementalSmoother::eliminateAndSolve(double wildfire, IncrementalUpdate* 
     const Track& tr = tracks_.at(id);
     if (tr.point >= 0) seen.push_back(tr.point);
   }
-  const int old = numKeyframes() - opt_.cached_keyframes;
-  tree_.setCacheBoundary(opt_.cached_keyframes > 0 && old > 0 ? pose_node_[old] : 0);
+  tree_.setCacheHorizon(opt_.cached_keyframes * std::max(1, opt_.passes));
   const EliminationStats s = tree_.eliminate({pose_node_.back(), motion_node_.back()}, seen);
   up->elimination.cliques += s.cliques;
   up->elimination.nodes += s.nodes;

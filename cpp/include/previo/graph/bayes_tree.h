@@ -19,7 +19,7 @@
 namespace previo {
 
 // cost(d) = 1/2 d^T H d + g^T d + const, d the steps of `nodes` stacked in that order (distinct nodes);
-// H is symmetric, and the tree reads its lower triangle.
+// H is symmetric, and only its lower triangle is read (the upper one may hold anything finite).
 struct HessianFactor {
   std::vector<int> nodes;
   Eigen::MatrixXd H;
@@ -73,10 +73,14 @@ class BayesTree {
   // Whether the nodes are frontal nodes of one root clique.
   bool inRoot(const std::vector<int>& nodes) const;
 
-  // Memory: cliques whose frontal nodes are all below `node` keep no separator information (U, u); it is
-  // recomputed from their factors and subtrees when an update re-eliminates their parent (a revisit or
-  // a relinearization that old: rare, and then it costs the subtree). 0 (the default) keeps it all.
-  void setCacheBoundary(int node) { cache_boundary_ = node; }
+  // Memory: a clique that no update has eliminated (or restored) in the last `eliminations` calls of
+  // eliminate() keeps no separator information (U, u); it is recomputed from its factors and subtrees
+  // when an update re-eliminates its parent (a revisit or a relinearization of what no recent update
+  // touched: rare, and then it costs the subtree). 0 (the default) keeps it all.
+  void setCacheHorizon(int eliminations) { cache_horizon_ = eliminations; }
+  // Calls of eliminate() since the clique holding the node was last eliminated or restored (0: the
+  // last call; a node not yet eliminated counts as just eliminated).
+  int eliminationsSince(int node) const;
 
   int numCliques() const;
   // Values stored by the tree (conditionals, cached separator information and factors), for memory reports.
@@ -97,6 +101,7 @@ class BayesTree {
     Eigen::VectorXd u;
     std::vector<int> factors;  // handles assembled here
     bool fresh = true;         // re-eliminated since the last solve
+    int stamp = 0;             // the eliminate() call that last eliminated or restored it
     bool alive = false;
   };
   struct Factor {
@@ -112,10 +117,11 @@ class BayesTree {
   void eliminateClique(Clique& c, EliminationStats* stats);
   // Recomputes the separator information of clique c whose U was dropped, and of its dropped subtree.
   void restoreSeparatorInformation(int c);
-  // Drops U, u of a leaf or of a clique below the cache boundary.
+  // Drops U, u of a leaf or of a clique beyond the cache horizon.
   void dropIfNotKept(Clique& c);
-  std::vector<int> cached_;  // cliques holding U, u, in the order they got it (for the cache boundary)
-  int cache_boundary_ = 0;
+  std::vector<int> cached_;  // cliques holding U, u (for the cache horizon)
+  int cache_horizon_ = 0;
+  int eliminations_ = 0;     // calls of eliminate()
 
   std::vector<int> dim_;
   std::vector<Eigen::VectorXd> step_;

@@ -34,9 +34,10 @@ struct IncrementalOptions {
   int passes = 1;
   // Velocity sigma [m/s] of the zero-velocity factor on a keyframe added as stationary.
   double zero_velocity_sigma = 0.01;
-  // Memory: cliques of keyframes (and their points) older than this many keyframes keep no cached
-  // separator information (BayesTree::setCacheBoundary), and the updates relinearize only the variables
-  // within it (converge() relinearizes the whole run); 0 keeps everything and relinearizes everything.
+  // Memory: cliques that no update eliminated in this many keyframes' updates keep no cached separator
+  // information (BayesTree::setCacheHorizon), and the updates relinearize only the keyframes of this
+  // many latest keyframes and the points they see (converge() relinearizes the whole run); 0 keeps
+  // everything and relinearizes everything.
   int cached_keyframes = 100;
   // Keyframes whose factors' cost the update reports (IncrementalUpdate.report.final_cost; 0: none,
   // the cost is then 0). The pipeline's consistency monitor asks for its window.
@@ -104,6 +105,7 @@ class IncrementalSmoother {
     int hold = -1;        // projection: the prior holding the point while it fails the activity rule
     Vec3 theta = Vec3::Zero();  // projection: the point's linearization point
     std::vector<int> obs_factors;  // projection: one handle per observation (-1 before the point exists)
+    int checked = 0;               // the relinearization pass that last checked its point
   };
   struct KfFactor {
     std::shared_ptr<KeyframeFactor> f;
@@ -144,6 +146,7 @@ class IncrementalSmoother {
   std::vector<KeyframeEstimate> causal_;
   mutable std::map<int, Vec3> points_;
   mutable bool points_valid_ = false;
+  int relinearize_pass_ = 0;
 };
 
 }  // namespace previo
