@@ -33,7 +33,9 @@ void BayesTree::checkFactor(const HessianFactor& f) const {
   if (f.H.rows() != d || f.H.cols() != d || f.g.size() != d)
     throw std::invalid_argument("BayesTree: factor of dimension " + std::to_string(f.H.rows()) + " on nodes of dimension " +
                                 std::to_string(d));
-  if (!f.H.allFinite() || !f.g.allFinite()) throw std::invalid_argument("BayesTree: non-finite factor");
+  bool finite = f.g.allFinite();
+  for (int j = 0; j < d && finite; ++j) finite = f.H.col(j).tail(d - j).allFinite();  // the lower triangle
+  if (!finite) throw std::invalid_argument("BayesTree: non-finite factor");
 }
 
 void BayesTree::touch(const std::vector<int>& nodes) {

@@ -58,6 +58,7 @@ void IncrementalSmoother::addKeyframeNodes(double t, const KeyframeState& x) {
   motion_node_.push_back(tree_.addNode(9));
   kf_factors_of_.emplace_back();
   landmarks_of_.emplace_back();
+  points_of_.emplace_back();
 }
 
 // J^T J and J^T r over the keys' pose and motion nodes (the first 6 and last 9 tangent components),
@@ -178,7 +179,7 @@ void IncrementalSmoother::relinearizeLandmark(int id, Track& tr, const std::set<
   }
   // The lower triangle only (what the tree reads): H_ac = [a == c] Hpp_a - Hpl_a Hll^-1 Hpl_c^T, c <= a.
   HessianFactor f;
-  f.H.setZero(6 * n, 6 * n);
+  f.H.resize(6 * n, 6 * n);
   f.g.resize(6 * n);
   const Mat3 Hll_inv = ldlt.solve(Mat3::Identity());
   const Vec3 wl = Hll_inv * b.g_l;
@@ -207,6 +208,7 @@ void IncrementalSmoother::addObservations(int k, const std::vector<std::pair<int
     tr.l.obs.push_back(o);
     landmarks_of_[k].push_back(obs[i].first);
     relinearizeLandmark(obs[i].first, tr, &here);
+    if (tr.point >= 0) points_of_[k].push_back(tr.point);
   }
 }
 
@@ -227,27 +229,26 @@ int IncrementalSmoother::relinearize(double tol, bool whole_run) {
       kfs.insert(k);
     }
   }
-  auto relinearizePoint = [&](int id) {
-    Track& tr = tracks_.at(id);
-    if (tr.point < 0) return;
-    const Eigen::VectorXd& s = tree_.step(tr.point);
+  auto relinearizePoint = [&](int node) {
+    const Eigen::VectorXd& s = tree_.step(node);
     if (s.cwiseAbs().maxCoeff() > tol) {
-      tr.theta += s;
-      tree_.clearStep(tr.point);
+      const int id = point_track_.at(node);
+      tracks_.at(id).theta += s;
+      tree_.clearStep(node);
       pts.insert(id);
     }
   };
   if (k0 == 0) {
-    for (const auto& pn : point_track_) relinearizePoint(pn.second);
+    for (const auto& pn : point_track_) relinearizePoint(pn.first);
   } else {
     ++relinearize_pass_;
+    point_checked_.resize(tree_.numNodes(), 0);
     for (int k = k0; k < numKeyframes(); ++k)
-      for (int id : landmarks_of_[k]) {
-        Track& tr = tracks_.at(id);
-        if (tr.checked == relinearize_pass_) continue;
-        tr.checked = relinearize_pass_;
-        relinearizePoint(id);
-      }
+      for (int node : points_of_[k])
+        if (point_checked_[node] != relinearize_pass_) {
+          point_checked_[node] = relinearize_pass_;
+          relinearizePoint(node);
+        }
   }
   std::set<int> factors, landmarks(pts.begin(), pts.end());
   for (int k : kfs) {

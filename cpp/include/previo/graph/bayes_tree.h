@@ -19,7 +19,7 @@
 namespace previo {
 
 // cost(d) = 1/2 d^T H d + g^T d + const, d the steps of `nodes` stacked in that order (distinct nodes);
-// H is symmetric, and only its lower triangle is read (the upper one may hold anything finite).
+// H is symmetric, and only its lower triangle is read (the upper one is never looked at).
 struct HessianFactor {
   std::vector<int> nodes;
   Eigen::MatrixXd H;

@@ -105,7 +105,6 @@ class IncrementalSmoother {
     int hold = -1;        // projection: the prior holding the point while it fails the activity rule
     Vec3 theta = Vec3::Zero();  // projection: the point's linearization point
     std::vector<int> obs_factors;  // projection: one handle per observation (-1 before the point exists)
-    int checked = 0;               // the relinearization pass that last checked its point
   };
   struct KfFactor {
     std::shared_ptr<KeyframeFactor> f;
@@ -141,12 +140,14 @@ class IncrementalSmoother {
   std::vector<std::vector<int>> kf_factors_of_;  // per keyframe: indices into kf_factors_
   std::map<int, Track> tracks_;
   std::vector<std::vector<int>> landmarks_of_;  // per keyframe: landmark ids it observes
+  std::vector<std::vector<int>> points_of_;     // per keyframe: point nodes it observes (projection)
   std::map<int, int> point_track_;              // point node -> landmark id
   std::map<int, int> zero_velocity_;            // keyframe -> index into kf_factors_
   std::vector<KeyframeEstimate> causal_;
   mutable std::map<int, Vec3> points_;
   mutable bool points_valid_ = false;
   int relinearize_pass_ = 0;
+  std::vector<int> point_checked_;  // per tree node: the relinearization pass that last checked it
 };
 
 }  // namespace previo
