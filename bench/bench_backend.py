@@ -12,7 +12,9 @@ the C++ smoother, ISAM2's around isam.update).
 issue's gtsam figures: points re-observed over the whole run, so co-visibility spans revisits), instead
 of one landmark per feature track.
 
-Run: python bench/bench_backend.py [--duration S] [--repeats N] [--reobserved]   (or `previo bench backend`)
+Run: python bench/bench_backend.py [--duration S] [--repeats N] [--reobserved] [--no-smart] [--no-batch]
+(or `previo bench backend -- ARGS`; `python scripts/update_numbers.py incremental-isam2 incremental-reobserved`
+rewrites the tables of the incremental rows)
 """
 
 from __future__ import annotations
@@ -155,6 +157,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="figure-eight")
     ap.add_argument("--no-smart", action="store_true", help="skip gtsam smart factors")
     ap.add_argument("--reobserved", action="store_true", help="one landmark per simulated point, not per track")
+    ap.add_argument("--no-batch", action="store_true", help="skip the batch solves (the incremental table only)")
     args = ap.parse_args(argv)
     import gtsam
 
@@ -199,12 +202,12 @@ def main(argv=None) -> int:
             it = None
             print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} failed: {e}")
         ot, hist, causal, _ = incremental_stream(params, T, imu, d.tracks, x0, P0, model=model)
-        ratio = "" if it is None else f"{np.median(it) / np.median(ot):8.1f}x {np.percentile(it, 95) / np.percentile(ot, 95):4.1f}x"
+        ratio = "" if it is None else f"{np.median(it) / np.median(ot):8.2f}x {np.percentile(it, 95) / np.percentile(ot, 95):5.2f}x"
         print(f"{'previo IncrementalSmoother, ' + model:<34} {np.median(ot) * 1e3:7.2f} {np.percentile(ot, 95) * 1e3:7.2f} "
               f"{ot.sum():8.2f} {ate(_traj(hist, t_kf), gt).rmse * 100:9.3f} {ate(_traj(causal, t_kf), gt).rmse * 100:9.3f} {ratio}")
 
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
-        if vision == "smart" and args.no_smart:
+        if (vision == "smart" and args.no_smart) or args.no_batch:
             continue
         lms = (batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark", loss="none",
                              keyframe_every=2)[0].triangulate_landmarks() if vision == "projection" else None)
@@ -229,6 +232,8 @@ def main(argv=None) -> int:
         rows.append((model, vision, statistics.median(ours_t), rep.iterations, ours_ate, statistics.median(g_t),
                      opt.iterations(), g_ate, ratio))
 
+    if args.no_batch:
+        return 0
     print(f"\nbatch solve (CPU seconds, medians of {args.repeats} alternated runs; same graph, same initial values;"
           " speed-up: median of the per-run ratios)")
     print(f"{'previo model':<14} {'gtsam factors':<13} {'previo s':>9} {'its':>4} {'ATE cm':>7} {'gtsam s':>8} {'its':>4} "

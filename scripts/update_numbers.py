@@ -127,6 +127,22 @@ def parse_incremental_growth(out: str) -> dict:
     return v
 
 
+def parse_incremental_isam2(out: str) -> dict:
+    """The incremental table of bench/bench_backend.py: rows `gtsam ISAM2, <vision> factors  median p95 total
+    final` and `previo IncrementalSmoother, <model>  median p95 total final causal ratio ratio` ->
+    isam2_{vision}_{med,p95,total,ate}, previo_{model}_{med,p95,total,ate,causal}, ratio_{model}_{med,p95}
+    (times in ms and s, ATE in cm)."""
+    v: dict = {}
+    num = r"\s+([\d.]+)"
+    for m in re.finditer(rf"^gtsam ISAM2, (\w+) factors{num * 4}\s*$", out, re.MULTILINE):
+        v.update({f"isam2_{m.group(1)}_{k}": float(x) for k, x in zip(("med", "p95", "total", "ate"), m.groups()[1:], strict=True)})
+    for m in re.finditer(rf"^previo IncrementalSmoother, (\w+){num * 5}\s+([\d.]+)x\s+([\d.]+)x\s*$", out, re.MULTILINE):
+        keys = ("med", "p95", "total", "ate", "causal")
+        v.update({f"previo_{m.group(1)}_{k}": float(x) for k, x in zip(keys, m.groups()[1:6], strict=True)})
+        v[f"ratio_{m.group(1)}_med"], v[f"ratio_{m.group(1)}_p95"] = float(m.group(7)), float(m.group(8))
+    return v
+
+
 # name -> (arguments of `previo`, parser, what it costs)
 MEASUREMENTS = {
     "liu-table1": (["reproduce", "liu-table1", "--out", "{tmp}/liu"], parse_liu_table1, "~5 s CPU"),
@@ -134,6 +150,10 @@ MEASUREMENTS = {
     "martinelli-ekf": (["reproduce", "martinelli-ekf", "--out", "{tmp}/ekf"], parse_martinelli_ekf, "~90 s CPU"),
     "incremental-growth": (["bench", "--dir", str(REPO), "incremental_growth"], parse_incremental_growth,
                            "~2 min CPU, ~2 GB"),
+    "incremental-isam2": (["bench", "--dir", str(REPO), "bench_backend", "--", "--repeats", "1", "--no-batch"],
+                          parse_incremental_isam2, "~1 min CPU"),
+    "incremental-reobserved": (["bench", "--dir", str(REPO), "bench_backend", "--", "--repeats", "1", "--no-batch",
+                                "--reobserved", "--no-smart"], parse_incremental_isam2, "~4 min CPU"),
 }
 
 
