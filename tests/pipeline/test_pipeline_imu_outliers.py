@@ -11,7 +11,7 @@ import pytest
 from previo.cli import main
 from previo.datasets import ImuData, read_euroc_imu
 from previo.pipeline import open_dataset, run_dataset
-from previo.pipeline.imu_screen import screen_imu
+from previo.pipeline.imu_screen import HALF_WINDOW, _local_median, screen_imu
 
 pytestmark = pytest.mark.slow  # the whole module: see the slow marker in pyproject.toml
 
@@ -22,6 +22,19 @@ def test_real_streams_have_no_outliers(shared_data, name):
     imu = read_euroc_imu(shared_data / name)
     out, events = screen_imu(imu)
     assert events == [] and out is imu
+
+
+def test_local_median_is_scipys_median_filter():
+    """The numpy running median (edge-padded) gives scipy.ndimage.median_filter's values exactly, at the
+    ends, on ties and around a spike."""
+    from scipy.ndimage import median_filter
+
+    rng = np.random.default_rng(0)
+    for n in (2 * HALF_WINDOW + 1, 2 * HALF_WINDOW + 2, 300):
+        x = rng.normal(size=(n, 3))
+        x[::4] = 0.5
+        x[n // 2, 1] = 300.0
+        assert np.array_equal(_local_median(x), median_filter(x, size=(2 * HALF_WINDOW + 1, 1), mode="nearest"))
 
 
 def _ate_cm(run_dir, tmp_path, gt) -> float:

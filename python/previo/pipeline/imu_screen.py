@@ -23,10 +23,12 @@ GYRO_BOUND = 10.0  # rad/s
 
 
 def _local_median(x: np.ndarray) -> np.ndarray:
-    """Per axis, the median of x over [k - HALF_WINDOW, k + HALF_WINDOW] (edge-padded)."""
-    from scipy.ndimage import median_filter
-
-    return median_filter(x, size=(2 * HALF_WINDOW + 1, 1), mode="nearest")
+    """Per axis, the median of x over [k - HALF_WINDOW, k + HALF_WINDOW] (edge-padded). In numpy: scipy's
+    median_filter gives the same values (an odd window's median is one of its samples) but importing
+    scipy.ndimage takes 0.16 s of every run."""
+    pad = np.pad(x, ((HALF_WINDOW, HALF_WINDOW), (0, 0)), mode="edge")
+    win = np.lib.stride_tricks.sliding_window_view(pad, 2 * HALF_WINDOW + 1, axis=0)  # (n, axes, window)
+    return np.partition(win, HALF_WINDOW, axis=-1)[..., HALF_WINDOW]
 
 
 def screen_imu(imu: ImuData, log: Callable[[str], None] | None = None) -> tuple[ImuData, list[dict]]:
