@@ -45,17 +45,20 @@ def _tangent_basis(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Geometry:
-    """Rotations, S_j, times and bearings of a window, with the camera-IMU transform."""
+    """Rotations, S_j, times and bearings of a window, with the camera-IMU transform; basis: the bearings'
+    _tangent_basis when the caller has it already."""
 
-    def __init__(self, window: InitWindow, bearings: np.ndarray, R_BC: np.ndarray, t_BC: np.ndarray):
+    def __init__(self, window: InitWindow, bearings: np.ndarray, R_BC: np.ndarray, t_BC: np.ndarray,
+                 basis: tuple[np.ndarray, np.ndarray] | None = None):
         n = window.n_frames
         self.t = np.asarray(window.t, float)
         self.S = np.asarray(window.S, float).reshape(n, 3)
         self.R = np.stack([np.asarray(window.rotation(j)) for j in range(n)])  # R_1j
         self.R_BC, self.t_BC = R_BC, t_BC
         self.b = np.asarray(bearings, float)                                  # (n, N_f, 3) camera frame
-        self.mu = np.einsum("jab,bc,jfc->jfa", self.R, R_BC, self.b)          # R_1j R_BC b, frame 1
-        self.e1, self.e2 = _tangent_basis(self.b)
+        self.M = self.R @ R_BC                                                # R_1j R_BC
+        self.mu = self.b @ self.M.transpose(0, 2, 1)                          # R_1j R_BC b, frame 1
+        self.e1, self.e2 = _tangent_basis(self.b) if basis is None else basis
 
     def subset(self, keep: np.ndarray) -> _Geometry:
         """The same window restricted to the features where keep is True."""
@@ -71,22 +74,23 @@ class _Geometry:
 
     def triangulate(self, c: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
         """Per feature, min sum_j w_j |(I - mu mu^T)(F - c_j)|^2 (weights 1/distance^2 give angles)."""
-        P = np.eye(3) - np.einsum("jfa,jfb->jfab", self.mu, self.mu)
+        P = np.eye(3) - self.mu[..., :, None] * self.mu[..., None, :]
         if w is not None:
             P = P * w[..., None, None]
         A = P.sum(0)
-        rhs = np.einsum("jfab,jb->fa", P, c)
+        rhs = (P @ c[:, None, :, None]).sum(0)[..., 0]
         return np.linalg.solve(A + 1e-12 * np.eye(3), rhs[..., None])[..., 0]
 
     def camera_points(self, F: np.ndarray, c: np.ndarray) -> np.ndarray:
         """Features in camera j: R_BC^T (R_1j^T (F - P_j) - t_BC) = R_BC^T R_1j^T (F - c_j), (n, N_f, 3)."""
-        return np.einsum("ba,jcb,jfc->jfa", self.R_BC, self.R, F[None] - c[:, None])
+        return (F[None] - c[:, None]) @ self.M
 
     def structure(self, G, V) -> tuple[np.ndarray, np.ndarray]:
         """Features triangulated in angle units (one reweighting) and their camera-frame points."""
         c = self.centres(G, V)
         F = self.triangulate(c)
-        d2 = np.einsum("jfa,jfa->jf", F[None] - c[:, None], F[None] - c[:, None])
+        d = F[None] - c[:, None]
+        d2 = (d * d).sum(-1)
         F = self.triangulate(c, 1.0 / np.maximum(d2, 1e-6))
         return F, self.camera_points(F, c)
 
@@ -94,8 +98,8 @@ class _Geometry:
         """(n, N_f, 2) tangent-plane components of the predicted direction at the observed bearing (sin of
         the angle error for small errors; a point behind the camera gets residual 1 + its misalignment)."""
         u = p_C / np.maximum(np.linalg.norm(p_C, axis=-1, keepdims=True), 1e-300)
-        r = np.stack([np.einsum("jfa,jfa->jf", self.e1, u), np.einsum("jfa,jfa->jf", self.e2, u)], -1)
-        behind = np.einsum("jfa,jfa->jf", self.b, u) < 0
+        r = np.stack([(self.e1 * u).sum(-1), (self.e2 * u).sum(-1)], -1)
+        behind = (self.b * u).sum(-1) < 0
         return np.where(behind[..., None], np.sign(r) + r, r)
 
 
@@ -177,12 +181,15 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     gate = chdtri(2 * n, 1.0 - gate_probability)
     ok = False
     bg0 = bg.copy()
+    e1, e2 = _tangent_basis(b)  # of the bearings only: one for every window and round
     for it in range(rounds):
         to_G = _on_sphere(G, gravity)
         free_bias = it > 0  # the first round, with the outliers still in, keeps b_g at its prior mean
+        basis = (e1[:, inl], e2[:, inl])
+        fixed = None if free_bias else _Geometry(make_window(bg0), b[:, inl], R_BC, t_BC, basis)
 
-        def residuals(x, to_G=to_G, keep=inl, free_bias=free_bias):
-            sub = _Geometry(make_window(x[5:] if free_bias else bg0), b[:, keep], R_BC, t_BC)
+        def residuals(x, to_G=to_G, keep=inl, free_bias=free_bias, basis=basis, fixed=fixed):
+            sub = fixed if fixed is not None else _Geometry(make_window(x[5:]), b[:, keep], R_BC, t_BC, basis)
             _, p_C = sub.structure(to_G(x[:2]), x[2:5])
             r = sub.angle_residuals(p_C).ravel() / bearing_sigma
             return np.r_[r, (x[5:] - bg0) / gyro_bias_sigma] if free_bias else r
@@ -193,13 +200,13 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
         ok = bool(sol.success)
         G, V = to_G(sol.x[:2]), sol.x[2:5]
         bg = sol.x[5:] if free_bias else bg0
-        geo = _Geometry(make_window(bg), b, R_BC, t_BC)
+        geo = _Geometry(make_window(bg), b, R_BC, t_BC, (e1, e2))
         _, p_C = geo.structure(G, V)
         new = (np.linalg.norm(geo.angle_residuals(p_C), axis=-1) ** 2).sum(0) / bearing_sigma**2 <= gate
         if new.sum() < 3 or (free_bias and np.array_equal(new, inl)):
             break
         inl = new
-    geo = _Geometry(make_window(bg), b, R_BC, t_BC)
+    geo = _Geometry(make_window(bg), b, R_BC, t_BC, (e1, e2))
     F, p_C = geo.structure(G, V)
     err = np.linalg.norm(geo.angle_residuals(p_C), axis=-1)
     rms = float(np.sqrt(np.mean(err[:, inl] ** 2)))
