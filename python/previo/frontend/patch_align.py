@@ -184,27 +184,48 @@ def _block_geometry(shape: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return _BLOCKS[shape]
 
 
-def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: int = 10,
+class Templates:
+    """Templates (K, S, S) (with their one-pixel border) prepared for align: inner pixels T (K, n), the
+    textured mask (_texture at least min_texture) and, for textured rows, the position rows of H^-1 J^T
+    (K, 2, n) of the Jacobian [dT/dx, dT/dy, T, 1] (computed once per template, whatever it is aligned
+    from; `subset` takes rows without recomputing them)."""
+
+    def __init__(self, templates: np.ndarray, min_texture: float = 4.0):
+        T, J = _jacobian(templates)
+        H = J.transpose(0, 2, 1) @ J
+        self.T, self.textured = T, _texture(H, T.shape[1]) >= min_texture
+        sub = np.flatnonzero(self.textured)
+        # Textured H is positive definite (the brightness block: a patch with contrast is not constant).
+        # The step of u is one matrix-vector product per patch (the brightness parameters are solved for
+        # each step but not carried over).
+        self.HJ = np.zeros((len(T), 2, T.shape[1]))
+        if len(sub):
+            self.HJ[sub] = (np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1))[:, :2]
+
+    def __len__(self) -> int:
+        return len(self.T)
+
+    def subset(self, rows) -> Templates:
+        out = object.__new__(Templates)
+        out.T, out.textured, out.HJ = self.T[rows], self.textured[rows], self.HJ[rows]
+        return out
+
+
+def align(img: np.ndarray, templates: np.ndarray | Templates, uv: np.ndarray, iterations: int = 10,
           min_texture: float = 4.0, bounds: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Inverse-compositional alignment of templates (K, S, S) (with their one-pixel border) in img from
-    the positions uv (K, 2); bounds (K, 4): the region x_min, x_max, y_min, y_max each patch must stay in
-    (default: the image; a PyramidAtlas level's). Model: I(x + u) = (1 + a) T(x) + b;
-    the Jacobian [dT/dx, dT/dy, T, 1] and its Gauss-Newton matrix are the template's, computed once; per
-    iteration u <- u - du. Returns positions, converged mask (the patch stayed inside the image, the step
-    fell below 0.03 px, the template has texture: _texture at least min_texture) and the zero-mean NCC
-    of the final patch with the template."""
+    """Inverse-compositional alignment of templates (K, S, S) (with their one-pixel border, or prepared
+    as Templates, which then carry the texture test) in img from the positions uv (K, 2); bounds (K, 4):
+    the region x_min, x_max, y_min, y_max each patch must stay in (default: the image; a PyramidAtlas
+    level's). Model: I(x + u) = (1 + a) T(x) + b; the Jacobian [dT/dx, dT/dy, T, 1] and its Gauss-Newton
+    matrix are the template's, computed once; per iteration u <- u - du. Returns positions, converged
+    mask (the patch stayed inside the image, the step fell below 0.03 px, the template has texture:
+    _texture at least min_texture) and the zero-mean NCC of the final patch with the template."""
+    tpl = templates if isinstance(templates, Templates) else Templates(templates, min_texture)
     K = len(uv)
     img = np.ascontiguousarray(img)
-    T, J = _jacobian(templates)
-    H = J.transpose(0, 2, 1) @ J
-    ok = _texture(H, T.shape[1]) >= min_texture
+    T, ok = tpl.T, tpl.textured.copy()
     u = np.asarray(uv, float).copy()
     sub = np.flatnonzero(ok)
-    # Textured H is positive definite (the brightness block: a patch with contrast is not constant).
-    # The position rows of H^-1 J^T, (K, 2, n): the step of u is one matrix-vector product per patch (the
-    # brightness parameters are solved for each step but not carried over).
-    HJ = (np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1))[:, :2] if len(sub) else np.zeros((0, 2, T.shape[1]))
-    Ts = T[sub]
     if bounds is None:
         bounds = np.tile([0.0, img.shape[1] - 1, 0.0, img.shape[0] - 1], (K, 1))
     # The aligned patch spans u +- half: its centre must stay in [lo, hi].
@@ -213,7 +234,7 @@ def align(img: np.ndarray, templates: np.ndarray, uv: np.ndarray, iterations: in
 
     # The active patches' arrays are compacted whenever some converge or leave their region.
     act = sub.copy()  # indices into 0..K-1
-    ua, HJa, Ta, loa, hia = u[act], HJ, Ts, lo[act], hi[act]
+    ua, HJa, Ta, loa, hia = u[act], tpl.HJ[act], T[act], lo[act], hi[act]
     ok[sub] = False  # set again for those that converge
     for _ in range(iterations):
         if len(act) == 0:

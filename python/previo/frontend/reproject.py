@@ -23,6 +23,7 @@ from previo.frontend.map_points import LandmarkMap
 from previo.frontend.patch_align import (
     PATCH,
     PyramidAtlas,
+    Templates,
     affine_warps,
     align,
     search_levels,
@@ -92,10 +93,9 @@ class Reprojector:
         pick = order[np.sort(first)][:n]
         return rows[pick], uv[pick]
 
-    def _align(self, atlas: PyramidAtlas, T, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _align(self, atlas: PyramidAtlas, T: Templates, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Level-0 pixels, converged mask and NCC of the templates T aligned at the given levels from px."""
-        u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), min_texture=self.cfg.reobserve_min_texture,
-                               bounds=atlas.bounds(level))
+        u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), bounds=atlas.bounds(level))
         return atlas.from_atlas(u, level), conv, score
 
     def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
@@ -128,10 +128,11 @@ class Reprojector:
         up = sel[level[sel] < top]
         both = np.concatenate((sel, up))
         lv = np.concatenate((level[sel], level[up] + 1))
-        T_both, inside_both = warped_templates(tiles[both], A[both], lv)
+        P_both, inside_both = warped_templates(tiles[both], A[both], lv)
+        T_both = Templates(P_both, self.cfg.reobserve_min_texture)
         u, conv, score = self._align(atlas, T_both, uv[both], lv)
         conv &= inside_both
-        T, inside = T_both[: len(sel)], inside_both[: len(sel)]
+        inside = inside_both[: len(sel)]
         pos, hit = uv.copy(), np.zeros(len(rows), bool)
         found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
         pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
@@ -141,7 +142,7 @@ class Reprojector:
             again = up[retry]
             start = np.where(conv_up[:, None], u_up, uv[again])
             j = np.searchsorted(sel, again)  # rows of T for these candidates
-            u2, conv2, score2 = self._align(atlas, T[j], start, level[again])
+            u2, conv2, score2 = self._align(atlas, T_both.subset(j), start, level[again])
             found = self._accept(u2, conv2 & inside[j], score2, uv[again])
             pos[again[found]], hit[again[found]] = u2[found], True
         ok &= hit

@@ -282,7 +282,10 @@ class Frontend:
             self._accumulate(R_hint)
         self._last_t = t_ns
 
-        frozen = self._last_raw is not None and cv2.norm(img, self._last_raw, cv2.NORM_INF) == 0
+        # Identical to the previous image: a sparse grid of pixels first (almost every moving frame differs
+        # there), the whole image only when those agree.
+        frozen = (self._last_raw is not None and np.array_equal(img[::16, ::16], self._last_raw[::16, ::16])
+                  and cv2.norm(img, self._last_raw, cv2.NORM_INF) == 0)
         self._last_raw = img.copy()
         _, std = cv2.meanStdDev(img)
         black = float(std[0, 0]) < self.cfg.black_std
