@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # Subcommands, in the order `previo --help` lists them, with their one-line help.
@@ -39,6 +40,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if not a.startswith("-")), None)
+    if command == "run":
+        # numpy's BLAS on one thread, as OpenCV in the run's image source (the speed requirement is for one
+        # core); only effective before numpy is imported, and a value already set is kept. Its idle pool
+        # spun 0.3-0.4 s of CPU in a 30 s run (docs/measurements/frontend_speed.md).
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser(command if command in COMMANDS else None)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
