@@ -97,18 +97,18 @@ def main() -> int:
     runs: dict[str, list] = {"off": [], "on": []}
     with tempfile.TemporaryDirectory(prefix="run-budget-") as tmp:
         for _ in range(args.passes):
-            for name in runs:
+            for name, passes in runs.items():
                 cfg = os.path.join(tmp, f"{name}.yaml")
                 with open(cfg, "w") as f:
                     f.write(f"frontend: {{reobserve: {'true' if name == 'on' else 'false'}}}\ninput: {{prefetch: false}}\n")
                 p = subprocess.run([sys.executable, __file__, "--child", args.dataset, cfg, os.path.join(tmp, "out")],
                                    check=True, capture_output=True, text=True)
-                runs[name].append(json.loads(p.stdout.strip().splitlines()[-1]))
+                passes.append(json.loads(p.stdout.strip().splitlines()[-1]))
     n = runs["on"][0]["frames"]
     seconds = n / 20.0
     print(f"{args.dataset}: {n} frames ({seconds:g} s at 20 Hz), least of {args.passes} processes each; "
           f"budget at 10x real time: 5.00 ms per frame, {seconds / 10:.2f} s in all")
-    print(f"| part | off ms/frame | off s | on ms/frame | on s |")
+    print("| part | off ms/frame | off s | on ms/frame | on s |")
     print("| --- | --- | --- | --- | --- |")
     best = {k: {p: min(r["parts"][p] for r in v) for p in PARTS} for k, v in runs.items()}
     for p in PARTS:

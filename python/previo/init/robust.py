@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo._core import InitWindow
+from previo.init.lsq import chi2_quantile_even, least_squares
 
 
 @dataclass
@@ -168,17 +169,11 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
     separate tilt, V and b_g weakly over a short window). After each round the features whose sum of
     squared angle errors over the n_i frames exceeds the chi^2(2 n_i) quantile gate_probability (in units of bearing_sigma^2) are
     dropped; stops when the inlier set no longer changes."""
-    # Imported here: scipy.optimize and scipy.special take ~0.7 s to import, a quarter of a 30 s run's CPU
-    # budget, and only in-motion starts get here. chdtri(k, 1 - p) is the chi^2(k) quantile p (what
-    # scipy.stats.chi2.ppf computes, without importing scipy.stats: another 0.5 s).
-    from scipy.optimize import least_squares
-    from scipy.special import chdtri
-
     b = np.asarray(bearings, float)
     n, N = b.shape[:2]
     inl = np.ones(N, bool)
     G, V, bg = (np.asarray(x, float) for x in (G0, V0, bias_gyro0))
-    gate = chdtri(2 * n, 1.0 - gate_probability)
+    gate = chi2_quantile_even(2 * n, gate_probability)
     ok = False
     bg0 = bg.copy()
     e1, e2 = _tangent_basis(b)  # of the bearings only: one for every window and round
@@ -195,8 +190,7 @@ def refine_bearings(make_window, bearings, G0, V0, bias_gyro0, R_BC, t_BC, beari
             return np.r_[r, (x[5:] - bg0) / gyro_bias_sigma] if free_bias else r
 
         x0 = np.r_[0.0, 0.0, V, bg] if free_bias else np.r_[0.0, 0.0, V]
-        sol = least_squares(residuals, x0, loss="linear" if free_bias else "cauchy", f_scale=2.0, x_scale="jac",
-                            max_nfev=100)
+        sol = least_squares(residuals, x0, loss="linear" if free_bias else "cauchy", f_scale=2.0, max_nfev=100)
         ok = bool(sol.success)
         G, V = to_G(sol.x[:2]), sol.x[2:5]
         bg = sol.x[5:] if free_bias else bg0
