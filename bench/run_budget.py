@@ -36,6 +36,8 @@ def _cpu() -> float:
 
 def child(dataset: str, config: str, out: str) -> None:
     """One instrumented `previo run`; prints the parts' CPU seconds and the frame count as JSON."""
+    # What previo.cli does for `run` before numpy loads (here the patched modules load it first).
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     import previo.backend.keyframe_loop as kl
     import previo.datasets.frames as fr
     import previo.frontend.tracker as tr
