@@ -186,8 +186,8 @@ def euroc_texture_speed_table(seconds: float, seed: int, passes: int = 3) -> Non
     """Front-end CPU per frame, re-observation off and on, on the figure-eight in the room textured with the
     EuRoC V1_01 images, PNGs stored as EuRoC's (the sequence bench_pipeline.py --reobserve renders and
     caches), images decoded beforehand, the true camera pose per frame and gyro hints: per frame the least
-    of `passes` runs of the thread's CPU time, one OpenCV thread, then the median over frames
-    (docs/measurements/frontend_speed.md)."""
+    of `passes` runs of the thread's CPU time, one OpenCV thread, then the median over frames; and one more
+    pass with re-observation on split by part (timed_parts) (docs/measurements/frontend_speed.md)."""
     from previo.datasets import load_euroc
     from previo.frontend import camera_rotation
 
@@ -215,8 +215,46 @@ def euroc_texture_speed_table(seconds: float, seed: int, passes: int = 3) -> Non
                           for _ in range(passes)], axis=0)
             print(f"{'on' if on else 'off':>9} | {np.median(cpu):13.2f} | {np.mean(cpu):7.2f} | "
                   f"{np.percentile(cpu, 90):6.2f} | {'met' if np.median(cpu) <= 3.0 else 'MISSED'}")
+        parts = timed_parts(lambda: run(frames, ds.frames.t_ns, T_WC, FrontendConfig(reobserve=True), hints))
+        print("re-observation on, thread CPU per frame by part (means over the frames of one more pass; the "
+              "timers add to the whole): " + ", ".join(f"{k} {v / len(frames) * 1e3:.2f} ms" for k, v in parts.items()))
     finally:
         cv2.setNumThreads(threads)
+
+
+def timed_parts(work) -> dict:
+    """Thread CPU seconds spent in the front-end's parts while work() runs: the whole `process`, tracking
+    (`_track`; of it the two KLT calls), the map search (`Reprojector.find`; of it the alignment, the
+    candidates' projection, the pyramid, the affine warps, the warped templates) and the new map points at
+    keyframes; each function timed around its calls, restored afterwards."""
+    import previo.frontend.reproject as rp
+    import previo.frontend.tracker as tr
+
+    spots = [("whole process", tr.Frontend, "process"), ("tracking", tr.Frontend, "_track"),
+             ("of it KLT", tr.cv2, "calcOpticalFlowPyrLK"), ("map search", rp.Reprojector, "find"),
+             ("of it alignment", rp, "align"), ("candidates", rp.Reprojector, "candidates"),
+             ("pyramid", tr, "PyramidAtlas"), ("affine warps", rp, "affine_warps"),
+             ("warped templates", rp, "warped_templates"), ("new map points", tr.Frontend, "_add_map_points")]
+    acc = {name: 0.0 for name, _, _ in spots}
+    saved = [(owner, attr, getattr(owner, attr)) for _, owner, attr in spots]
+
+    def timer(name, f):
+        def g(*a, **k):
+            t0 = time.thread_time()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[name] += time.thread_time() - t0
+        return g
+
+    try:
+        for (name, owner, attr), (_, _, f) in zip(spots, saved):
+            setattr(owner, attr, timer(name, f))
+        work()
+    finally:
+        for owner, attr, f in saved:
+            setattr(owner, attr, f)
+    return acc
 
 
 def motion_prior_table(seconds: float, seed: int) -> None:
