@@ -202,9 +202,6 @@ class Templates:
         if len(sub):
             self.HJ[sub] = (np.linalg.inv(H[sub]) @ J[sub].transpose(0, 2, 1))[:, :2]
 
-    def __len__(self) -> int:
-        return len(self.T)
-
     def subset(self, rows) -> Templates:
         out = object.__new__(Templates)
         out.T, out.textured, out.HJ = self.T[rows], self.textured[rows], self.HJ[rows]
