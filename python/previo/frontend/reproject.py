@@ -7,8 +7,8 @@ from their reference view are skipped. The rest compete for the cells of a reobs
 cells hold no live track: one candidate per cell, the best viewed (smallest angle to the reference view)
 first, and at most reobserve_max_search (and twice the room left below max_features) per frame, so the
 alignment work per frame is bounded however large the map grows. Each candidate is aligned
-(patch_align.py) at its search level, where that fails once more from the result one level up, and
-accepted when it converged with a zero-mean NCC of at least reobserve_min_ncc, within
+(patch_align.py) at its search level, where that fails once more from the result one level up (when
+that converged), and accepted when it converged with a zero-mean NCC of at least reobserve_min_ncc, within
 reobserve_max_shift_px of its projection.
 """
 
@@ -136,11 +136,12 @@ class Reprojector:
         pos, hit = uv.copy(), np.zeros(len(rows), bool)
         found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
         pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
-        retry = np.flatnonzero(~hit[up])  # indices into up
+        # Again only from a converged result one level up: from the prediction the retry would repeat the
+        # first pass exactly (each patch's alignment is independent of the batch), and fail again.
+        retry = np.flatnonzero(~hit[up] & conv[len(sel):])  # indices into up
         if len(retry):
-            u_up, conv_up = u[len(sel):][retry], conv[len(sel):][retry]
             again = up[retry]
-            start = np.where(conv_up[:, None], u_up, uv[again])
+            start = u[len(sel):][retry]
             j = np.searchsorted(sel, again)  # rows of T for these candidates
             u2, conv2, score2 = self._align(atlas, T_both.subset(j), start, level[again])
             found = self._accept(u2, conv2 & inside[j], score2, uv[again])
