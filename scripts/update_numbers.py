@@ -30,7 +30,7 @@ import tempfile
 import numpy as np
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-FILES = ["README.md", "docs/*.md"]
+FILES = ["README.md", "docs/*.md", "docs/measurements/*.md"]
 REGION = re.compile(r"(?P<indent>[ ]*)<!-- numbers:(?P<name>[\w-]+)\n(?P<template>.*?)\n[ ]*-->\n(?P<body>.*?)"
                     r"[ ]*<!-- /numbers:(?P=name)(?P<stamp>[^>]*)-->", re.DOTALL)
 
