@@ -229,17 +229,20 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
     eliminateClique(cliques_[c], &stats);
     for (int ch : cliques_[c].children) dropIfNotKept(cliques_[ch]);
   }
-  for (int c : fresh)
-    if (cliques_[c].U.size() > 0) cached_.push_back(c);
+  for (int c : fresh) listCached(c);
   if (cache_horizon_ > 0) {  // cliques that went beyond the horizon since the last update
+    // An id can be listed twice (a clique freed with the top and its id reused): the first entry
+    // consumes the flag, the second is skipped.
     std::size_t keep = 0;
     for (int c : cached_) {
       Clique& q = cliques_[c];
-      if (!q.alive || q.U.size() == 0) continue;
+      if (!q.alive || !q.listed) continue;
+      q.listed = false;
       dropIfNotKept(q);
       if (q.U.size() > 0) cached_[keep++] = c;
     }
     cached_.resize(keep);
+    for (int c : cached_) cliques_[c].listed = true;
   }
   stats.cliques = static_cast<int>(fresh.size());
   stats.nodes = n;
@@ -323,16 +326,19 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   stats->max_dim = std::max(stats->max_dim, D);
 }
 
-int BayesTree::eliminationsSince(int node) const {
-  const int c = clique_of_.at(node);
-  return c < 0 ? 0 : eliminations_ - cliques_[c].stamp;
-}
-
 void BayesTree::dropIfNotKept(Clique& c) {
   const bool stale = cache_horizon_ > 0 && eliminations_ - c.stamp > cache_horizon_;
   if (c.parent >= 0 && (c.children.empty() || stale)) {
     c.U.resize(0, 0);
     c.u.resize(0);
+  }
+}
+
+void BayesTree::listCached(int c) {
+  Clique& q = cliques_[c];
+  if (q.U.size() > 0 && !q.listed) {
+    q.listed = true;
+    cached_.push_back(c);
   }
 }
 
@@ -343,8 +349,13 @@ void BayesTree::restoreSeparatorInformation(int c0) {
     const auto [c, ready] = stack.back();
     stack.pop_back();
     if (ready) {
+      // A restore is not a use: the clique keeps its stamp, so that a restored subtree beyond the
+      // horizon drops its information again once its parent has consumed it.
+      const int stamp = cliques_[c].stamp;
       eliminateClique(cliques_[c], &unused);
+      cliques_[c].stamp = stamp;
       for (int ch : cliques_[c].children) dropIfNotKept(cliques_[ch]);
+      listCached(c);
       continue;
     }
     stack.push_back({c, true});

@@ -58,7 +58,6 @@ void IncrementalSmoother::addKeyframeNodes(double t, const KeyframeState& x) {
   motion_node_.push_back(tree_.addNode(9));
   kf_factors_of_.emplace_back();
   landmarks_of_.emplace_back();
-  points_of_.emplace_back();
 }
 
 // J^T J and J^T r over the keys' pose and motion nodes (the first 6 and last 9 tangent components),
@@ -208,16 +207,14 @@ void IncrementalSmoother::addObservations(int k, const std::vector<std::pair<int
     tr.l.obs.push_back(o);
     landmarks_of_[k].push_back(obs[i].first);
     relinearizeLandmark(obs[i].first, tr, &here);
-    if (tr.point >= 0) points_of_[k].push_back(tr.point);
   }
 }
 
 int IncrementalSmoother::relinearize(double tol, bool whole_run) {
   std::set<int> kfs, pts;
-  // Within the cached keyframes and the points they see only, unless asked for the whole run:
-  // relinearizing a variable that no recent update touched would re-eliminate its clique's subtree,
-  // whose cached information was dropped (a spike in proportion to the run's length); its estimate still
-  // moves by its step. An old point seen again is relinearized like a new one.
+  // Within the cached keyframes only, unless asked for the whole run: relinearizing an older variable
+  // would re-eliminate its clique's subtree, whose cached information was dropped (a spike in proportion
+  // to the run's length); its estimate still moves by its step.
   const int k0 = whole_run || opt_.cached_keyframes == 0 ? 0 : std::max(0, numKeyframes() - opt_.cached_keyframes);
   for (int k = k0; k < numKeyframes(); ++k) {
     Vec15 d;
@@ -229,26 +226,14 @@ int IncrementalSmoother::relinearize(double tol, bool whole_run) {
       kfs.insert(k);
     }
   }
-  auto relinearizePoint = [&](int node) {
-    const Eigen::VectorXd& s = tree_.step(node);
+  for (auto it = point_track_.lower_bound(k0 > 0 ? pose_node_[k0] : 0); it != point_track_.end(); ++it) {
+    const auto& pn = *it;
+    const Eigen::VectorXd& s = tree_.step(pn.first);
     if (s.cwiseAbs().maxCoeff() > tol) {
-      const int id = point_track_.at(node);
-      tracks_.at(id).theta += s;
-      tree_.clearStep(node);
-      pts.insert(id);
+      tracks_[pn.second].theta += s;
+      tree_.clearStep(pn.first);
+      pts.insert(pn.second);
     }
-  };
-  if (k0 == 0) {
-    for (const auto& pn : point_track_) relinearizePoint(pn.first);
-  } else {
-    ++relinearize_pass_;
-    point_checked_.resize(tree_.numNodes(), 0);
-    for (int k = k0; k < numKeyframes(); ++k)
-      for (int node : points_of_[k])
-        if (point_checked_[node] != relinearize_pass_) {
-          point_checked_[node] = relinearize_pass_;
-          relinearizePoint(node);
-        }
   }
   std::set<int> factors, landmarks(pts.begin(), pts.end());
   for (int k : kfs) {

@@ -73,14 +73,11 @@ class BayesTree {
   // Whether the nodes are frontal nodes of one root clique.
   bool inRoot(const std::vector<int>& nodes) const;
 
-  // Memory: a clique that no update has eliminated (or restored) in the last `eliminations` calls of
-  // eliminate() keeps no separator information (U, u); it is recomputed from its factors and subtrees
+  // Memory: a clique that no update has eliminated in the last `eliminations` calls of eliminate()
+  // keeps no separator information (U, u); it is recomputed from its factors and subtrees
   // when an update re-eliminates its parent (a revisit or a relinearization of what no recent update
   // touched: rare, and then it costs the subtree). 0 (the default) keeps it all.
   void setCacheHorizon(int eliminations) { cache_horizon_ = eliminations; }
-  // Calls of eliminate() since the clique holding the node was last eliminated or restored (0: the
-  // last call; a node not yet eliminated counts as just eliminated).
-  int eliminationsSince(int node) const;
 
   int numCliques() const;
   // Values stored by the tree (conditionals, cached separator information and factors), for memory reports.
@@ -101,7 +98,8 @@ class BayesTree {
     Eigen::VectorXd u;
     std::vector<int> factors;  // handles assembled here
     bool fresh = true;         // re-eliminated since the last solve
-    int stamp = 0;             // the eliminate() call that last eliminated or restored it
+    int stamp = 0;             // the eliminate() call that last eliminated it
+    bool listed = false;       // in cached_
     bool alive = false;
   };
   struct Factor {
@@ -119,6 +117,8 @@ class BayesTree {
   void restoreSeparatorInformation(int c);
   // Drops U, u of a leaf or of a clique beyond the cache horizon.
   void dropIfNotKept(Clique& c);
+  // Lists a clique that holds U, u in cached_ (once), where the horizon finds it.
+  void listCached(int c);
   std::vector<int> cached_;  // cliques holding U, u (for the cache horizon)
   int cache_horizon_ = 0;
   int eliminations_ = 0;     // calls of eliminate()

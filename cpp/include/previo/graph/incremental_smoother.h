@@ -35,8 +35,8 @@ struct IncrementalOptions {
   // Velocity sigma [m/s] of the zero-velocity factor on a keyframe added as stationary.
   double zero_velocity_sigma = 0.01;
   // Memory: cliques that no update eliminated in this many keyframes' updates keep no cached separator
-  // information (BayesTree::setCacheHorizon), and the updates relinearize only the keyframes of this
-  // many latest keyframes and the points they see (converge() relinearizes the whole run); 0 keeps
+  // information (BayesTree::setCacheHorizon), and the updates relinearize only the variables of this
+  // many latest keyframes, points first seen there (converge() relinearizes the whole run); 0 keeps
   // everything and relinearizes everything.
   int cached_keyframes = 100;
   // Keyframes whose factors' cost the update reports (IncrementalUpdate.report.final_cost; 0: none,
@@ -140,14 +140,11 @@ class IncrementalSmoother {
   std::vector<std::vector<int>> kf_factors_of_;  // per keyframe: indices into kf_factors_
   std::map<int, Track> tracks_;
   std::vector<std::vector<int>> landmarks_of_;  // per keyframe: landmark ids it observes
-  std::vector<std::vector<int>> points_of_;     // per keyframe: point nodes it observes (projection)
   std::map<int, int> point_track_;              // point node -> landmark id
   std::map<int, int> zero_velocity_;            // keyframe -> index into kf_factors_
   std::vector<KeyframeEstimate> causal_;
   mutable std::map<int, Vec3> points_;
   mutable bool points_valid_ = false;
-  int relinearize_pass_ = 0;
-  std::vector<int> point_checked_;  // per tree node: the relinearization pass that last checked it
 };
 
 }  // namespace previo
