@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Re-measures the numbers of README.md and docs/*.md and rewrites them in place.
+"""Re-measures the numbers of README.md, docs/*.md and docs/measurements/*.md and rewrites them in place.
 
 A generated region is two HTML comments (invisible in rendered Markdown) around text the script writes:
 

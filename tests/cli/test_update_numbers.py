@@ -1,5 +1,5 @@
-"""scripts/update_numbers.py rewrites the generated regions of README.md and docs/*.md from the commands'
-output: every region names a measurement whose parser gives all the template's fields (checked on saved
+"""scripts/update_numbers.py rewrites the generated regions of README.md, docs/*.md and docs/measurements/*.md from the
+commands' output: every region names a measurement whose parser gives all the template's fields (checked on saved
 outputs of the commands in tests/cli/data), and rewriting fills, stamps and keeps the template."""
 
 import importlib.util
@@ -13,7 +13,9 @@ spec = importlib.util.spec_from_file_location("update_numbers", REPO / "scripts"
 un = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(un)
 
-SAVED = {"liu-table1": "liu_table1_output.txt", "demo": "demo_output.txt", "martinelli-ekf": "martinelli_ekf_output.txt"}
+SAVED = {"liu-table1": "liu_table1_output.txt", "demo": "demo_output.txt", "martinelli-ekf": "martinelli_ekf_output.txt",
+         "incremental-growth": "incremental_growth_output.txt", "incremental-isam2": "incremental_isam2_output.txt",
+         "incremental-reobserved": "incremental_reobserved_output.txt"}
 
 
 def values(name):
@@ -23,7 +25,7 @@ def values(name):
 def test_every_region_is_filled_by_its_measurement():
     found = un.regions()
     names = {n for _, n, _ in found}
-    assert {"liu-table1", "demo", "martinelli-ekf"} <= names <= set(un.MEASUREMENTS)
+    assert set(SAVED) == names == set(un.MEASUREMENTS)  # every measurement has a region and a saved output
     for path, name, template in found:
         missing = un.template_fields(template) - set(values(name)) - {"commit", "date", "load"}
         assert not missing, f"{path.name}: region {name} needs {missing}"
@@ -41,6 +43,20 @@ def test_parsers_read_the_numbers():
     ekf = values("martinelli-ekf")
     assert ekf["trials"] == 20 and ekf["div_s120_a0"] == 0.70 and ekf["pos_s130_a6"] == 0.880
     assert (ekf["cf_scale_min"], ekf["cf_pos_max"]) == (0.001, 98.02)
+
+
+def test_incremental_parsers_read_the_bench_tables():
+    growth = values("incremental-growth")
+    assert {f"med_{n}" for n in (600, 3000, 12000)} <= set(growth)
+    assert all(growth[f"kb_per_kf_{n}"] > 0 for n in (600, 3000, 12000))
+    for name in ("incremental-isam2", "incremental-reobserved"):
+        v = values(name)
+        text = (DATA / SAVED[name]).read_text()
+        # the ratio columns are the bench's own ratios of the medians and p95s it printed (two decimals)
+        assert v["ratio_landmark_med"] == pytest.approx(v["isam2_projection_med"] / v["previo_landmark_med"], rel=0.02)
+        assert f"{v['previo_landmark_ate']:.3f}" in text and f"{v['isam2_projection_ate']:.3f}" in text
+    assert "ratio_structureless_p95" in values("incremental-isam2")
+    assert "previo_structureless_med" not in values("incremental-reobserved")  # run with --no-smart
 
 
 def test_rewrite_fills_stamps_and_keeps_the_template():
