@@ -30,11 +30,21 @@ void BayesTree::checkFactor(const HessianFactor& f) const {
       if (f.nodes[j] == n) throw std::invalid_argument("BayesTree: factor repeats node " + std::to_string(n));
     d += dim_[n];
   }
-  if (f.H.rows() != d || f.H.cols() != d || f.g.size() != d)
-    throw std::invalid_argument("BayesTree: factor of dimension " + std::to_string(f.H.rows()) + " on nodes of dimension " +
-                                std::to_string(d));
-  bool finite = f.g.allFinite();
-  for (int j = 0; j < d && finite; ++j) finite = f.H.col(j).tail(d - j).allFinite();  // the lower triangle
+  const bool low_rank = f.H.size() == 0 && !f.D.empty();
+  bool sizes = f.g.size() == d;
+  if (low_rank) {
+    sizes = sizes && f.D.size() == f.nodes.size() && f.W.rows() == d;
+    for (std::size_t i = 0; i < f.D.size() && sizes; ++i)
+      sizes = f.D[i].rows() == dim_[f.nodes[i]] && f.D[i].cols() == dim_[f.nodes[i]];
+  } else {
+    sizes = sizes && f.H.rows() == d && f.H.cols() == d && f.D.empty() && f.W.size() == 0;
+  }
+  if (!sizes)
+    throw std::invalid_argument("BayesTree: factor of dimension " + std::to_string(low_rank ? f.W.rows() : f.H.rows()) +
+                                " on nodes of dimension " + std::to_string(d));
+  bool finite = f.g.allFinite() && f.W.allFinite();
+  for (const Eigen::MatrixXd& D : f.D) finite = finite && D.allFinite();
+  for (int j = 0; j < f.H.cols() && finite; ++j) finite = f.H.col(j).tail(d - j).allFinite();  // the lower triangle
   if (!finite) throw std::invalid_argument("BayesTree: non-finite factor");
 }
 
@@ -98,7 +108,10 @@ std::size_t BayesTree::storedValues() const {
   std::size_t n = 0;
   for (const Clique& c : cliques_)
     if (c.alive) n += c.L.size() + c.St.size() + c.d.size() + c.U.size() + c.u.size();
-  for (const Factor& f : factors_) n += f.f.H.size() + f.f.g.size();
+  for (const Factor& f : factors_) {
+    n += f.f.H.size() + f.f.g.size() + f.f.W.size();
+    for (const Eigen::MatrixXd& D : f.f.D) n += D.size();
+  }
   return n;
 }
 
@@ -267,7 +280,7 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   b.setZero();
   // Runs of nodes that are consecutive both in the source and in the clique are added as one block (a
   // child's separator is mostly in the clique's order).
-  auto scatter = [&](const std::vector<int>& nodes, const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, double sign) {
+  auto makeRuns = [&](const std::vector<int>& nodes) {
     runs_.clear();
     int src = 0;
     for (int a : nodes) {
@@ -277,6 +290,9 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
         runs_.push_back({src, offset_[a], dim_[a]});
       src += dim_[a];
     }
+  };
+  auto scatter = [&](const std::vector<int>& nodes, const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, double sign) {
+    makeRuns(nodes);
     // H's lower triangle is read: the block of runs (r, q) is H(r, q) below the diagonal, else H(q, r)^T.
     for (const Run& r : runs_) {
       for (const Run& q : runs_) {
@@ -290,7 +306,28 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       b.segment(r.dst, r.len) += sign * rhs.segment(r.src, r.len);
     }
   };
-  for (int h : c.factors) scatter(factors_[h].f.nodes, factors_[h].f.H, factors_[h].f.g, -1.0);
+  // A low-rank factor, H = blockdiag(D) - W W^T: its blocks are formed where they are added.
+  auto scatterLowRank = [&](const HessianFactor& f) {
+    makeRuns(f.nodes);
+    for (std::size_t i = 0; i < f.nodes.size(); ++i) {
+      const int o = offset_[f.nodes[i]], n = dim_[f.nodes[i]];
+      F.block(o, o, n, n).triangularView<Eigen::Lower>() += f.D[i];
+    }
+    for (const Run& r : runs_) {
+      const auto Wr = f.W.middleRows(r.src, r.len);
+      for (const Run& q : runs_)
+        if (q.dst < r.dst) F.block(r.dst, q.dst, r.len, q.len).noalias() -= Wr * f.W.middleRows(q.src, q.len).transpose();
+      F.block(r.dst, r.dst, r.len, r.len).selfadjointView<Eigen::Lower>().rankUpdate(Wr, -1.0);
+      b.segment(r.dst, r.len) -= f.g.segment(r.src, r.len);
+    }
+  };
+  for (int h : c.factors) {
+    const HessianFactor& f = factors_[h].f;
+    if (f.H.size() == 0 && !f.D.empty())
+      scatterLowRank(f);
+    else
+      scatter(f.nodes, f.H, f.g, -1.0);
+  }
   for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u, 1.0);
   for (int v : c.frontals) offset_[v] = -1;
   for (int v : c.separator) offset_[v] = -1;

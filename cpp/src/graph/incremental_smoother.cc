@@ -176,17 +176,18 @@ void IncrementalSmoother::relinearizeLandmark(int id, Track& tr, const std::set<
     tr.factor = -1;
     return;
   }
-  // The lower triangle only (what the tree reads): H_ac = [a == c] Hpp_a - Hpl_a Hll^-1 Hpl_c^T, c <= a.
+  // In low-rank form (graph/bayes_tree.h): H_ac = [a == c] Hpp_a - W_a W_c^T with W_a = Hpl_a L^-T,
+  // Hll = L L^T, so that W_a W_c^T = Hpl_a Hll^-1 Hpl_c^T.
+  const Eigen::LLT<Mat3> llt(b.H_ll);
   HessianFactor f;
-  f.H.resize(6 * n, 6 * n);
+  f.D.resize(n);
+  f.W.resize(6 * n, 3);
   f.g.resize(6 * n);
-  const Mat3 Hll_inv = ldlt.solve(Mat3::Identity());
-  const Vec3 wl = Hll_inv * b.g_l;
+  const Vec3 wl = ldlt.solve(b.g_l);
   for (std::size_t a = 0; a < n; ++a) {
     f.nodes.push_back(pose_node_[tr.l.obs[a].keyframe]);
-    const Mat63 HplHi = Hpl[a] * Hll_inv;
-    for (std::size_t c = 0; c <= a; ++c) f.H.block<6, 6>(6 * a, 6 * c).noalias() = -HplHi * Hpl[c].transpose();
-    f.H.block<6, 6>(6 * a, 6 * a) += Hpp[a];
+    f.D[a] = Hpp[a];
+    f.W.middleRows<6>(6 * a) = llt.matrixL().solve(Hpl[a].transpose()).transpose();
     f.g.segment<6>(6 * a) = gp[a] - Hpl[a] * wl;
   }
   if (tr.factor >= 0)

@@ -117,6 +117,58 @@ TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemoval
   EXPECT_GT(partial, 30);  // most updates re-eliminate only the top of the tree
 }
 
+TEST(BayesTree, ALowRankFactorIsItsDenseForm) {
+  // H = blockdiag(D) - W W^T over three nodes (a structureless landmark's form), with a prior that makes
+  // it definite; the same factor given dense must give the same steps and root marginal.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  auto random = [&](int r, int c) {
+    Eigen::MatrixXd m(r, c);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < c; ++j) m(i, j) = g(rng);
+    return m;
+  };
+  const std::vector<int> dims{6, 6, 3};
+  HessianFactor low;
+  low.W = 0.3 * random(15, 3);
+  for (int d : dims) {
+    const Eigen::MatrixXd X = random(d + 2, d);
+    low.D.push_back(X.transpose() * X + Eigen::MatrixXd::Identity(d, d));
+  }
+  low.g = random(15, 1);
+  HessianFactor dense;
+  dense.H = -low.W * low.W.transpose();
+  for (int i = 0, o = 0; i < 3; o += dims[i++]) dense.H.block(o, o, dims[i], dims[i]) += low.D[i];
+  dense.g = low.g;
+  BayesTree a, b;
+  for (BayesTree* t : {&a, &b})
+    for (int d : dims) t->addNode(d);
+  low.nodes = dense.nodes = {2, 0, 1};  // not in the elimination order: runs and transposed blocks
+  low.D = {low.D[2], low.D[0], low.D[1]};  // D follows the nodes
+  low.W = (Eigen::MatrixXd(15, 3) << low.W.bottomRows(3), low.W.topRows(12)).finished();
+  low.g = (Eigen::VectorXd(15) << low.g.tail(3), low.g.head(12)).finished();
+  Eigen::MatrixXd P(15, 15);  // the dense H permuted the same way
+  P.setZero();
+  P.block(0, 12, 3, 3).setIdentity();
+  P.block(3, 0, 12, 12).setIdentity();
+  dense.H = P * dense.H * P.transpose();
+  dense.g = P * dense.g;
+  a.addFactor(low);
+  b.addFactor(dense);
+  for (BayesTree* t : {&a, &b}) {
+    t->eliminate({1});
+    t->solve();
+  }
+  for (int n = 0; n < 3; ++n) EXPECT_LT((a.step(n) - b.step(n)).cwiseAbs().maxCoeff(), 1e-10) << n;
+  EXPECT_LT((a.rootMarginal({1}) - b.rootMarginal({1})).cwiseAbs().maxCoeff(), 1e-10);
+  HessianFactor wrong = low;
+  wrong.D.pop_back();
+  EXPECT_THROW(a.addFactor(wrong), std::invalid_argument);
+  wrong = low;
+  wrong.W(4, 1) = std::nan("");
+  EXPECT_THROW(a.addFactor(wrong), std::invalid_argument);
+}
+
 TEST(BayesTree, RejectsBadFactorsAndRegularizesAnUndeterminedNode) {
   BayesTree t;
   const int a = t.addNode(2), b = t.addNode(3);

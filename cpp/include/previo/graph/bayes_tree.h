@@ -19,11 +19,16 @@
 namespace previo {
 
 // cost(d) = 1/2 d^T H d + g^T d + const, d the steps of `nodes` stacked in that order (distinct nodes);
-// H is symmetric, and only its lower triangle is read (the upper one is never looked at).
+// H is symmetric, and only its lower triangle is read (the upper one is never looked at). Or, with H
+// empty, in low-rank form H = blockdiag(D) - W W^T: D one block per node (its lower triangle read), W
+// (dimension x rank). A structureless landmark's Schur complement over n views is of this form with rank
+// 3, and O(n) to hold instead of O(n^2).
 struct HessianFactor {
   std::vector<int> nodes;
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
+  std::vector<Eigen::MatrixXd> D = {};
+  Eigen::MatrixXd W = {};
 };
 
 struct EliminationStats {
