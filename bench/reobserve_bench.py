@@ -236,20 +236,12 @@ def timed_parts(work) -> dict:
              ("pyramid", tr, "PyramidAtlas"), ("affine warps", rp, "affine_warps"),
              ("warped templates", rp, "warped_templates"), ("new map points", tr.Frontend, "_add_map_points")]
     acc = {name: 0.0 for name, _, _ in spots}
+    from thread_timers import patch_timer
+
     saved = [(owner, attr, getattr(owner, attr)) for _, owner, attr in spots]
-
-    def timer(name, f):
-        def g(*a, **k):
-            t0 = time.thread_time()
-            try:
-                return f(*a, **k)
-            finally:
-                acc[name] += time.thread_time() - t0
-        return g
-
     try:
-        for (name, owner, attr), (_, _, f) in zip(spots, saved):
-            setattr(owner, attr, timer(name, f))
+        for name, owner, attr in spots:
+            patch_timer(owner, attr, acc, name)
         work()
     finally:
         for owner, attr, f in saved:

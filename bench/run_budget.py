@@ -22,7 +22,6 @@ import resource
 import subprocess
 import sys
 import tempfile
-import time
 
 CACHE = os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache")
 DEFAULT = os.path.join(CACHE, "figure-eight_30_0_euroc-texture_euroc-png", "mav0")
@@ -47,23 +46,14 @@ def child(dataset: str, config: str, out: str) -> None:
     acc = dict.fromkeys(PARTS, 0.0)
     marks = {}
 
-    def timed(owner, name, part):
-        f = getattr(owner, name)
+    from thread_timers import patch_timer
 
-        def g(*a, **k):
-            t0 = time.thread_time()
-            try:
-                return f(*a, **k)
-            finally:
-                acc[part] += time.thread_time() - t0
-        setattr(owner, name, g)
-
-    timed(fr.Frames, "image", "decode")
-    timed(tr.Frontend, "process", "front-end")
-    timed(kl.KeyframeLoop, "add_keyframe", "back-end")
-    timed(kl.KeyframeLoop, "frame", "back-end")
+    patch_timer(fr.Frames, "image", acc, "decode")
+    patch_timer(tr.Frontend, "process", acc, "front-end")
+    patch_timer(kl.KeyframeLoop, "add_keyframe", acc, "back-end")
+    patch_timer(kl.KeyframeLoop, "frame", acc, "back-end")
     for name in ("initialize_in_motion", "refine_window", "standstill_init"):
-        timed(rn, name, "initializer")
+        patch_timer(rn, name, acc, "initializer")
     run = rn.Pipeline.run
 
     def run_marked(self, *a, **k):
