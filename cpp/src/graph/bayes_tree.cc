@@ -276,8 +276,6 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   if (scratch_.rows() < D) scratch_.resize(D, D), scratch_b_.resize(D);
   auto F = scratch_.topLeftCorner(D, D);
   auto b = scratch_b_.head(D);
-  F.setZero();
-  b.setZero();
   // Runs of nodes that are consecutive both in the source and in the clique are added as one block (a
   // child's separator is mostly in the clique's order).
   auto makeRuns = [&](const std::vector<int>& nodes) {
@@ -321,38 +319,41 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       b.segment(r.dst, r.len) -= f.g.segment(r.src, r.len);
     }
   };
-  for (int h : c.factors) {
-    const HessianFactor& f = factors_[h].f;
-    if (f.H.size() == 0 && !f.D.empty())
-      scatterLowRank(f);
-    else
-      scatter(f.nodes, f.H, f.g, -1.0);
-  }
-  for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u, 1.0);
-  for (int v : c.frontals) offset_[v] = -1;
-  for (int v : c.separator) offset_[v] = -1;
+  auto assemble = [&] {
+    F.setZero();
+    b.setZero();
+    for (int h : c.factors) {
+      const HessianFactor& f = factors_[h].f;
+      if (f.H.size() == 0 && !f.D.empty())
+        scatterLowRank(f);
+      else
+        scatter(f.nodes, f.H, f.g, -1.0);
+    }
+    for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u, 1.0);
+  };
+  assemble();
 
   auto Fff = F.topLeftCorner(nf, nf);
-  // The kernel factors in place: the lower triangle becomes L, the strict upper one keeps F_ff (copied
-  // there first) to retry with a regularization, with the diagonal kept aside.
-  Fff.triangularView<Eigen::StrictlyUpper>() = Fff.transpose();
-  const Eigen::VectorXd diag = Fff.diagonal();
   const dense::Kernels& kernel = dense::kernels();
   const int ld = static_cast<int>(scratch_.rows());
-  if (!kernel.factorFrontal(F.data(), ld, nf)) {
+  if (!kernel.factorFrontal(F.data(), ld, nf)) {  // in place: the lower triangle becomes L
     // A direction that no factor determines (e.g. a node whose factors were all removed): the smallest
-    // regularization that makes the block definite, from 1e-9 of its scale up.
+    // regularization that makes the block definite, from 1e-9 of its scale up, on the block assembled
+    // again (the failed factorization overwrote it; this is rare, so the common path keeps no copy).
     ++stats->regularized;
-    const double scale = std::max(1.0, diag.cwiseAbs().maxCoeff());
-    bool ok = false;
-    for (double eps = 1e-9 * scale; !ok; eps *= 100.0) {
-      Fff.triangularView<Eigen::StrictlyLower>() = Fff.transpose();
-      Fff.diagonal() = diag.array() + eps;
-      if (eps > 1e3 * scale || !Fff.allFinite()) throw std::runtime_error("BayesTree: a clique's information is not finite");
-      ok = kernel.factorFrontal(F.data(), ld, nf);
+    assemble();
+    if (!Fff.allFinite()) throw std::runtime_error("BayesTree: a clique's information is not finite");
+    const double scale = std::max(1.0, Fff.diagonal().cwiseAbs().maxCoeff());
+    for (double eps = 1e-9 * scale;; eps *= 100.0) {
+      if (eps > 1e3 * scale) throw std::runtime_error("BayesTree: a clique's information is not finite");
+      Fff.diagonal().array() += eps;
+      if (kernel.factorFrontal(F.data(), ld, nf)) break;
+      assemble();
     }
   }
   kernel.eliminateSeparator(F.data(), ld, nf, ns, b.data());
+  for (int v : c.frontals) offset_[v] = -1;
+  for (int v : c.separator) offset_[v] = -1;
   c.L = Fff;
   c.St = F.bottomLeftCorner(ns, nf);
   c.d = b.head(nf);

@@ -31,6 +31,7 @@ IncrementalSmoother::IncrementalSmoother(const VisionOptions& vision, const Incr
   if (options.cached_keyframes < 0) throw std::invalid_argument("IncrementalOptions.cached_keyframes must be >= 0");
   if (options.report_keyframes < 0) throw std::invalid_argument("IncrementalOptions.report_keyframes must be >= 0");
   if (!(options.zero_velocity_sigma > 0.0)) throw std::invalid_argument("IncrementalOptions.zero_velocity_sigma must be > 0");
+  tree_.setCacheHorizon(options.cached_keyframes * options.passes);
 }
 
 KeyframeState IncrementalSmoother::estimate(int k) const {
@@ -169,8 +170,8 @@ void IncrementalSmoother::relinearizeLandmark(int id, Track& tr, const std::set<
   std::vector<Mat63> Hpl(n);
   LandmarkBlocks b{Hpp.data(), gp.data(), Hpl.data()};
   bool ok = model.activate(vision_, theta_, &tr.l) && std::isfinite(model.linearize(vision_, theta_, tr.l, &b));
-  const Eigen::LDLT<Mat3> ldlt(b.H_ll);
-  ok = ok && ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0;
+  const Eigen::LLT<Mat3> llt(b.H_ll);  // fails unless H_ll is positive definite
+  ok = ok && llt.info() == Eigen::Success;
   if (!ok) {
     if (tr.factor >= 0) tree_.removeFactor(tr.factor);
     tr.factor = -1;
@@ -178,12 +179,11 @@ void IncrementalSmoother::relinearizeLandmark(int id, Track& tr, const std::set<
   }
   // In low-rank form (graph/bayes_tree.h): H_ac = [a == c] Hpp_a - W_a W_c^T with W_a = Hpl_a L^-T,
   // Hll = L L^T, so that W_a W_c^T = Hpl_a Hll^-1 Hpl_c^T.
-  const Eigen::LLT<Mat3> llt(b.H_ll);
   HessianFactor f;
   f.D.resize(n);
   f.W.resize(6 * n, 3);
   f.g.resize(6 * n);
-  const Vec3 wl = ldlt.solve(b.g_l);
+  const Vec3 wl = llt.solve(b.g_l);
   for (std::size_t a = 0; a < n; ++a) {
     f.nodes.push_back(pose_node_[tr.l.obs[a].keyframe]);
     f.D[a] = Hpp[a];
@@ -253,7 +253,6 @@ void IncrementalSmoother::eliminateAndSolve(double wildfire, IncrementalUpdate* 
     const Track& tr = tracks_.at(id);
     if (tr.point >= 0) seen.push_back(tr.point);
   }
-  tree_.setCacheHorizon(opt_.cached_keyframes * std::max(1, opt_.passes));
   const EliminationStats s = tree_.eliminate({pose_node_.back(), motion_node_.back()}, seen);
   up->elimination.cliques += s.cliques;
   up->elimination.nodes += s.nodes;
