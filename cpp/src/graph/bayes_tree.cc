@@ -107,7 +107,7 @@ int BayesTree::numCliques() const {
 std::size_t BayesTree::storedValues() const {
   std::size_t n = 0;
   for (const Clique& c : cliques_)
-    if (c.alive) n += c.L.size() + c.St.size() + c.d.size() + c.U.size() + c.u.size();
+    if (c.alive) n += c.block.capacity + static_cast<std::size_t>(c.b.size());
   for (const Factor& f : factors_) {
     n += f.f.H.size() + f.f.g.size() + f.f.W.size();
     for (const Eigen::MatrixXd& D : f.f.D) n += D.size();
@@ -150,11 +150,16 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
   touched_list_.clear();
   if (!top.empty())
     roots_.erase(std::remove_if(roots_.begin(), roots_.end(), [&](int c) { return affected[c] != 0; }), roots_.end());
+  spare_.clear();
   for (int c : top) {
+    releaseBlock(std::move(cliques_[c].block));
     cliques_[c] = Clique();
     free_cliques_.push_back(c);
   }
-  if (V.empty()) return stats;
+  if (V.empty()) {
+    spare_.clear();
+    return stats;
+  }
 
   // Local graph of the top's nodes (the factors' and the orphans' separators' couplings), ordered by
   // constrained minimum degree: the unconstrained nodes, then the `recent` ones, the `last` at the end.
@@ -238,7 +243,7 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
   // clique beyond the cache horizon.
   for (int c : fresh) {
     for (int ch : cliques_[c].children)
-      if (cliques_[ch].U.size() == 0 && !cliques_[ch].separator.empty()) restoreSeparatorInformation(ch);
+      if (!cliques_[ch].holdsU() && !cliques_[ch].separator.empty()) restoreSeparatorInformation(ch);
     eliminateClique(cliques_[c], &stats);
     for (int ch : cliques_[c].children) dropIfNotKept(cliques_[ch]);
   }
@@ -252,30 +257,59 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
       if (!q.alive || !q.listed) continue;
       q.listed = false;
       dropIfNotKept(q);
-      if (q.U.size() > 0) cached_[keep++] = c;
+      if (q.holdsU()) cached_[keep++] = c;
     }
     cached_.resize(keep);
     for (int c : cached_) cliques_[c].listed = true;
   }
+  spare_.clear();
   stats.cliques = static_cast<int>(fresh.size());
   stats.nodes = n;
   stats.factors = static_cast<int>(F.size());
   return stats;
 }
 
-// Assembles the clique's factors and its children's separator information, and eliminates the frontal
-// nodes: F_ff = R^T R, S = R^-T F_fs, d = R^-T b_f, U = F_ss - S^T S, u = b_s - S^T d (b = -g). The
-// assembly lives in scratch memory reused across cliques; the Cholesky factor and the solves work in
-// place, and U is a rank update of its lower triangle.
+BayesTree::Block BayesTree::takeBlock(std::size_t size) {
+  // The smallest spare block that holds `size` values without wasting more than half of it (a clique's
+  // block is kept after the update); else a new one.
+  std::size_t best = spare_.size();
+  for (std::size_t i = 0; i < spare_.size(); ++i)
+    if (spare_[i].capacity >= size && 2 * spare_[i].capacity <= 3 * size &&
+        (best == spare_.size() || spare_[i].capacity < spare_[best].capacity))
+      best = i;
+  if (best == spare_.size()) return {std::unique_ptr<double[]>(new double[size]), size};
+  Block b = std::move(spare_[best]);
+  spare_[best] = std::move(spare_.back());
+  spare_.pop_back();
+  return b;
+}
+
+void BayesTree::releaseBlock(Block&& b) {
+  // Small blocks come from the allocator's free lists anyway; large ones would be mapped and zeroed by
+  // the kernel again.
+  if (b.capacity >= (std::size_t{1} << 14)) spare_.push_back(std::move(b));
+}
+
+// Assembles the clique's factors and its children's separator information into the clique's block, and
+// eliminates the frontal nodes in place: F_ff = R^T R, S = R^-T F_fs, d = R^-T b_f, U = F_ss - S^T S,
+// u = b_s - S^T d (b = -g). Only lower triangles are formed; U is a rank update of its lower triangle.
 void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
   int D = 0;
   for (int v : c.frontals) offset_[v] = D, D += dim_[v];
   const int nf = D;
   for (int v : c.separator) offset_[v] = D, D += dim_[v];
   const int ns = D - nf;
-  if (scratch_.rows() < D) scratch_.resize(D, D), scratch_b_.resize(D);
-  auto F = scratch_.topLeftCorner(D, D);
-  auto b = scratch_b_.head(D);
+  const std::size_t size = static_cast<std::size_t>(D) * D;
+  if (c.block.capacity < size) {
+    releaseBlock(std::move(c.block));
+    c.block = takeBlock(size);
+  }
+  c.nf = nf;
+  c.ns = ns;
+  c.has_U = true;
+  Eigen::Map<Eigen::MatrixXd> F(c.block.data.get(), D, D);
+  c.b.resize(D);
+  auto& b = c.b;
   // Runs of nodes that are consecutive both in the source and in the clique are added as one block (a
   // child's separator is mostly in the clique's order).
   auto makeRuns = [&](const std::vector<int>& nodes) {
@@ -289,7 +323,9 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       src += dim_[a];
     }
   };
-  auto scatter = [&](const std::vector<int>& nodes, const Eigen::MatrixXd& H, const Eigen::VectorXd& rhs, double sign) {
+  using ConstRef = Eigen::Ref<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
+  auto scatter = [&](const std::vector<int>& nodes, const ConstRef& H, const Eigen::Ref<const Eigen::VectorXd>& rhs,
+                     double sign) {
     makeRuns(nodes);
     // H's lower triangle is read: the block of runs (r, q) is H(r, q) below the diagonal, else H(q, r)^T.
     for (const Run& r : runs_) {
@@ -320,7 +356,7 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
     }
   };
   auto assemble = [&] {
-    F.setZero();
+    for (int j = 0; j < D; ++j) F.col(j).tail(D - j).setZero();
     b.setZero();
     for (int h : c.factors) {
       const HessianFactor& f = factors_[h].f;
@@ -329,14 +365,16 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       else
         scatter(f.nodes, f.H, f.g, -1.0);
     }
-    for (int ch : c.children) scatter(cliques_[ch].separator, cliques_[ch].U, cliques_[ch].u, 1.0);
+    for (int ch : c.children) {
+      const Clique& q = cliques_[ch];
+      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0);
+    }
   };
   assemble();
 
   auto Fff = F.topLeftCorner(nf, nf);
   const dense::Kernels& kernel = dense::kernels();
-  const int ld = static_cast<int>(scratch_.rows());
-  if (!kernel.factorFrontal(F.data(), ld, nf)) {  // in place: the lower triangle becomes L
+  if (!kernel.factorFrontal(F.data(), D, nf)) {  // in place: the lower triangle becomes L
     // A direction that no factor determines (e.g. a node whose factors were all removed): the smallest
     // regularization that makes the block definite, from 1e-9 of its scale up, on the block assembled
     // again (the failed factorization overwrote it; this is rare, so the common path keeps no copy).
@@ -347,18 +385,13 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
     for (double eps = 1e-9 * scale;; eps *= 100.0) {
       if (eps > 1e3 * scale) throw std::runtime_error("BayesTree: a clique's information is not finite");
       Fff.diagonal().array() += eps;
-      if (kernel.factorFrontal(F.data(), ld, nf)) break;
+      if (kernel.factorFrontal(F.data(), D, nf)) break;
       assemble();
     }
   }
-  kernel.eliminateSeparator(F.data(), ld, nf, ns, b.data());
+  kernel.eliminateSeparator(F.data(), D, nf, ns, b.data());
   for (int v : c.frontals) offset_[v] = -1;
   for (int v : c.separator) offset_[v] = -1;
-  c.L = Fff;
-  c.St = F.bottomLeftCorner(ns, nf);
-  c.d = b.head(nf);
-  c.U = F.bottomRightCorner(ns, ns);
-  c.u = b.tail(ns);
   c.fresh = true;
   c.stamp = eliminations_;
   stats->max_dim = std::max(stats->max_dim, D);
@@ -366,15 +399,21 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
 
 void BayesTree::dropIfNotKept(Clique& c) {
   const bool stale = cache_horizon_ > 0 && eliminations_ - c.stamp > cache_horizon_;
-  if (c.parent >= 0 && (c.children.empty() || stale)) {
-    c.U.resize(0, 0);
-    c.u.resize(0);
+  if (c.parent >= 0 && c.holdsU() && (c.children.empty() || stale)) {
+    // The conditional is the block's first nf columns: they move to a block of their own.
+    const std::size_t keep = static_cast<std::size_t>(c.nf + c.ns) * c.nf;
+    Block small{std::unique_ptr<double[]>(new double[keep]), keep};
+    std::copy_n(c.block.data.get(), keep, small.data.get());
+    releaseBlock(std::move(c.block));
+    c.block = std::move(small);
+    c.has_U = false;
+    c.b.conservativeResize(c.nf);
   }
 }
 
 void BayesTree::listCached(int c) {
   Clique& q = cliques_[c];
-  if (q.U.size() > 0 && !q.listed) {
+  if (q.holdsU() && !q.listed) {
     q.listed = true;
     cached_.push_back(c);
   }
@@ -398,7 +437,7 @@ void BayesTree::restoreSeparatorInformation(int c0) {
     }
     stack.push_back({c, true});
     for (int ch : cliques_[c].children)
-      if (cliques_[ch].U.size() == 0) stack.push_back({ch, false});
+      if (!cliques_[ch].holdsU()) stack.push_back({ch, false});
   }
 }
 
@@ -413,12 +452,13 @@ int BayesTree::solve(double wildfire) {
     bool need = c.fresh || wildfire <= 0.0;
     for (std::size_t k = 0; k < c.separator.size() && !need; ++k) need = changed[c.separator[k]] != 0;
     if (!need) continue;
-    ds.resize(c.St.rows());
+    ds.resize(c.ns);
     int o = 0;
     for (int s : c.separator) ds.segment(o, dim_[s]) = step_[s], o += dim_[s];
-    Eigen::VectorXd rhs = c.d;
-    rhs.noalias() -= c.St.transpose() * ds;
-    const Eigen::VectorXd df = c.L.triangularView<Eigen::Lower>().transpose().solve(rhs);
+    Eigen::VectorXd rhs = c.b.head(c.nf);
+    rhs.noalias() -= c.St().transpose() * ds;
+    const BlockView L = c.L();
+    const Eigen::VectorXd df = L.triangularView<Eigen::Lower>().transpose().solve(rhs);
     o = 0;
     for (int v : c.frontals) {
       const auto nv = df.segment(o, dim_[v]);
@@ -445,8 +485,9 @@ bool BayesTree::inRoot(const std::vector<int>& nodes) const {
 Eigen::MatrixXd BayesTree::rootMarginal(const std::vector<int>& nodes) const {
   if (!inRoot(nodes)) throw std::logic_error("BayesTree::rootMarginal: the nodes are not frontal nodes of one root clique");
   const Clique& c = cliques_[clique_of_[nodes.front()]];
-  const int nf = static_cast<int>(c.L.rows());
-  const Eigen::MatrixXd Rinv = c.L.triangularView<Eigen::Lower>().transpose().solve(Eigen::MatrixXd::Identity(nf, nf));
+  const int nf = c.nf;
+  const BlockView L = c.L();
+  const Eigen::MatrixXd Rinv = L.triangularView<Eigen::Lower>().transpose().solve(Eigen::MatrixXd::Identity(nf, nf));
   const Eigen::MatrixXd cov = Rinv * Rinv.transpose();
   std::vector<int> at;
   int d = 0;

@@ -12,6 +12,9 @@
 // Everything below the top is kept as it was: the cost of an update follows what it touches.
 #pragma once
 #include <Eigen/Core>
+#include <algorithm>
+#include <cstddef>
+#include <memory>
 #include <vector>
 
 #include "previo/graph/minimum_degree.h"
@@ -89,18 +92,40 @@ class BayesTree {
   std::size_t storedValues() const;
 
  private:
+  // Memory for a clique's eliminated block: allocated uninitialized, and re-used within an update
+  // (a block freed with the top of the tree or by a dropped U is taken by a clique eliminated after it).
+  struct Block {
+    std::unique_ptr<double[]> data;
+    std::size_t capacity = 0;
+    Block() = default;
+    Block(std::unique_ptr<double[]> d, std::size_t n) : data(std::move(d)), capacity(n) {}
+    Block(Block&&) = default;
+    Block& operator=(Block&&) = default;
+    Block(const Block& o) : data(o.capacity ? new double[o.capacity] : nullptr), capacity(o.capacity) {
+      std::copy_n(o.data.get(), capacity, data.get());
+    }
+    Block& operator=(const Block& o) { return *this = Block(o); }
+  };
+  using BlockView = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
   struct Clique {
     std::vector<int> frontals, separator;  // nodes; frontals in elimination order
     int parent = -1;
     std::vector<int> children;
-    // The conditional R d_f + S d_s = d, held as L = R^T (lower triangle; the upper one is not used)
-    // and St = S^T.
-    Eigen::MatrixXd L, St;
-    Eigen::VectorXd d;
-    // Information on the separator passed to the parent, U d_s = u, U in its lower triangle (empty for
-    // a leaf: recomputed from its factors when the parent is eliminated again).
-    Eigen::MatrixXd U;
-    Eigen::VectorXd u;
+    // The clique's information after elimination, in place, column-major with leading dimension
+    // nf + ns: the conditional R d_f + S d_s = d as L = R^T (the top-left nf x nf, lower triangle) and
+    // S^T below it; the information U d_s = u passed to the parent as U (the bottom-right ns x ns, lower
+    // triangle). Without U (a leaf, recomputed from its factors when the parent is eliminated again, or
+    // beyond the cache horizon) the block holds the first nf columns only. b = (d, u).
+    Block block;
+    int nf = 0, ns = 0;
+    bool has_U = false;
+    Eigen::VectorXd b;
+    BlockView L() const { return {block.data.get(), nf, nf, Eigen::OuterStride<>(nf + ns)}; }
+    BlockView St() const { return {block.data.get() + nf, ns, nf, Eigen::OuterStride<>(nf + ns)}; }
+    BlockView U() const {
+      return {block.data.get() + static_cast<std::ptrdiff_t>(nf + ns) * nf + nf, ns, ns, Eigen::OuterStride<>(nf + ns)};
+    }
+    bool holdsU() const { return has_U && ns > 0; }
     std::vector<int> factors;  // handles assembled here
     bool fresh = true;         // re-eliminated since the last solve
     int stamp = 0;             // the eliminate() call that last eliminated it
@@ -141,8 +166,10 @@ class BayesTree {
   std::vector<int> order_pos_;  // scratch: elimination position of a node during eliminate()
   std::vector<int> offset_;     // scratch: offset of a node in the clique being assembled
   MinimumDegree ordering_;      // scratch: the ordering of the top (eliminate)
-  Eigen::MatrixXd scratch_;     // scratch: a clique's assembled information (eliminateClique)
-  Eigen::VectorXd scratch_b_;
+  // Blocks freed during eliminate() for the cliques eliminated after them (emptied at its end).
+  std::vector<Block> spare_;
+  Block takeBlock(std::size_t size);
+  void releaseBlock(Block&& b);
   struct Run {
     int src, dst, len;  // scalar offsets in a factor and in the clique, and the length
   };
