@@ -5,14 +5,18 @@ and with smart factors on the same keyframe stream. Simulated figure-eight
 (previo.sim "figure-eight"), 60 s, 200 Hz IMU, 10 Hz keyframes (601), ~40 features per keyframe, 1 px.
 
 Batch times are CPU times (time.process_time; the gtsam 4.3.0 wheel is single-threaded, no TBB), so a
-loaded machine slows both sides alike; fixed-lag update times are wall times of each update (ours from
-the C++ smoother, ISAM2's around isam.update).
+loaded machine slows both sides alike; fixed-lag update times are wall times of each update (from the C++
+smoother). The incremental smoothers run in lockstep, keyframe by keyframe (ISAM2's update, then
+previo's), and each update is timed in thread CPU (around isam.update and add_keyframe), so that a change
+of the machine's load hits both alike; the first keyframe (ISAM2's priors, previo's initialize) is not
+counted. --converged adds each incremental graph's MAP: what a whole-run smoother converges to.
 
 --reobserved gives every observation of one simulated point the same landmark id (the setting of the
 issue's gtsam figures: points re-observed over the whole run, so co-visibility spans revisits), instead
 of one landmark per feature track.
 
 Run: python bench/bench_backend.py [--duration S] [--repeats N] [--reobserved] [--no-smart] [--no-batch]
+[--converged] [--seed N]
 (or `previo bench backend -- ARGS`; `python scripts/update_numbers.py incremental-isam2 incremental-reobserved`
 rewrites the tables of the incremental rows)
 """
@@ -45,32 +49,39 @@ def _traj(xs, t):
     return Trajectory(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
-def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2, vision="projection"):
-    """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the same keyframe stream. vision="projection":
-    a landmark enters (with its point from `landmarks` and its earlier observations) at its
-    MIN_OBS_ISAM2-th observation. vision="smart": a smart factor enters then with the same
-    observations, and at each later observation it is removed and replaced by one with all observations,
-    in the same update (as Kimera-VIO does; adding to the factor in place and declaring the new key in
-    ISAM2UpdateParams.newAffectedKeys made ISAM2 fail with an indeterminant system on this stream, with
-    every degeneracy mode). Returns the update times [s] and the final estimates."""
-    import gtsam
-    from previo.backend.keyframes import ImuStream, frames_of
+class Isam2Run:
+    """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the keyframe stream, one update per keyframe
+    (`update(k)`, k = 0, 1, ...). vision="projection": a landmark enters (with its point from `landmarks`
+    and its earlier observations) at its MIN_OBS_ISAM2-th observation. vision="smart": a smart factor
+    enters then with the same observations, and at each later observation it is removed and replaced by
+    one with all observations, in the same update (as Kimera-VIO does; adding to the factor in place and
+    declaring the new key in ISAM2UpdateParams.newAffectedKeys made ISAM2 fail with an indeterminant
+    system on this stream, with every degeneracy mode)."""
 
-    X, V, B, L = gtsam.symbol_shorthand.X, gtsam.symbol_shorthand.V, gtsam.symbol_shorthand.B, gtsam.symbol_shorthand.L
-    stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
-    frames = [f for f in frames_of(tracks)[::keyframe_every] if stream.t[0] <= f[0] <= stream.t[-1]]
-    ip = gtsam.ISAM2Params()
-    ip.setRelinearizeThreshold(0.1)
-    ip.relinearizeSkip = 1
-    isam = gtsam.ISAM2(ip)
-    K = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)
-    bps = gtsam.Pose3(gtsam.Rot3(T[:3, :3]), T[:3, 3])
-    noise = gtsam.noiseModel.Isotropic.Sigma(2, 1 / 458.0)
-    sp = gtsam.SmartProjectionParams()
-    sp.setDegeneracyMode(gtsam.DegeneracyMode.ZERO_ON_DEGENERACY)
-    pp = ref.pim_params(params)
-    seen, added, times = {}, {}, []  # added: landmark id -> its smart factor's index in ISAM2 (None: a point)
-    for k, (t, ids, uv) in enumerate(frames):
+    def __init__(self, params, T, imu, tracks, init, landmarks, keyframe_every=2, vision="projection"):
+        import gtsam
+        from previo.backend.keyframes import ImuStream, frames_of
+
+        self.g, self.params, self.init, self.landmarks, self.vision = gtsam, params, init, landmarks, vision
+        self.stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
+        self.frames = [f for f in frames_of(tracks)[::keyframe_every] if self.stream.t[0] <= f[0] <= self.stream.t[-1]]
+        ip = gtsam.ISAM2Params()
+        ip.setRelinearizeThreshold(0.1)
+        ip.relinearizeSkip = 1
+        self.isam = gtsam.ISAM2(ip)
+        self.K = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)
+        self.bps = gtsam.Pose3(gtsam.Rot3(T[:3, :3]), T[:3, 3])
+        self.noise = gtsam.noiseModel.Isotropic.Sigma(2, 1 / 458.0)
+        self.sp = gtsam.SmartProjectionParams()
+        self.sp.setDegeneracyMode(gtsam.DegeneracyMode.ZERO_ON_DEGENERACY)
+        self.pp = ref.pim_params(params)
+        self.seen, self.added = {}, {}  # added: landmark id -> its smart factor's index in ISAM2 (None: a point)
+
+    def update(self, k: int) -> float:
+        """Adds keyframe k; returns the thread CPU seconds of isam.update."""
+        gtsam, init, frames = self.g, self.init, self.frames
+        X, V, B, L = gtsam.symbol_shorthand.X, gtsam.symbol_shorthand.V, gtsam.symbol_shorthand.B, gtsam.symbol_shorthand.L
+        t, ids, uv = frames[k]
         graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
         x = init[k]
         values.insert(X(k), gtsam.Pose3(gtsam.Rot3(x.R), x.p))
@@ -83,71 +94,98 @@ def isam2_stream(params, T, imu, tracks, init, landmarks, keyframe_every=2, visi
                                                     gtsam.noiseModel.Gaussian.Covariance(P0[9:, 9:])))
         else:
             xi = init[k - 1]
-            acc, gyro, dt = stream.samples(frames[k - 1][0], t)
-            pim = gtsam.PreintegratedImuMeasurements(pp, gtsam.imuBias.ConstantBias(xi.bias_acc, xi.bias_gyro))
+            acc, gyro, dt = self.stream.samples(frames[k - 1][0], t)
+            pim = gtsam.PreintegratedImuMeasurements(self.pp, gtsam.imuBias.ConstantBias(xi.bias_acc, xi.bias_gyro))
             for a, w, h in zip(acc, gyro, dt):
                 pim.integrateMeasurement(a, w, h)
             graph.add(gtsam.ImuFactor(X(k - 1), V(k - 1), X(k), V(k), B(k - 1), pim))
-            sg = np.r_[[params.accel_random_walk * np.sqrt(dt.sum())] * 3, [params.gyro_random_walk * np.sqrt(dt.sum())] * 3]
+            sg = np.r_[[self.params.accel_random_walk * np.sqrt(dt.sum())] * 3, [self.params.gyro_random_walk * np.sqrt(dt.sum())] * 3]
             graph.add(gtsam.BetweenFactorConstantBias(B(k - 1), B(k), gtsam.imuBias.ConstantBias(),
                                                       gtsam.noiseModel.Diagonal.Sigmas(sg)))
         removed, new_smart = [], []
+        seen, added, projection = self.seen, self.added, self.vision == "projection"
         for lid, z in zip(ids, uv):
             lid = int(lid)
-            if lid not in landmarks:
+            if lid not in self.landmarks:
                 continue
             seen.setdefault(lid, []).append((k, z))
-            if lid in added and vision == "projection":
-                graph.add(gtsam.GenericProjectionFactorCal3_S2(z, noise, X(k), L(lid), K, bps))
+            if lid in added and projection:
+                graph.add(gtsam.GenericProjectionFactorCal3_S2(z, self.noise, X(k), L(lid), self.K, self.bps))
             elif lid in added:  # replaced by a smart factor with all observations (Kimera-VIO's way)
                 removed.append(added[lid])
-                f = gtsam.SmartProjectionPoseFactorCal3_S2(noise, K, bps, sp)
-                for kk, zz in seen[lid]:
-                    f.add(zz, X(kk))
-                new_smart.append((lid, f, graph.size()))
-                graph.add(f)
-            elif len(seen[lid]) >= MIN_OBS_ISAM2 and vision == "projection":
+                new_smart.append((lid, self._smart(seen[lid]), graph.size()))
+                graph.add(new_smart[-1][1])
+            elif len(seen[lid]) >= MIN_OBS_ISAM2 and projection:
                 added[lid] = None
-                values.insert(L(lid), np.asarray(landmarks[lid]))
+                values.insert(L(lid), np.asarray(self.landmarks[lid]))
                 for kk, zz in seen[lid]:
-                    graph.add(gtsam.GenericProjectionFactorCal3_S2(zz, noise, X(kk), L(lid), K, bps))
+                    graph.add(gtsam.GenericProjectionFactorCal3_S2(zz, self.noise, X(kk), L(lid), self.K, self.bps))
             elif len(seen[lid]) >= MIN_OBS_ISAM2:
-                f = gtsam.SmartProjectionPoseFactorCal3_S2(noise, K, bps, sp)
-                for kk, zz in seen[lid]:
-                    f.add(zz, X(kk))
-                new_smart.append((lid, f, graph.size()))
-                graph.add(f)
-        t0 = time.perf_counter()
-        res = isam.update(graph, values, removed)
-        times.append(time.perf_counter() - t0)
+                new_smart.append((lid, self._smart(seen[lid]), graph.size()))
+                graph.add(new_smart[-1][1])
+        t0 = time.thread_time()
+        res = self.isam.update(graph, values, removed)
+        dt = time.thread_time() - t0
         if new_smart:
             indices = res.getNewFactorsIndices()
-            for lid, f, pos in new_smart:
+            for lid, _, pos in new_smart:
                 added[lid] = indices[pos]
-    est = isam.calculateEstimate()
-    return np.array(times), ref.states_from_values(est, len(frames))
+        return dt
+
+    def _smart(self, obs):
+        f = self.g.SmartProjectionPoseFactorCal3_S2(self.noise, self.K, self.bps, self.sp)
+        for kk, zz in obs:
+            f.add(zz, self.g.symbol_shorthand.X(kk))
+        return f
+
+    def estimate(self):
+        """The keyframe states after the last update."""
+        return ref.states_from_values(self.isam.calculateEstimate(), len(self.frames))
+
+    def converged(self):
+        """The MAP of ISAM2's own graph: gtsam's Levenberg-Marquardt on the factors ISAM2 holds, from its
+        estimate after the last update."""
+        held, graph = self.isam.getFactorsUnsafe(), self.g.NonlinearFactorGraph()
+        for j in range(held.size()):
+            if held.exists(j):
+                graph.add(held.at(j))
+        out = self.g.LevenbergMarquardtOptimizer(graph, self.isam.calculateEstimate(), self.g.LevenbergMarquardtParams()).optimize()
+        return ref.states_from_values(out, len(self.frames))
+
+
+class PrevioRun:
+    """previo's IncrementalSmoother (the Bayes tree, docs/incremental_smoothing.md) on the same keyframe
+    stream as Isam2Run, from the same first state and prior, one update per keyframe (`update(k)`; k = 0
+    initializes)."""
+
+    def __init__(self, params, T, imu, tracks, x0, P0, keyframe_every=2, model="landmark", options=None):
+        from previo.backend import IncrementalOptions, IncrementalSmoother, vision_options
+        from previo.backend.keyframes import ImuStream, frames_of
+
+        self.params, self.x0, self.P0 = params, x0, P0
+        self.stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
+        self.frames = [f for f in frames_of(tracks)[::keyframe_every] if self.stream.t[0] <= f[0] <= self.stream.t[-1]]
+        self.s = IncrementalSmoother(vision_options(T, 1 / 458.0, model, "none"), options or IncrementalOptions())
+
+    def update(self, k: int) -> float:
+        """Adds keyframe k; returns the thread CPU seconds of add_keyframe (0 for the first)."""
+        t, ids, uv = self.frames[k]
+        if k == 0:
+            self.s.initialize(t * 1e-9, self.x0, self.P0, ids, uv)
+            return 0.0
+        x = self.s.latest.x
+        pim = self.stream.preintegrate(self.params, self.frames[k - 1][0], t, x.bias_acc, x.bias_gyro)
+        t0 = time.thread_time()
+        self.s.add_keyframe(t * 1e-9, pim, ids, uv)
+        return time.thread_time() - t0
 
 
 def incremental_stream(params, T, imu, tracks, x0, P0, keyframe_every=2, model="landmark", options=None):
-    """previo's IncrementalSmoother (the Bayes tree, docs/incremental_smoothing.md) on the same keyframe
-    stream as isam2_stream, from the same first state and prior. Returns the update times [s] (wall time of
-    each add_keyframe), the final (smoothed) and the causal keyframe states, and the smoother."""
-    from previo.backend import IncrementalOptions, IncrementalSmoother, vision_options
-    from previo.backend.keyframes import ImuStream, frames_of
-
-    stream = ImuStream(imu.t_ns, imu.acc, imu.gyro)
-    frames = [f for f in frames_of(tracks)[::keyframe_every] if stream.t[0] <= f[0] <= stream.t[-1]]
-    s = IncrementalSmoother(vision_options(T, 1 / 458.0, model, "none"), options or IncrementalOptions())
-    t0, ids0, uv0 = frames[0]
-    s.initialize(t0 * 1e-9, x0, P0, ids0, uv0)
-    times = []
-    for (ta, _, _), (t, ids, uv) in zip(frames, frames[1:]):
-        x = s.latest.x
-        pim = stream.preintegrate(params, ta, t, x.bias_acc, x.bias_gyro)
-        t1 = time.perf_counter()
-        s.add_keyframe(t * 1e-9, pim, ids, uv)
-        times.append(time.perf_counter() - t1)
-    return np.array(times), [h.x for h in s.history()], [h.x for h in s.causal_history()], s
+    """PrevioRun over the whole stream. Returns the update times [s] (thread CPU of each add_keyframe after
+    the first keyframe), the final (smoothed) and the causal keyframe states, and the smoother."""
+    run = PrevioRun(params, T, imu, tracks, x0, P0, keyframe_every, model, options)
+    times = np.array([run.update(k) for k in range(len(run.frames))][1:])
+    return times, [h.x for h in run.s.history()], [h.x for h in run.s.causal_history()], run.s
 
 
 def main(argv=None) -> int:
@@ -158,10 +196,14 @@ def main(argv=None) -> int:
     ap.add_argument("--no-smart", action="store_true", help="skip gtsam smart factors")
     ap.add_argument("--reobserved", action="store_true", help="one landmark per simulated point, not per track")
     ap.add_argument("--no-batch", action="store_true", help="skip the batch solves (the incremental table only)")
+    ap.add_argument("--converged", action="store_true",
+                    help="also each incremental smoother's graph solved to convergence (its MAP): gtsam LM on the "
+                         "factors ISAM2 holds, from its final estimate; previo's converge()")
+    ap.add_argument("--seed", type=int, default=0, help="the simulation's seed")
     args = ap.parse_args(argv)
     import gtsam
 
-    sc = sim.scenario(args.scenario, seed=0, duration=args.duration)
+    sc = sim.scenario(args.scenario, seed=args.seed, duration=args.duration)
     sc = dataclasses.replace(sc, vision=dataclasses.replace(sc.vision, max_features=40, outlier_fraction=0.0))
     d = sim.simulate(sc)
     if args.reobserved:
@@ -187,24 +229,45 @@ def main(argv=None) -> int:
 
     p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark",
                             loss="none", keyframe_every=2)
-    print(f"\nincremental smoothing over the whole run, per update (wall ms) on the same keyframe stream; final ATE: "
+    print(f"\nincremental smoothing over the whole run, per update (thread CPU ms, in lockstep) on the same keyframe stream; final ATE: "
           f"the estimate after the last update; causal: each keyframe right after its own update")
     print(f"{'smoother':<34} {'median':>7} {'p95':>7} {'total s':>8} {'final cm':>9} {'causal cm':>9} {'ratio med':>9} {'p95':>5}")
     for vision, model in (("projection", "landmark"), ("smart", "structureless")):
         if vision == "smart" and args.no_smart:
             continue
-        try:
-            it, est = isam2_stream(params, T, imu, d.tracks, init, p.triangulate_landmarks(), vision=vision)
-            g_ate = ate(_traj(est, t_kf), gt).rmse
+        # In lockstep, keyframe by keyframe, so that a change of the machine's load hits both alike.
+        runs = [Isam2Run(params, T, imu, d.tracks, init, p.triangulate_landmarks(), vision=vision),
+                PrevioRun(params, T, imu, d.tracks, x0, P0, model=model)]
+        times: list[list[float]] = [[], []]
+        failed = None
+        for k in range(len(runs[1].frames)):
+            for j, r in enumerate(runs):
+                if j == 0 and failed:
+                    continue
+                try:
+                    dt = r.update(k)
+                except RuntimeError as e:  # gtsam's "indeterminant linear system"
+                    failed = str(e)
+                    continue
+                if k > 0:
+                    times[j].append(dt)
+        it, ot = np.array(times[0]), np.array(times[1])
+        hist, causal = [h.x for h in runs[1].s.history()], [h.x for h in runs[1].s.causal_history()]
+        g_ate = None
+        if failed:
+            print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} failed: {failed}")
+        else:
+            g_ate = ate(_traj(runs[0].estimate(), t_kf), gt).rmse
             print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} {np.median(it) * 1e3:7.2f} {np.percentile(it, 95) * 1e3:7.2f} "
                   f"{it.sum():8.2f} {g_ate * 100:9.3f} {'':>9}")
-        except RuntimeError as e:  # gtsam's "indeterminant linear system"
-            it = None
-            print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} failed: {e}")
-        ot, hist, causal, _ = incremental_stream(params, T, imu, d.tracks, x0, P0, model=model)
-        ratio = "" if it is None else f"{np.median(it) / np.median(ot):8.2f}x {np.percentile(it, 95) / np.percentile(ot, 95):5.2f}x"
+        ratio = "" if failed else f"{np.median(it) / np.median(ot):8.2f}x {np.percentile(it, 95) / np.percentile(ot, 95):5.2f}x"
         print(f"{'previo IncrementalSmoother, ' + model:<34} {np.median(ot) * 1e3:7.2f} {np.percentile(ot, 95) * 1e3:7.2f} "
               f"{ot.sum():8.2f} {ate(_traj(hist, t_kf), gt).rmse * 100:9.3f} {ate(_traj(causal, t_kf), gt).rmse * 100:9.3f} {ratio}")
+        if args.converged and not failed:
+            runs[1].s.converge()
+            conv = [h.x for h in runs[1].s.history()]
+            print(f"converged {vision}/{model}: ISAM2 {ate(_traj(runs[0].converged(), t_kf), gt).rmse * 100:.3f} cm, "
+                  f"previo {ate(_traj(conv, t_kf), gt).rmse * 100:.3f} cm")
 
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
         if (vision == "smart" and args.no_smart) or args.no_batch:

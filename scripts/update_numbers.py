@@ -131,7 +131,8 @@ def parse_incremental_isam2(out: str) -> dict:
     """The incremental table of bench/bench_backend.py: rows `gtsam ISAM2, <vision> factors  median p95 total
     final` and `previo IncrementalSmoother, <model>  median p95 total final causal ratio ratio` ->
     isam2_{vision}_{med,p95,total,ate}, previo_{model}_{med,p95,total,ate,causal}, ratio_{model}_{med,p95}
-    (times in ms and s, ATE in cm)."""
+    (times in ms and s, ATE in cm); with --converged also the lines `converged <vision>/<model>: ISAM2 A cm,
+    previo B cm` -> isam2_{vision}_map, previo_{model}_map."""
     v: dict = {}
     num = r"\s+([\d.]+)"
     for m in re.finditer(rf"^gtsam ISAM2, (\w+) factors{num * 4}\s*$", out, re.MULTILINE):
@@ -140,6 +141,8 @@ def parse_incremental_isam2(out: str) -> dict:
         keys = ("med", "p95", "total", "ate", "causal")
         v.update({f"previo_{m.group(1)}_{k}": float(x) for k, x in zip(keys, m.groups()[1:6], strict=True)})
         v[f"ratio_{m.group(1)}_med"], v[f"ratio_{m.group(1)}_p95"] = float(m.group(7)), float(m.group(8))
+    for m in re.finditer(r"^converged (\w+)/(\w+): ISAM2 ([\d.]+) cm, previo ([\d.]+) cm\s*$", out, re.MULTILINE):
+        v[f"isam2_{m.group(1)}_map"], v[f"previo_{m.group(2)}_map"] = float(m.group(3)), float(m.group(4))
     return v
 
 
@@ -153,7 +156,7 @@ MEASUREMENTS = {
     "incremental-isam2": (["bench", "--dir", str(REPO), "bench_backend", "--", "--repeats", "1", "--no-batch"],
                           parse_incremental_isam2, "~1 min CPU"),
     "incremental-reobserved": (["bench", "--dir", str(REPO), "bench_backend", "--", "--repeats", "1", "--no-batch",
-                                "--reobserved", "--no-smart"], parse_incremental_isam2, "~4 min CPU"),
+                                "--reobserved", "--no-smart", "--converged"], parse_incremental_isam2, "~5 min CPU"),
 }
 
 
@@ -224,6 +227,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("names", nargs="*", help=f"measurements to re-run: {', '.join(MEASUREMENTS)}")
     ap.add_argument("--list", action="store_true", help="the measurements, their commands and regions")
     ap.add_argument("--check", action="store_true", help="every region names a known measurement (no command run)")
+    ap.add_argument("--save-output", metavar="DIR", help="also write each command's output to DIR/<name>_output.txt "
+                    "(tests/cli/data holds the ones the parser tests read)")
     args = ap.parse_args(argv)
     found = regions()
     if args.list or args.check:
@@ -238,14 +243,18 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in args.names if n not in MEASUREMENTS]
     if unknown or not args.names:
         ap.error(f"give measurement names among {', '.join(MEASUREMENTS)}" + (f" (unknown: {unknown})" if unknown else ""))
+    save_dir = args.save_output
     for name in args.names:
         cmd, parse, cost = MEASUREMENTS[name]
         with tempfile.TemporaryDirectory() as tmp:
             args = [a.format(tmp=tmp) for a in cmd]
             print(f"== {name}: previo {' '.join(args)} ({cost})", flush=True)
             prov = provenance()  # the commit and load at the start of the measurement
-            values = {**prov, **parse(run_previo(args))}
+            out = run_previo(args)
+            values = {**prov, **parse(out)}
             stamp_text = stamp(prov)
+        if save_dir:
+            (pathlib.Path(save_dir) / f"{name.replace('-', '_')}_output.txt").write_text(out)
         for path in sorted({p for p, n, _ in found if n == name}):
             missing = set().union(*(template_fields(t) for p, n, t in found if p == path and n == name)) - set(values)
             if missing:

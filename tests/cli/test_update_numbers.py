@@ -57,6 +57,8 @@ def test_incremental_parsers_read_the_bench_tables():
         assert f"{v['previo_landmark_ate']:.3f}" in text and f"{v['isam2_projection_ate']:.3f}" in text
     assert "ratio_structureless_p95" in values("incremental-isam2")
     assert "previo_structureless_med" not in values("incremental-reobserved")  # run with --no-smart
+    reobserved = values("incremental-reobserved")  # run with --converged: both graphs' MAP
+    assert 0 < reobserved["isam2_projection_map"] < 1 and 0 < reobserved["previo_landmark_map"] < 1
 
 
 def test_rewrite_fills_stamps_and_keeps_the_template():
