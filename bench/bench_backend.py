@@ -6,10 +6,9 @@ and with smart factors on the same keyframe stream. Simulated figure-eight
 
 Batch times are CPU times (time.process_time; the gtsam 4.3.0 wheel is single-threaded, no TBB), so a
 loaded machine slows both sides alike; fixed-lag update times are wall times of each update (from the C++
-smoother). The incremental smoothers run in lockstep, keyframe by keyframe (ISAM2's update, then
-previo's), and each update is timed in thread CPU (around isam.update and add_keyframe), so that a change
-of the machine's load hits both alike; the first keyframe (ISAM2's priors, previo's initialize) is not
-counted. --converged adds each incremental graph's MAP: what a whole-run smoother converges to.
+smoother). The incremental smoothers run one after the other on the same stream, each update timed in
+thread CPU (around isam.update and add_keyframe), which a loaded machine's preemptions do not count; the
+first keyframe (ISAM2's priors, previo's initialize) is not counted. --converged adds each incremental graph's MAP: what a whole-run smoother converges to.
 
 --reobserved gives every observation of one simulated point the same landmark id (the setting of the
 issue's gtsam figures: points re-observed over the whole run, so co-visibility spans revisits), instead
@@ -229,26 +228,25 @@ def main(argv=None) -> int:
 
     p, t_kf = batch_problem(params, T, imu.t_ns, imu.acc, imu.gyro, d.tracks, init, P0, model="landmark",
                             loss="none", keyframe_every=2)
-    print(f"\nincremental smoothing over the whole run, per update (thread CPU ms, in lockstep) on the same keyframe stream; final ATE: "
+    print(f"\nincremental smoothing over the whole run, per update (thread CPU ms) on the same keyframe stream; final ATE: "
           f"the estimate after the last update; causal: each keyframe right after its own update")
     print(f"{'smoother':<34} {'median':>7} {'p95':>7} {'total s':>8} {'final cm':>9} {'causal cm':>9} {'ratio med':>9} {'p95':>5}")
     for vision, model in (("projection", "landmark"), ("smart", "structureless")):
         if vision == "smart" and args.no_smart:
             continue
-        # In lockstep, keyframe by keyframe, so that a change of the machine's load hits both alike.
+        # One after the other, each with the caches to itself (in lockstep, keyframe by keyframe, each
+        # update found the other's data in the caches: +0.4-0.6 ms of CPU on previo's 0.75 ms median).
         runs = [Isam2Run(params, T, imu, d.tracks, init, p.triangulate_landmarks(), vision=vision),
                 PrevioRun(params, T, imu, d.tracks, x0, P0, model=model)]
         times: list[list[float]] = [[], []]
         failed = None
-        for k in range(len(runs[1].frames)):
-            for j, r in enumerate(runs):
-                if j == 0 and failed:
-                    continue
+        for j, r in enumerate(runs):
+            for k in range(len(runs[1].frames)):
                 try:
                     dt = r.update(k)
                 except RuntimeError as e:  # gtsam's "indeterminant linear system"
                     failed = str(e)
-                    continue
+                    break
                 if k > 0:
                     times[j].append(dt)
         it, ot = np.array(times[0]), np.array(times[1])
