@@ -174,13 +174,14 @@ def run_previo(args: list[str]) -> str:
 
 
 def provenance() -> dict:
-    """commit (short hash, "+dirty" with uncommitted changes outside the rewritten files), date, load (1-min
+    """commit (short hash, "+dirty" with uncommitted changes outside the rewritten files and the saved outputs), date, load (1-min
     load average): given to every template too, e.g. to say the load a timing was taken at."""
     def git(*a):
         return subprocess.run(["git", *a], cwd=REPO, capture_output=True, text=True, check=False).stdout.strip()
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
-    if git("status", "--porcelain", "--untracked-files=no", "--", ".", *[f":!{f}" for f in FILES]):
+    outputs = ":!tests/cli/data/*_output.txt"  # what --save-output writes
+    if git("status", "--porcelain", "--untracked-files=no", "--", ".", *[f":!{f}" for f in FILES], outputs):
         commit += "+dirty"
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return {"commit": commit, "date": datetime.date.today().isoformat(), "load": load}
