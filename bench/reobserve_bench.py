@@ -224,17 +224,18 @@ def euroc_texture_speed_table(seconds: float, seed: int, passes: int = 3) -> Non
 
 def timed_parts(work) -> dict:
     """Thread CPU seconds spent in the front-end's parts while work() runs: the whole `process`, tracking
-    (`_track`; of it the two KLT calls), the map search (`Reprojector.find`; of it the alignment, the
-    candidates' projection, the pyramid, the affine warps, the warped templates) and the new map points at
+    (`_track`; of it the two KLT calls), the map search (`Reprojector.find`; of it the compiled search of
+    the candidates (warps, templates, alignment, NCC: `search_map_points`), the candidates' selection and
+    projection, the pyramid, the projection of the patches' neighbours) and the new map points at
     keyframes; each function timed around its calls, restored afterwards."""
     import previo.frontend.reproject as rp
     import previo.frontend.tracker as tr
 
     spots = [("whole process", tr.Frontend, "process"), ("tracking", tr.Frontend, "_track"),
              ("of it KLT", tr.cv2, "calcOpticalFlowPyrLK"), ("map search", rp.Reprojector, "find"),
-             ("of it alignment", rp, "align"), ("candidates", rp.Reprojector, "candidates"),
-             ("pyramid", tr, "PyramidAtlas"), ("affine warps", rp, "affine_warps"),
-             ("warped templates", rp, "warped_templates"), ("new map points", tr.Frontend, "_add_map_points")]
+             ("of it compiled search", rp, "search_map_points"), ("candidates", rp.Reprojector, "candidates"),
+             ("pyramid", tr, "PyramidAtlas"), ("patch neighbours", rp, "neighbour_pixels"),
+             ("new map points", tr.Frontend, "_add_map_points")]
     acc = {name: 0.0 for name, _, _ in spots}
     from thread_timers import patch_timer
 

@@ -8,4 +8,5 @@ void bindImu(nanobind::module_& m);
 void bindGraph(nanobind::module_& m);
 void bindInit(nanobind::module_& m);
 void bindLiu(nanobind::module_& m);
+void bindVision(nanobind::module_& m);
 }  // namespace previo::py

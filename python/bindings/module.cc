@@ -7,4 +7,5 @@ NB_MODULE(_core, m) {
   previo::py::bindGraph(m);
   previo::py::bindInit(m);
   previo::py::bindLiu(m);
+  previo::py::bindVision(m);
 }

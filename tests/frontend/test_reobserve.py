@@ -1,4 +1,5 @@
-"""Re-observation of old landmarks (docs/frontend.md, Re-observation): patch alignment, the map points that
+"""Re-observation of old landmarks (docs/frontend.md, Re-observation): the map search through its compiled
+kernel (previo._core.search_map_points; the kernel's own tests are cpp/tests/vision), the map points that
 must be skipped (behind the camera, outside the image, on its border, without texture), and a rendered
 look-away-and-back sequence whose re-found points keep their ids and land on their 3D points."""
 
@@ -8,23 +9,14 @@ import cv2
 import numpy as np
 import pytest
 from frontend_scene import R_BASE
+from previo._core import search_map_points
 from previo.datasets.calibration import Calibration
 from previo.datasets.camera import CameraModel
 from previo.frontend import CameraPoints, Frontend, FrontendConfig, camera_rotation
 from previo.frontend.camera_points import median
 from previo.frontend.map_points import LandmarkMap, triangulate
-from previo.frontend.patch_align import (
-    PATCH,
-    PyramidAtlas,
-    affine_warps,
-    align,
-    bilinear,
-    patch_texture,
-    reference_tiles,
-    translated_patches,
-    warped_templates,
-)
-from previo.frontend.reproject import Reprojector
+from previo.frontend.patch_align import PyramidAtlas, patch_texture, reference_tiles
+from previo.frontend.reproject import WARP_STEP_PX, Reprojector, neighbour_pixels
 from previo.sim.render import Renderer, render_frames
 from previo.sim.trajectory import Signal, SmoothTrajectory
 
@@ -40,7 +32,17 @@ def textured(seed: int = 0, size=(H, W)) -> np.ndarray:
     return np.clip(cv2.GaussianBlur(img, (0, 0), 1.5), 0, 255).astype(np.uint8)
 
 
-def test_alignment_recovers_a_subpixel_shift_and_a_brightness_change():
+def _search(cur: np.ndarray, tiles: np.ndarray, A: np.ndarray, px: np.ndarray, predicted: np.ndarray, levels: int = 1):
+    """search_map_points in cur for points whose reference pixels px map with the affine warps A (K, 2, 2)."""
+    nb = np.stack((px, px + WARP_STEP_PX * A[:, :, 0], px + WARP_STEP_PX * A[:, :, 1]), axis=1)
+    atlas = PyramidAtlas(cur, levels)
+    cfg = FrontendConfig()
+    return search_map_points(atlas.image, atlas.x0, atlas.shape, tiles, nb, np.ascontiguousarray(predicted, float),
+                             (W, H), levels, WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
+                             cfg.reobserve_max_shift_px)
+
+
+def test_search_recovers_a_subpixel_shift_under_a_brightness_change():
     ref = textured(1)
     shift = np.array([1.3, -0.7])
     M = np.float32([[1, 0, shift[0]], [0, 1, shift[1]]])
@@ -48,38 +50,36 @@ def test_alignment_recovers_a_subpixel_shift_and_a_brightness_change():
     px = np.array([[110.0, 80.0], [200.5, 150.2], [60.0, 170.0]])
     assert (patch_texture(ref, px) > FrontendConfig().reobserve_min_texture).all()
     tiles = reference_tiles(PyramidAtlas(ref, 1).levels(), px)
-    A = np.repeat(np.eye(2)[None], len(px), 0)
-    T, inside = warped_templates(tiles, A, np.zeros(len(px), np.int64))
-    u, ok, ncc = align(cur.astype(np.float32), T, px)
-    assert inside.all() and ok.all() and (ncc > 0.99).all()
-    # 0.004-0.017 px at the integer pixels, 0.12 px at (200.5, 150.2): the template sampled half-way between
+    found, u = _search(np.rint(cur).astype(np.uint8), tiles, np.repeat(np.eye(2)[None], len(px), 0), px, px)
+    assert found.all()
+    # 0.01-0.02 px at the integer pixels, 0.12 px at (200.5, 150.2): the template sampled half-way between
     # pixels is smoothed by the bilinear interpolation more than the image it is compared with.
     np.testing.assert_allclose(u[[0, 2]] - px[[0, 2]], np.tile(shift, (2, 1)), atol=0.03)
     np.testing.assert_allclose(u[1] - px[1], shift, atol=0.15)
 
 
-def test_alignment_with_an_affine_warp_of_the_reference_patch():
-    """The current image is the reference scaled by 1.6 about p: with A = 1.6 I the warped template matches
-    and the alignment (at the search level of det A = 2.56, level 0) lands on p."""
+def test_search_with_an_affine_warp_of_the_reference_patch():
+    """The current image is the reference scaled by 1.6 about p: with the neighbours' pixels of A = 1.6 I
+    the warped template matches and the alignment (at the search level of det A = 2.56, level 0) lands on p."""
     ref = textured(2)
     p = np.array([150.0, 110.0])
     s = 1.6
     M = np.float32([[s, 0, (1 - s) * p[0]], [0, s, (1 - s) * p[1]]])
-    cur = cv2.warpAffine(ref.astype(np.float32), M, (W, H), flags=cv2.INTER_LINEAR)
+    cur = np.rint(cv2.warpAffine(ref.astype(np.float32), M, (W, H), flags=cv2.INTER_LINEAR)).astype(np.uint8)
     tiles = reference_tiles(PyramidAtlas(ref, 1).levels(), p[None])
-    T, inside = warped_templates(tiles, s * np.eye(2)[None], np.zeros(1, np.int64))
-    u, ok, ncc = align(cur, T, p[None] + (1.5, -1.0))
-    assert inside.all() and ok.all() and ncc[0] > 0.95
+    found, u = _search(cur, tiles, s * np.eye(2)[None], p[None], p[None] + (1.5, -1.0))
+    assert found[0]
     np.testing.assert_allclose(u[0], p, atol=0.1)
 
 
-def test_affine_warp_of_a_pure_rotation_is_the_rotation_homography():
+def test_patch_neighbours_of_a_pure_rotation_give_the_rotation_homography():
     """For a rotation about the optical centre every depth gives the same warp: the derivative of
     K R^T K^-1 (here a rotation about the optical axis by 0.2 rad: the 2D rotation itself)."""
     a = 0.2
     R_cur = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-    A = affine_warps(CAM, np.eye(3), np.zeros(3), np.array([[160.0, 120.0]]), np.array([3.0]), R_cur, np.zeros(3))
-    np.testing.assert_allclose(A[0], R_cur[:2, :2].T, atol=1e-9)
+    nb = neighbour_pixels(CAM, np.eye(3), np.zeros(3), np.array([[160.0, 120.0]]), np.array([3.0]), R_cur, np.zeros(3))
+    A = np.stack((nb[0, 1] - nb[0, 0], nb[0, 2] - nb[0, 0]), axis=1) / WARP_STEP_PX
+    np.testing.assert_allclose(A, R_cur[:2, :2].T, atol=1e-9)
 
 
 class _Scene:
@@ -152,25 +152,40 @@ def test_a_point_with_a_textureless_patch_is_skipped():
 
 
 def test_points_whose_patch_warp_cannot_be_computed_are_skipped(monkeypatch):
-    """A warp with a neighbour behind the camera is NaN (affine_warps): such candidates are searched for
-    nothing and counted, also when every candidate of the frame has one (an empty alignment batch)."""
+    """A neighbour behind the camera has a NaN pixel (neighbour_pixels): such candidates are searched for
+    nothing and counted, also when every candidate of the frame has one."""
     from previo.frontend import reproject
 
     sc = _Scene()
     sc.add(1, (120.0, 90.0))
     sc.add(2, (200.0, 150.0))
-    monkeypatch.setattr(reproject, "affine_warps", lambda *a, **k: np.full((2, 2, 2), np.nan))
+    monkeypatch.setattr(reproject, "neighbour_pixels", lambda *a, **k: np.full((2, 3, 2), np.nan))
     rf = sc.find()
     assert len(rf.ids) == 0 and rf.searched == 2 and (sc.map.n_failed == 1).all()
 
 
-def test_alignment_of_no_patches_and_of_diverged_positions_does_not_raise():
+def test_search_of_no_points_and_of_diverged_predictions_does_not_raise():
     img = textured(4)
-    u, ok, ncc = align(img, np.zeros((0, PATCH + 2, PATCH + 2)), np.zeros((0, 2)))
-    assert u.shape == (0, 2) and ok.shape == ncc.shape == (0,)
-    T = reference_tiles(PyramidAtlas(img, 1).levels(), np.array([[100.0, 100.0]] * 3))[:, 0, 11:21, 11:21]
-    u, ok, _ = align(img, T, np.array([[np.nan, 50.0], [100.0, 100.0], [1e12, -1e12]]))
-    assert ok.tolist() == [False, True, False]
+    px = np.array([[100.0, 100.0]] * 3)
+    tiles = reference_tiles(PyramidAtlas(img, 1).levels(), px)
+    found, u = _search(img, tiles[:0], np.zeros((0, 2, 2)), px[:0], px[:0])
+    assert found.shape == (0,) and u.shape == (0, 2)
+    found, _ = _search(img, tiles, np.repeat(np.eye(2)[None], 3, 0), px, np.array([[np.nan, 50.0], [100.0, 100.0],
+                                                                                 [1e12, -1e12]]))
+    assert found.tolist() == [False, True, False]
+
+
+def test_search_names_the_argument_of_a_wrong_shape():
+    img = textured(4)
+    atlas = PyramidAtlas(img, 1)
+    tiles = reference_tiles(atlas.levels(), np.array([[100.0, 100.0]]))
+    good = {"atlas": atlas.image, "level_x0": atlas.x0, "level_shape": atlas.shape, "tiles": tiles,
+            "neighbour_px": np.zeros((1, 3, 2)), "predicted_px": np.zeros((1, 2)), "image_size": (W, H),
+            "top_level": 1, "warp_step_px": 4.0, "min_texture": 4.0, "min_ncc": 0.9, "max_shift_px": 6.0}
+    for name, bad, says in (("neighbour_px", np.zeros((2, 3, 2)), "neighbour_px"), ("predicted_px", np.zeros((1, 3)),
+                            "predicted_px"), ("top_level", 2, "top_level"), ("level_shape", atlas.shape * 2, "level 0")):
+        with pytest.raises(ValueError, match=says):
+            search_map_points(**{**good, name: bad})
 
 
 def test_triangulation_rejects_parallel_rays_and_points_behind():
@@ -279,28 +294,6 @@ def test_map_keeps_the_most_refound_then_the_newest_points_when_capped():
     assert m.ids.tolist() == [1, 4, 5] and len(m.keyframes) == 1
     m.remove([1, 4, 5])
     assert len(m) == 0 and len(m.keyframes) == 0  # a keyframe no point refers to is dropped
-
-
-def test_translated_patches_are_the_bilinear_samples_also_on_the_last_row_and_column():
-    """The block gather of a translated patch equals per-sample bilinear interpolation (to rounding), for
-    patches anywhere inside the image including ones touching its last row and column; a NaN or far-away
-    position gives finite values (rejected by the caller), not an exception."""
-    img = textured(3)
-    rng = np.random.default_rng(0)
-    h = 0.5 * (PATCH - 1)
-    u = np.vstack((rng.uniform((h, h), (W - 1 - h, H - 1 - h), (200, 2)),
-                   [[W - 1 - h, H - 1 - h], [h, h], [W - 1 - h, 50.25], [80.5, H - 1 - h]]))
-    o = np.arange(PATCH) - h
-    x = u[:, 0, None, None] + o[None, None, :]
-    y = u[:, 1, None, None] + o[None, :, None]
-    ref, inside = bilinear(img[None], np.zeros(len(u), np.int64), np.broadcast_to(x, (len(u), PATCH, PATCH)),
-                           np.broadcast_to(y, (len(u), PATCH, PATCH)))
-    assert inside.all()
-    # bilinear clamps the last row / column to 0.999 of it (w - 1.001): 0.001 of a grey-level step there.
-    np.testing.assert_allclose(translated_patches(img, u), ref.reshape(len(u), -1), rtol=0, atol=0.3)
-    np.testing.assert_allclose(translated_patches(img, u[:200]), ref[:200].reshape(200, -1), rtol=0, atol=1e-9)
-    odd = translated_patches(img, np.array([[np.nan, 10.0], [1e12, -1e12], [-50.0, 400.0]]))
-    assert odd.shape == (3, PATCH * PATCH)
 
 
 def test_map_tiles_follow_their_points_through_removal_reuse_and_growth():

@@ -6,10 +6,12 @@ below 0.1 m), outside the image (with a patch-sized margin), or seen at more tha
 from their reference view are skipped. The rest compete for the cells of a reobserve_cell_px grid whose
 cells hold no live track: one candidate per cell, the best viewed (smallest angle to the reference view)
 first, and at most reobserve_max_search (and twice the room left below max_features) per frame, so the
-alignment work per frame is bounded however large the map grows. Each candidate is aligned
-(patch_align.py) at its search level, where that fails once more from the result one level up (when
-that converged), and accepted when it converged with a zero-mean NCC of at least reobserve_min_ncc, within
-reobserve_max_shift_px of its projection.
+alignment work per frame is bounded however large the map grows. The candidates' reference pixels and two
+neighbours each are projected on the points' fronto-parallel planes (neighbour_pixels: the camera model
+stays here); the search itself is compiled (previo._core.search_map_points, previo/vision/map_search.h):
+each candidate's patch warp, search level and template, its alignment at that level, where that fails
+once more from the result one level up (when that converged), and acceptance when it converged with a
+zero-mean NCC of at least reobserve_min_ncc, within reobserve_max_shift_px of its projection.
 """
 
 from __future__ import annotations
@@ -19,16 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from previo._core import search_map_points
 from previo.frontend.map_points import LandmarkMap
-from previo.frontend.patch_align import (
-    PATCH,
-    PyramidAtlas,
-    Templates,
-    affine_warps,
-    align,
-    search_levels,
-    warped_templates,
-)
+from previo.frontend.patch_align import PATCH, PyramidAtlas
+
+WARP_STEP_PX = 4.0  # the neighbours of a reference pixel whose projections give its patch's affine warp
 
 
 @dataclass
@@ -50,6 +47,7 @@ class Reprojector:
         c = config.reobserve_cell_px
         self._grid = (h // c + 1, w // c + 1)
         self._cos_max = np.cos(np.deg2rad(config.reobserve_max_angle_deg))
+        self._size = (int(w), int(h))
 
     def candidates(self, lmap: LandmarkMap, R_WC: np.ndarray, p_WC: np.ndarray, live_ids: np.ndarray,
                    live_px: np.ndarray, max_levels: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -93,11 +91,6 @@ class Reprojector:
         pick = order[np.sort(first)][:n]
         return rows[pick], uv[pick]
 
-    def _align(self, atlas: PyramidAtlas, T: Templates, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Level-0 pixels, converged mask and NCC of the templates T aligned at the given levels from px."""
-        u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), bounds=atlas.bounds(level))
-        return atlas.from_atlas(u, level), conv, score
-
     def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
              live_ids: np.ndarray, live_px: np.ndarray, n_max: int) -> Refound:
         """Map points re-found in the image at the pose (R_WC, p_WC), at most n_max; atlas_of() returns the
@@ -110,51 +103,39 @@ class Reprojector:
         rows, uv = self.candidates(lmap, R_WC, p_WC, live_ids, live_px, top, n_search)
         if len(rows) == 0:
             return _empty()
-        kfs = [lmap.keyframes[int(k)] for k in lmap.kf[rows]]
-        R_ref = np.array([k.R_WC for k in kfs])
+        R_ref = np.array([lmap.keyframes[int(k)].R_WC for k in lmap.kf[rows]])
         ref_c = lmap.ref_c[rows]
         z_ref = np.einsum("ni,ni->n", lmap.X[rows] - ref_c, R_ref[:, :, 2])
-        A = affine_warps(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
-        ok = np.isfinite(A).all(axis=(1, 2))
-        A = np.where(ok[:, None, None], A, np.eye(2))
-        ok &= np.abs(np.linalg.det(A)) > 1e-3
-        level = search_levels(A, top)
+        nb = neighbour_pixels(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
         atlas = atlas_of()
-        tiles = lmap.tiles_of(rows)
-        # At the search level from the prediction; where that fails, again from the result of a pass one
-        # level higher (a larger basin), when there is one. The patches are independent: the pass one level
-        # higher runs beside the first (one batch), for every candidate that has a level above.
-        sel = np.flatnonzero(ok)
-        up = sel[level[sel] < top]
-        both = np.concatenate((sel, up))
-        lv = np.concatenate((level[sel], level[up] + 1))
-        P_both, inside_both = warped_templates(tiles[both], A[both], lv)
-        T_both = Templates(P_both, self.cfg.reobserve_min_texture)
-        u, conv, score = self._align(atlas, T_both, uv[both], lv)
-        conv &= inside_both
-        inside = inside_both[: len(sel)]
-        pos, hit = uv.copy(), np.zeros(len(rows), bool)
-        found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
-        pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
-        # Again only from a converged result one level up: from the prediction the retry would repeat the
-        # first pass exactly (each patch's alignment is independent of the batch), and fail again.
-        retry = np.flatnonzero(~hit[up] & conv[len(sel):])  # indices into up
-        if len(retry):
-            again = up[retry]
-            start = u[len(sel):][retry]
-            j = np.searchsorted(sel, again)  # rows of T for these candidates
-            u2, conv2, score2 = self._align(atlas, T_both.subset(j), start, level[again])
-            found = self._accept(u2, conv2 & inside[j], score2, uv[again])
-            pos[again[found]], hit[again[found]] = u2[found], True
-        ok &= hit
-        found = np.flatnonzero(ok)[:n_max]
+        cfg = self.cfg
+        hit, pos = search_map_points(atlas.image, atlas.x0, atlas.shape, lmap.tiles_of(rows), nb, uv, self._size, top,
+                                     WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
+                                     cfg.reobserve_max_shift_px)
+        found = np.flatnonzero(hit)[:n_max]
         lmap.n_found[rows[found]] += 1
-        failed = rows[~ok]
-        lmap.n_failed[failed] += 1
+        lmap.n_failed[rows[~hit]] += 1
         return Refound(lmap.ids[rows[found]].copy(), pos[found], lmap.n_obs[rows[found]].copy(), len(rows))
 
-    def _accept(self, u: np.ndarray, conv: np.ndarray, score: np.ndarray, predicted: np.ndarray) -> np.ndarray:
-        """Converged with a zero-mean NCC of at least reobserve_min_ncc, inside the image, within
-        reobserve_max_shift_px of the prediction."""
-        conv = conv & (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
-        return conv & (np.linalg.norm(u - predicted, axis=1) <= self.cfg.reobserve_max_shift_px)
+
+def neighbour_pixels(cam, R_ref: np.ndarray, p_ref: np.ndarray, ref_px: np.ndarray, z_ref: np.ndarray,
+                     R_cur: np.ndarray, p_cur: np.ndarray, step: float = WARP_STEP_PX) -> np.ndarray:
+    """(K, 3, 2): the pixels in the current camera of each reference pixel and of its neighbours `step` px
+    to the right and below, back-projected to the point's reference depth z_ref (on the plane through the
+    point parallel to the reference image plane: SVO's fronto-parallel approximation), moved to the current
+    camera (R_ref: (K, 3, 3) or (3, 3) camera attitudes, p: centres) and projected; NaN where a neighbour
+    falls behind the current camera. Their differences / step are the patch's affine warp."""
+    K = len(ref_px)
+    pts = np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step)))
+    xn = cam.pixel_to_normalized(pts)
+    Xr = np.c_[xn, np.ones(3 * K)] * np.tile(z_ref, 3)[:, None]
+    R_ref = np.broadcast_to(R_ref, (K, 3, 3))
+    p_ref = np.broadcast_to(p_ref, (K, 3))
+    Rr, pr = np.tile(R_ref, (3, 1, 1)), np.tile(p_ref, (3, 1))
+    Xw = np.einsum("nij,nj->ni", Rr, Xr) + pr
+    Xc = (Xw - p_cur) @ R_cur
+    front = Xc[:, 2] > 1e-3
+    uv = np.full((3 * K, 2), np.nan)
+    if np.any(front):
+        uv[front] = cam.project(Xc[front])
+    return np.ascontiguousarray(uv.reshape(3, K, 2).transpose(1, 0, 2))

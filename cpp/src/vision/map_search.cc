@@ -1,0 +1,100 @@
+#include "previo/vision/map_search.h"
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+
+namespace previo {
+
+namespace {
+
+constexpr double kTileCentre = 0.5 * (kTile - 1);
+
+// Level-0 pixels <-> coordinates in the atlas at `level` (pyrDown halves about pixel centres).
+Eigen::Vector2d toAtlas(const PyramidAtlasView& a, const Eigen::Vector2d& px, int level) {
+  const double s = std::exp2(-level);
+  return Eigen::Vector2d((px.x() + 0.5) * s - 0.5 + a.x0[level], (px.y() + 0.5) * s - 0.5);
+}
+
+Eigen::Vector2d fromAtlas(const PyramidAtlasView& a, const Eigen::Vector2d& u, int level) {
+  const double s = std::exp2(level);
+  return Eigen::Vector2d((u.x() - a.x0[level] + 0.5) * s - 0.5, (u.y() + 0.5) * s - 0.5);
+}
+
+PatchAlignment alignAtLevel(const PyramidAtlasView& a, const PatchTemplate& tpl, const Eigen::Vector2d& px, int level,
+                            int iterations) {
+  const PatchRegion region{double(a.x0[level]), double(a.x0[level] + a.width[level] - 1), 0.0,
+                           double(a.height[level] - 1)};
+  PatchAlignment r = alignPatch(a.image, tpl, toAtlas(a, px, level), region, iterations);
+  r.u = fromAtlas(a, r.u, level);
+  return r;
+}
+
+}  // namespace
+
+bool affineWarp(const Eigen::Matrix<double, 3, 2>& neighbour_px, double step, Eigen::Matrix2d* A) {
+  A->col(0) = (neighbour_px.row(1) - neighbour_px.row(0)).transpose() / step;
+  A->col(1) = (neighbour_px.row(2) - neighbour_px.row(0)).transpose() / step;
+  return A->allFinite() && std::abs(A->determinant()) > 1e-3;
+}
+
+int searchLevel(const Eigen::Matrix2d& A, int max_level) {
+  double D = std::abs(A.determinant());
+  int level = 0;
+  for (; level < max_level && D > 3.0; ++level) D *= 0.25;
+  return level;
+}
+
+bool warpedTemplate(const float* tiles, int n_levels, const Eigen::Matrix2d& A, int level, BorderedPatch* P) {
+  const Eigen::Matrix2d Ainv = A.inverse();
+  const double lr_real = std::nearbyint(0.5 * std::log2(std::abs(Ainv.determinant())) + level);
+  const int lr = static_cast<int>(std::fmin(std::fmax(lr_real, 0.0), n_levels - 1.0));  // fmax maps NaN to 0
+  const Eigen::Matrix2d M = Ainv * std::exp2(level - lr);  // current-level offsets -> tile-level offsets
+  const float* tile = tiles + static_cast<std::ptrdiff_t>(lr) * kTile * kTile;
+  const double last = kTile - 1.001;  // the last row and column are read with weight 0.999
+  bool inside = true;
+  for (int i = 0; i < kBorderedPatch; ++i)
+    for (int j = 0; j < kBorderedPatch; ++j) {
+      const double ox = j - 0.5 * (kBorderedPatch - 1), oy = i - 0.5 * (kBorderedPatch - 1);
+      const double x = kTileCentre + M(0, 0) * ox + M(0, 1) * oy;
+      const double y = kTileCentre + M(1, 0) * ox + M(1, 1) * oy;
+      inside = inside && x >= 0 && y >= 0 && x <= kTile - 1 && y <= kTile - 1;
+      const double xc = std::fmin(std::fmax(x, 0.0), last), yc = std::fmin(std::fmax(y, 0.0), last);
+      const double x0 = std::floor(xc), y0 = std::floor(yc), fx = xc - x0, fy = yc - y0;
+      const float* v = tile + static_cast<int>(y0) * kTile + static_cast<int>(x0);
+      (*P)(i, j) = (double(v[0]) * (1 - fx) + double(v[1]) * fx) * (1 - fy) +
+                   (double(v[kTile]) * (1 - fx) + double(v[kTile + 1]) * fx) * fy;
+    }
+  return inside;
+}
+
+MapPointFound searchMapPoint(const PyramidAtlasView& atlas, const MapPointQuery& q, const MapSearchSettings& s) {
+  MapPointFound out;
+  Eigen::Matrix2d A;
+  if (!affineWarp(q.neighbour_px, s.warp_step_px, &A)) return out;
+  const int level = searchLevel(A, s.top_level);
+  const double border = 0.5 * kPatch;
+  auto accept = [&](const PatchAlignment& r) {
+    return r.converged && r.ncc >= s.min_ncc && r.u.x() >= border && r.u.y() >= border &&
+           r.u.x() <= s.image_width - 1 - border && r.u.y() <= s.image_height - 1 - border &&
+           (r.u - q.predicted).norm() <= s.max_shift_px;
+  };
+  BorderedPatch P;
+  const bool inside = warpedTemplate(q.tiles, q.n_levels, A, level, &P);
+  const PatchTemplate tpl = prepareTemplate(P, s.min_texture);
+  if (inside) {
+    const PatchAlignment r = alignAtLevel(atlas, tpl, q.predicted, level, s.iterations);
+    if (accept(r)) return {true, r.u};
+  }
+  if (level >= s.top_level) return out;
+  // One level up (a larger basin), then again at the search level from where that converged.
+  const bool inside_up = warpedTemplate(q.tiles, q.n_levels, A, level + 1, &P);
+  if (!inside_up) return out;
+  const PatchAlignment up = alignAtLevel(atlas, prepareTemplate(P, s.min_texture), q.predicted, level + 1, s.iterations);
+  if (!up.converged || !inside) return out;
+  const PatchAlignment r = alignAtLevel(atlas, tpl, up.u, level, s.iterations);
+  if (accept(r)) return {true, r.u};
+  return out;
+}
+
+}  // namespace previo
