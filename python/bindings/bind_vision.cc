@@ -9,6 +9,7 @@
 #include <string>
 
 #include "bindings.h"
+#include "previo/vision/map_candidates.h"
 #include "previo/vision/map_search.h"
 
 namespace nb = nanobind;
@@ -21,7 +22,9 @@ using ImageArray = nb::ndarray<const std::uint8_t, nb::ndim<2>, nb::c_contig, nb
 using IntArray = nb::ndarray<const int64_t, nb::c_contig, nb::device::cpu>;
 using TileArray = nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>;
 using DoubleArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using BoolArray = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using FoundMask = Eigen::Matrix<bool, Eigen::Dynamic, 1>;
+using Indices = Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1>;
 using Pixels = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
 
 void require(bool ok, const std::string& what) {
@@ -86,6 +89,36 @@ nb::tuple searchMapPoints(const ImageArray& image, const IntArray& level_x0, con
   return nb::make_tuple(found, px);
 }
 
+bool hasRows(const DoubleArray& a, std::size_t n, std::size_t cols) {
+  return a.ndim() == 2 && a.shape(0) == n && a.shape(1) == cols;
+}
+
+nb::tuple mapPointsInView(const DoubleArray& X_W, const DoubleArray& ref_centre, const BoolArray& live,
+                          const Eigen::Matrix3d& R_WC, const Eigen::Vector3d& p_WC, double cos_max) {
+  const std::size_t N = live.shape(0);
+  if (!hasRows(X_W, N, 3) || !hasRows(ref_centre, N, 3))
+    throw nb::value_error("map_points_in_view: X_W and ref_centre must have shape (N, 3), live (N,)");
+  const PointsInView v = pointsInView(X_W.data(), ref_centre.data(), live.data(), N, R_WC, p_WC, cos_max);
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> X_C(v.rows.size(), 3);
+  for (std::size_t k = 0; k < v.rows.size(); ++k) X_C.row(k) = v.X_C[k].transpose();
+  return nb::make_tuple(Indices(Eigen::Map<const Indices>(v.rows.data(), v.rows.size())), X_C,
+                        Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(v.cos_view.data(), v.cos_view.size())));
+}
+
+Indices pickCells(const DoubleArray& uv, const DoubleArray& cos_view, const DoubleArray& live_px, double cell_px,
+                  int grid_rows, int grid_cols, std::tuple<int, int> image_size, double margin, std::size_t n) {
+  const std::size_t M = uv.ndim() == 2 ? uv.shape(0) : 0;
+  if (!hasRows(uv, M, 2) || cos_view.ndim() != 1 || cos_view.shape(0) != M)
+    throw nb::value_error("pick_one_per_cell: uv must have shape (M, 2) and cos_view (M,)");
+  const std::size_t L = live_px.ndim() == 2 ? live_px.shape(0) : 0;
+  if (!hasRows(live_px, L, 2)) throw nb::value_error("pick_one_per_cell: live_px must have shape (L, 2)");
+  if (grid_rows < 1 || grid_cols < 1 || !(cell_px > 0))
+    throw nb::value_error("pick_one_per_cell: the grid needs a positive cell size and at least one cell");
+  const CellGrid grid{cell_px, grid_rows, grid_cols, std::get<0>(image_size), std::get<1>(image_size)};
+  const std::vector<std::int64_t> pick = pickOnePerCell(uv.data(), cos_view.data(), M, live_px.data(), L, grid, margin, n);
+  return Indices(Eigen::Map<const Indices>(pick.data(), pick.size()));
+}
+
 Eigen::VectorXd patchTextures(const DoubleArray& patches) {
   if (patches.ndim() != 3 || patches.shape(1) != kBorderedPatch || patches.shape(2) != kBorderedPatch)
     throw nb::value_error("patch_texture: patches must have shape (K, 10, 10)");
@@ -108,6 +141,14 @@ void bindVision(nb::module_& m) {
         "neighbours warp_step_px to the right and below on the point's fronto-parallel plane (NaN behind the "
         "camera); predicted_px (K, 2) the start; image_size (width, height). Returns (found (K,) bool, "
         "pixels (K, 2), level 0).");
+  m.def("map_points_in_view", &mapPointsInView, "X_W"_a, "ref_centre"_a, "live"_a, "R_WC"_a, "p_WC"_a, "cos_max"_a,
+        "The map rows (N,) that could be seen from the camera pose before projection "
+        "(previo/vision/map_candidates.h): not live, finite, more than 0.1 m in front, within acos(cos_max) of "
+        "the reference view, bearing within 4 (|x/z|, |y/z|). Returns (rows, X_C (M, 3), cos_view (M,)).");
+  m.def("pick_one_per_cell", &pickCells, "uv"_a, "cos_view"_a, "live_px"_a, "cell_px"_a, "grid_rows"_a, "grid_cols"_a,
+        "image_size"_a, "margin"_a, "n"_a,
+        "Indices of at most n projected candidates uv (M, 2), at least margin px inside the image "
+        "(width, height), one per grid cell free of live pixels (L, 2), the largest cos_view first.");
   m.def("patch_texture", &patchTextures, "patches"_a,
         "RMS gradient [grey levels / px] along the weakest direction of each bordered 10 x 10 patch (K, 10, "
         "10) after gain and offset are taken out (previo/vision/patch_alignment.h).");

@@ -6,7 +6,9 @@ below 0.1 m), outside the image (with a patch-sized margin), or seen at more tha
 from their reference view are skipped. The rest compete for the cells of a reobserve_cell_px grid whose
 cells hold no live track: one candidate per cell, the best viewed (smallest angle to the reference view)
 first, and at most reobserve_max_search (and twice the room left below max_features) per frame, so the
-alignment work per frame is bounded however large the map grows. The candidates' reference pixels and two
+alignment work per frame is bounded however large the map grows. The tests before and after the projection
+with the lens model (which stays here, in the camera model) are compiled: previo._core.map_points_in_view
+and pick_one_per_cell (previo/vision/map_candidates.h). The candidates' reference pixels and two
 neighbours each are projected on the points' fronto-parallel planes (neighbour_pixels: the camera model
 stays here); the search itself is compiled (previo._core.search_map_points, previo/vision/map_search.h):
 each candidate's patch warp, search level and template, its alignment at that level, where that fails
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo._core import search_map_points
+from previo._core import map_points_in_view, pick_one_per_cell, search_map_points
 from previo.frontend.map_points import LandmarkMap
 from previo.frontend.patch_align import PATCH, PyramidAtlas
 
@@ -57,38 +59,14 @@ class Reprojector:
         live = np.zeros(len(lmap), bool)
         r = lmap.rows(live_ids)
         live[r[r >= 0]] = True
-        rows = np.flatnonzero(~live & np.isfinite(lmap.X).all(axis=1))
-        # The cheap tests first (each keeps the rows in order, so the order of the tests does not change
-        # the result): depth, viewing angle, bearing; the lens model only for the points left.
-        d_cur = lmap.X[rows] - p_WC
-        Xc = d_cur @ R_WC
-        front = Xc[:, 2] > 0.1
-        rows, Xc, d_cur = rows[front], Xc[front], d_cur[front]
-        d_ref = lmap.X[rows] - lmap.ref_c[rows]
-        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1),
-                                                       1e-12)
-        xn = Xc[:, :2] / Xc[:, 2:]
-        keep = (cos >= self._cos_max) & (np.abs(xn).max(axis=1) < 4.0)
-        rows, Xc, cos = rows[keep], Xc[keep], cos[keep]
+        # Depth, viewing angle and bearing in C++ (map_candidates.h), the lens model here, then the cells.
+        rows, Xc, cos = map_points_in_view(lmap.X, lmap.ref_c, live, R_WC, p_WC, self._cos_max)
         if len(rows) == 0:
             return rows, np.zeros((0, 2))
         uv = self.cam.project(Xc)
         margin = (0.5 * PATCH + 2) * 2 ** max_levels
-        inside = np.isfinite(uv).all(axis=1) & self.cam.in_image(uv, border=margin)
-        rows, uv, cos = rows[inside], uv[inside], cos[inside]
-        if len(rows) == 0:
-            return rows, uv
-        c = self.cfg.reobserve_cell_px
-        blocked = np.zeros(self._grid, bool)
-        if len(live_px):
-            lc = np.clip((np.asarray(live_px) // c).astype(int), 0, np.array(self._grid[::-1]) - 1)
-            blocked[lc[:, 1], lc[:, 0]] = True
-        cell = (uv // c).astype(int)
-        free = ~blocked[cell[:, 1], cell[:, 0]]
-        rows, uv, cos, cell = rows[free], uv[free], cos[free], cell[free]
-        order = np.argsort(-cos, kind="stable")
-        _, first = np.unique((cell[order, 1] * self._grid[1] + cell[order, 0]), return_index=True)
-        pick = order[np.sort(first)][:n]
+        pick = pick_one_per_cell(uv, cos, np.asarray(live_px, np.float64).reshape(-1, 2), self.cfg.reobserve_cell_px,
+                                 self._grid[0], self._grid[1], self._size, margin, n)
         return rows[pick], uv[pick]
 
     def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
