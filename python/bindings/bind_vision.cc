@@ -119,6 +119,29 @@ Indices pickCells(const DoubleArray& uv, const DoubleArray& cos_view, const Doub
   return Indices(Eigen::Map<const Indices>(pick.data(), pick.size()));
 }
 
+// (K, 3, 3): per point its reference pixel's and two neighbours' points in the current camera.
+nb::ndarray<nb::numpy, double, nb::ndim<3>> patchPlanePointsBatch(const DoubleArray& X_W, const DoubleArray& R_ref,
+                                                                  const DoubleArray& ref_centre, const DoubleArray& xn,
+                                                                  const Eigen::Matrix3d& R_WC, const Eigen::Vector3d& p_WC) {
+  const std::size_t K = X_W.ndim() == 2 ? X_W.shape(0) : 0;
+  if (!hasRows(X_W, K, 3) || !hasRows(ref_centre, K, 3) || !hasRows(xn, 3 * K, 2) || R_ref.ndim() != 3 ||
+      R_ref.shape(0) != K || R_ref.shape(1) != 3 || R_ref.shape(2) != 3)
+    throw nb::value_error(
+        "patch_plane_points: X_W and ref_centre must have shape (K, 3), R_ref (K, 3, 3) and xn (3 K, 2)");
+  double* out = new double[9 * K];
+  nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+  for (std::size_t k = 0; k < K; ++k) {
+    Eigen::Matrix<double, 3, 2> x;
+    for (int i = 0; i < 3; ++i) x.row(i) << xn.data()[2 * (i * K + k)], xn.data()[2 * (i * K + k) + 1];
+    const Eigen::Matrix3d P = patchPlanePoints(
+        Eigen::Map<const Eigen::Vector3d>(X_W.data() + 3 * k),
+        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R_ref.data() + 9 * k),
+        Eigen::Map<const Eigen::Vector3d>(ref_centre.data() + 3 * k), x, R_WC, p_WC);
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(out + 9 * k) = P;
+  }
+  return nb::ndarray<nb::numpy, double, nb::ndim<3>>(out, {K, 3, 3}, owner);
+}
+
 Eigen::VectorXd patchTextures(const DoubleArray& patches) {
   if (patches.ndim() != 3 || patches.shape(1) != kBorderedPatch || patches.shape(2) != kBorderedPatch)
     throw nb::value_error("patch_texture: patches must have shape (K, 10, 10)");
@@ -149,6 +172,11 @@ void bindVision(nb::module_& m) {
         "image_size"_a, "margin"_a, "n"_a,
         "Indices of at most n projected candidates uv (M, 2), at least margin px inside the image "
         "(width, height), one per grid cell free of live pixels (L, 2), the largest cos_view first.");
+  m.def("patch_plane_points", &patchPlanePointsBatch, "X_W"_a, "R_ref"_a, "ref_centre"_a, "xn"_a, "R_WC"_a, "p_WC"_a,
+        "(K, 3, 3): each point's reference pixel and its two neighbours (xn (3 K, 2): the K reference pixels' "
+        "undistorted normalized coordinates, then the K right and the K lower neighbours') on the plane "
+        "through X_W (K, 3) parallel to its reference image plane (R_ref (K, 3, 3), ref_centre (K, 3)), in "
+        "the camera (R_WC, p_WC) (previo/vision/map_search.h).");
   m.def("patch_texture", &patchTextures, "patches"_a,
         "RMS gradient [grey levels / px] along the weakest direction of each bordered 10 x 10 patch (K, 10, "
         "10) after gain and offset are taken out (previo/vision/patch_alignment.h).");

@@ -77,7 +77,8 @@ def test_patch_neighbours_of_a_pure_rotation_give_the_rotation_homography():
     K R^T K^-1 (here a rotation about the optical axis by 0.2 rad: the 2D rotation itself)."""
     a = 0.2
     R_cur = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-    nb = neighbour_pixels(CAM, np.eye(3), np.zeros(3), np.array([[160.0, 120.0]]), np.array([3.0]), R_cur, np.zeros(3))
+    nb = neighbour_pixels(CAM, np.array([[0.0, 0.0, 3.0]]), np.eye(3)[None], np.zeros((1, 3)), np.array([[160.0, 120.0]]),
+                          R_cur, np.zeros(3))
     A = np.stack((nb[0, 1] - nb[0, 0], nb[0, 2] - nb[0, 0]), axis=1) / WARP_STEP_PX
     np.testing.assert_allclose(A, R_cur[:2, :2].T, atol=1e-9)
 

@@ -32,6 +32,23 @@ PatchAlignment alignAtLevel(const PyramidAtlasView& a, const PatchTemplate& tpl,
 
 }  // namespace
 
+Eigen::Matrix3d patchPlanePoints(const Eigen::Vector3d& X_W, const Eigen::Matrix3d& R_ref, const Eigen::Vector3d& c_ref,
+                                 const Eigen::Matrix<double, 3, 2>& xn, const Eigen::Matrix3d& R_cur,
+                                 const Eigen::Vector3d& p_cur) {
+  const Eigen::Vector3d d = X_W - c_ref;
+  const double z_ref = d(0) * R_ref(0, 2) + d(1) * R_ref(1, 2) + d(2) * R_ref(2, 2);  // depth in the reference
+  Eigen::Matrix3d out;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d X_ref(xn(k, 0) * z_ref, xn(k, 1) * z_ref, z_ref);
+    Eigen::Vector3d X_W_k;
+    for (int i = 0; i < 3; ++i)
+      X_W_k(i) = R_ref(i, 0) * X_ref(0) + R_ref(i, 1) * X_ref(1) + R_ref(i, 2) * X_ref(2) + c_ref(i);
+    const Eigen::Vector3d e = X_W_k - p_cur;
+    for (int j = 0; j < 3; ++j) out(k, j) = e(0) * R_cur(0, j) + e(1) * R_cur(1, j) + e(2) * R_cur(2, j);
+  }
+  return out;
+}
+
 bool affineWarp(const Eigen::Matrix<double, 3, 2>& neighbour_px, double step, Eigen::Matrix2d* A) {
   A->col(0) = (neighbour_px.row(1) - neighbour_px.row(0)).transpose() / step;
   A->col(1) = (neighbour_px.row(2) - neighbour_px.row(0)).transpose() / step;

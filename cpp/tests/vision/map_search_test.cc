@@ -1,10 +1,11 @@
-// The search for a map point (previo/vision/map_search.h): the affine warp and search level, the template
-// warped from the reference tiles, a point found at its pixel (also through the pass one level up), and
-// the points that must not be found: a warp that cannot be computed, a textureless reference patch, a
-// patch on the image border, a result too far from the prediction.
+// The search for a map point (previo/vision/map_search.h): the patch's plane points, the affine warp and
+// search level, the template warped from the reference tiles, a point found at its pixel (also through the
+// pass one level up), and the points that must not be found: a warp that cannot be computed, a
+// textureless reference patch, a patch on the image border, a result too far from the prediction.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -109,6 +110,23 @@ TEST(MapSearch, AffineWarpAndSearchLevel) {
   EXPECT_EQ(searchLevel(2.5 * Eigen::Matrix2d::Identity(), 2), 1);  // det 6.25, / 4 at level 1
   EXPECT_EQ(searchLevel(5.0 * Eigen::Matrix2d::Identity(), 2), 2);
   EXPECT_EQ(searchLevel(5.0 * Eigen::Matrix2d::Identity(), 1), 1);
+}
+
+TEST(MapSearch, PatchPlanePointsLieOnTheFrontoParallelPlane) {
+  const Eigen::Matrix3d R_ref = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1.0, -0.5, 0.3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R_cur = Eigen::AngleAxisd(-0.2, Eigen::Vector3d(0.1, 1.0, 0.2).normalized()).toRotationMatrix();
+  const Eigen::Vector3d c_ref(0.3, -0.1, 0.2), p_cur(-0.2, 0.1, 0.5), X_ref(0.4, -0.3, 2.5);  // X in the reference camera
+  const Eigen::Vector3d X_W = R_ref * X_ref + c_ref;
+  Eigen::Matrix<double, 3, 2> xn;
+  xn << X_ref.x() / X_ref.z(), X_ref.y() / X_ref.z(), 0.3, -0.1, 0.15, 0.05;
+  const Eigen::Matrix3d P = patchPlanePoints(X_W, R_ref, c_ref, xn, R_cur, p_cur);
+  EXPECT_LT((P.row(0).transpose() - R_cur.transpose() * (X_W - p_cur)).norm(), 1e-14);  // the point itself
+  for (int k = 1; k < 3; ++k) {  // the neighbours: at the point's reference depth, on their rays
+    const Eigen::Vector3d Q = R_ref.transpose() * (R_cur * P.row(k).transpose() + p_cur - c_ref);
+    EXPECT_NEAR(Q.z(), X_ref.z(), 1e-14);
+    EXPECT_NEAR(Q.x() / Q.z(), xn(k, 0), 1e-14);
+    EXPECT_NEAR(Q.y() / Q.z(), xn(k, 1), 1e-14);
+  }
 }
 
 TEST(MapSearch, WarpedTemplateOfTheIdentityIsTheTilesCentre) {

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from previo._core import map_points_in_view, pick_one_per_cell, search_map_points
+from previo._core import map_points_in_view, patch_plane_points, pick_one_per_cell, search_map_points
 from previo.frontend.map_points import LandmarkMap
 from previo.frontend.patch_align import PATCH, PyramidAtlas
 
@@ -82,9 +82,7 @@ class Reprojector:
         if len(rows) == 0:
             return _empty()
         R_ref = np.array([lmap.keyframes[int(k)].R_WC for k in lmap.kf[rows]])
-        ref_c = lmap.ref_c[rows]
-        z_ref = np.einsum("ni,ni->n", lmap.X[rows] - ref_c, R_ref[:, :, 2])
-        nb = neighbour_pixels(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
+        nb = neighbour_pixels(self.cam, lmap.X[rows], R_ref, lmap.ref_c[rows], lmap.ref_px[rows], R_WC, p_WC)
         atlas = atlas_of()
         cfg = self.cfg
         hit, pos = search_map_points(atlas.image, atlas.x0, atlas.shape, lmap.tiles_of(rows), nb, uv, self._size, top,
@@ -96,24 +94,19 @@ class Reprojector:
         return Refound(lmap.ids[rows[found]].copy(), pos[found], lmap.n_obs[rows[found]].copy(), len(rows))
 
 
-def neighbour_pixels(cam, R_ref: np.ndarray, p_ref: np.ndarray, ref_px: np.ndarray, z_ref: np.ndarray,
-                     R_cur: np.ndarray, p_cur: np.ndarray, step: float = WARP_STEP_PX) -> np.ndarray:
+def neighbour_pixels(cam, X_W: np.ndarray, R_ref: np.ndarray, ref_c: np.ndarray, ref_px: np.ndarray, R_cur: np.ndarray,
+                     p_cur: np.ndarray, step: float = WARP_STEP_PX) -> np.ndarray:
     """(K, 3, 2): the pixels in the current camera of each reference pixel and of its neighbours `step` px
-    to the right and below, back-projected to the point's reference depth z_ref (on the plane through the
-    point parallel to the reference image plane: SVO's fronto-parallel approximation), moved to the current
-    camera (R_ref: (K, 3, 3) or (3, 3) camera attitudes, p: centres) and projected; NaN where a neighbour
-    falls behind the current camera. Their differences / step are the patch's affine warp."""
+    to the right and below, back-projected to the point's depth in the reference camera (on the plane
+    through X_W parallel to the reference image plane: SVO's fronto-parallel approximation; R_ref (K, 3, 3),
+    ref_c (K, 3): the reference cameras' attitudes and centres); NaN where a neighbour falls behind the
+    current camera. Their differences / step are the patch's affine warp. The lens model here, the
+    geometry in C++ (patch_plane_points)."""
     K = len(ref_px)
-    pts = np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step)))
-    xn = cam.pixel_to_normalized(pts)
-    Xr = np.c_[xn, np.ones(3 * K)] * np.tile(z_ref, 3)[:, None]
-    R_ref = np.broadcast_to(R_ref, (K, 3, 3))
-    p_ref = np.broadcast_to(p_ref, (K, 3))
-    Rr, pr = np.tile(R_ref, (3, 1, 1)), np.tile(p_ref, (3, 1))
-    Xw = np.einsum("nij,nj->ni", Rr, Xr) + pr
-    Xc = (Xw - p_cur) @ R_cur
-    front = Xc[:, 2] > 1e-3
+    xn = cam.pixel_to_normalized(np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step))))
+    P = patch_plane_points(X_W, R_ref, ref_c, xn, R_cur, p_cur).reshape(3 * K, 3)
+    front = P[:, 2] > 1e-3
     uv = np.full((3 * K, 2), np.nan)
     if np.any(front):
-        uv[front] = cam.project(Xc[front])
-    return np.ascontiguousarray(uv.reshape(3, K, 2).transpose(1, 0, 2))
+        uv[front] = cam.project(P[front])
+    return uv.reshape(K, 3, 2)

@@ -50,6 +50,13 @@ struct MapPointFound {
   Eigen::Vector2d px = Eigen::Vector2d::Zero();  // level-0 pixel where found
 };
 
+// The reference pixel and its two neighbours (rows of xn: undistorted normalized coordinates in the
+// reference camera) on the plane through X_W parallel to the reference image plane, in the current camera
+// frame (rows; the caller projects them). R_ref, c_ref: the reference camera's attitude and centre.
+Eigen::Matrix3d patchPlanePoints(const Eigen::Vector3d& X_W, const Eigen::Matrix3d& R_ref, const Eigen::Vector3d& c_ref,
+                                 const Eigen::Matrix<double, 3, 2>& xn, const Eigen::Matrix3d& R_cur,
+                                 const Eigen::Vector3d& p_cur);
+
 // A from the neighbours' projections; false when a value is not finite or |det A| <= 1e-3.
 bool affineWarp(const Eigen::Matrix<double, 3, 2>& neighbour_px, double step, Eigen::Matrix2d* A);
 
