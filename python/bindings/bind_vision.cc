@@ -5,6 +5,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
 #include <string>
 
@@ -19,7 +20,6 @@ namespace previo::py {
 
 namespace {
 using ImageArray = nb::ndarray<const std::uint8_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using IntArray = nb::ndarray<const int64_t, nb::c_contig, nb::device::cpu>;
 using TileArray = nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>;
 using DoubleArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using BoolArray = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
@@ -31,28 +31,24 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw nb::value_error(("search_map_points: " + what).c_str());
 }
 
-PyramidAtlasView atlasView(const ImageArray& image, const IntArray& x0, const IntArray& shape) {
-  const std::size_t n = x0.ndim() == 1 ? x0.shape(0) : 0;
-  require(n > 0 && shape.ndim() == 2 && shape.shape(0) == n && shape.shape(1) == 2,
-          "level_x0 must have shape (L,) and level_shape (L, 2) (height, width per level)");
-  PyramidAtlasView a;
-  a.image = {image.data(), static_cast<int>(image.shape(1)), static_cast<int>(image.shape(0))};
-  for (std::size_t l = 0; l < n; ++l) {
-    const int64_t c = x0.data()[l], h = shape.data()[2 * l], w = shape.data()[2 * l + 1];
-    require(c >= 0 && h > kPatch && w > kPatch && c + w <= a.image.width && h <= a.image.height,
-            "level " + std::to_string(l) + " does not fit in the atlas image (or is smaller than a patch)");
-    a.x0.push_back(static_cast<int>(c));
-    a.height.push_back(static_cast<int>(h));
-    a.width.push_back(static_cast<int>(w));
+PyramidView pyramidView(const std::vector<ImageArray>& levels) {
+  require(!levels.empty(), "levels must hold at least the image");
+  PyramidView p;
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const int w = static_cast<int>(levels[l].shape(1)), h = static_cast<int>(levels[l].shape(0));
+    require(w > kPatch && h > kPatch, "level " + std::to_string(l) + " is smaller than a patch");
+    if (l > 0)
+      require(w == (p[l - 1].width + 1) / 2 && h == (p[l - 1].height + 1) / 2,
+              "level " + std::to_string(l) + " is not the previous level halved (cv2.pyrDown)");
+    p.push_back({levels[l].data(), w, h});
   }
-  return a;
+  return p;
 }
 
-nb::tuple searchMapPoints(const ImageArray& image, const IntArray& level_x0, const IntArray& level_shape,
-                          const TileArray& tiles, const DoubleArray& neighbour_px, const DoubleArray& predicted_px,
+nb::tuple searchMapPoints(const std::vector<ImageArray>& levels, const TileArray& tiles, const DoubleArray& neighbour_px, const DoubleArray& predicted_px,
                           std::tuple<int, int> image_size, int top_level, double warp_step_px, double min_texture,
                           double min_ncc, double max_shift_px) {
-  const PyramidAtlasView atlas = atlasView(image, level_x0, level_shape);
+  const PyramidView pyramid = pyramidView(levels);
   const std::size_t K = tiles.shape(0);
   require(tiles.shape(1) >= 1 && tiles.shape(2) == kTile && tiles.shape(3) == kTile,
           "tiles must have shape (K, levels, 32, 32)");
@@ -61,8 +57,8 @@ nb::tuple searchMapPoints(const ImageArray& image, const IntArray& level_x0, con
           "neighbour_px must have shape (K, 3, 2) with K the tiles' count");
   require(predicted_px.ndim() == 2 && predicted_px.shape(0) == K && predicted_px.shape(1) == 2,
           "predicted_px must have shape (K, 2) with K the tiles' count");
-  require(top_level >= 0 && static_cast<std::size_t>(top_level) < atlas.x0.size(),
-          "top_level must be a level of the atlas");
+  require(top_level >= 0 && static_cast<std::size_t>(top_level) < pyramid.size(),
+          "top_level must be a level of the pyramid");
   MapSearchSettings s;
   s.top_level = top_level;
   s.warp_step_px = warp_step_px;
@@ -82,7 +78,7 @@ nb::tuple searchMapPoints(const ImageArray& image, const IntArray& level_x0, con
     q.n_levels = n_levels;
     q.neighbour_px = Eigen::Map<const Eigen::Matrix<double, 3, 2, Eigen::RowMajor>>(nb_px + 6 * k);
     q.predicted = Eigen::Vector2d(pred[2 * k], pred[2 * k + 1]);
-    const MapPointFound f = searchMapPoint(atlas, q, s);
+    const MapPointFound f = searchMapPoint(pyramid, q, s);
     found(k) = f.found;
     px.row(k) = f.px.transpose();
   }
@@ -155,11 +151,11 @@ Eigen::VectorXd patchTextures(const DoubleArray& patches) {
 void bindVision(nb::module_& m) {
   m.attr("MAP_SEARCH_PATCH") = kPatch;  // side of the aligned patch [px at its level]
   m.attr("MAP_SEARCH_TILE") = kTile;    // side of a stored reference tile per level [px]
-  m.def("search_map_points", &searchMapPoints, "atlas"_a, "level_x0"_a, "level_shape"_a, "tiles"_a,
+  m.def("search_map_points", &searchMapPoints, "levels"_a, "tiles"_a,
         "neighbour_px"_a, "predicted_px"_a, "image_size"_a, "top_level"_a, "warp_step_px"_a, "min_texture"_a,
         "min_ncc"_a, "max_shift_px"_a,
-        "Feature alignment of map points in a new image (previo/vision/map_search.h). atlas: uint8 pyramid "
-        "levels side by side (level_x0 (L,), level_shape (L, 2) height, width); tiles (K, levels, 32, 32) "
+        "Feature alignment of map points in a new image (previo/vision/map_search.h). levels: the uint8 "
+        "pyramid (cv2.pyrDown); tiles (K, levels, 32, 32) "
         "float32 reference tiles; neighbour_px (K, 3, 2): projections of each reference pixel and its "
         "neighbours warp_step_px to the right and below on the point's fronto-parallel plane (NaN behind the "
         "camera); predicted_px (K, 2) the start; image_size (width, height). Returns (found (K,) bool, "

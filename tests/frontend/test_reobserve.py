@@ -37,8 +37,7 @@ def _search(cur: np.ndarray, tiles: np.ndarray, A: np.ndarray, px: np.ndarray, p
     nb = np.stack((px, px + WARP_STEP_PX * A[:, :, 0], px + WARP_STEP_PX * A[:, :, 1]), axis=1)
     atlas = PyramidAtlas(cur, levels)
     cfg = FrontendConfig()
-    return search_map_points(atlas.image, atlas.x0, atlas.shape, tiles, nb, np.ascontiguousarray(predicted, float),
-                             (W, H), levels, WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
+    return search_map_points(atlas.levels(), tiles, nb, np.ascontiguousarray(predicted, float), (W, H), levels, WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
                              cfg.reobserve_max_shift_px)
 
 
@@ -180,11 +179,10 @@ def test_search_names_the_argument_of_a_wrong_shape():
     img = textured(4)
     atlas = PyramidAtlas(img, 1)
     tiles = reference_tiles(atlas.levels(), np.array([[100.0, 100.0]]))
-    good = {"atlas": atlas.image, "level_x0": atlas.x0, "level_shape": atlas.shape, "tiles": tiles,
-            "neighbour_px": np.zeros((1, 3, 2)), "predicted_px": np.zeros((1, 2)), "image_size": (W, H),
-            "top_level": 1, "warp_step_px": 4.0, "min_texture": 4.0, "min_ncc": 0.9, "max_shift_px": 6.0}
+    good = {"levels": atlas.levels(), "tiles": tiles, "neighbour_px": np.zeros((1, 3, 2)),
+            "predicted_px": np.zeros((1, 2)), "image_size": (W, H), "top_level": 1, "warp_step_px": 4.0, "min_texture": 4.0, "min_ncc": 0.9, "max_shift_px": 6.0}
     for name, bad, says in (("neighbour_px", np.zeros((2, 3, 2)), "neighbour_px"), ("predicted_px", np.zeros((1, 3)),
-                            "predicted_px"), ("top_level", 2, "top_level"), ("level_shape", atlas.shape * 2, "level 0")):
+                            "predicted_px"), ("top_level", 2, "top_level"), ("levels", atlas.levels()[:1] * 2, "level 1")):
         with pytest.raises(ValueError, match=says):
             search_map_points(**{**good, name: bad})
 

@@ -10,23 +10,19 @@ namespace {
 
 constexpr double kTileCentre = 0.5 * (kTile - 1);
 
-// Level-0 pixels <-> coordinates in the atlas at `level` (pyrDown halves about pixel centres).
-Eigen::Vector2d toAtlas(const PyramidAtlasView& a, const Eigen::Vector2d& px, int level) {
-  const double s = std::exp2(-level);
-  return Eigen::Vector2d((px.x() + 0.5) * s - 0.5 + a.x0[level], (px.y() + 0.5) * s - 0.5);
+// Level-0 pixels <-> coordinates at `level` (pyrDown halves about pixel centres).
+Eigen::Vector2d toLevel(const Eigen::Vector2d& px, int level) {
+  return (px.array() + 0.5) * std::exp2(-level) - 0.5;
 }
 
-Eigen::Vector2d fromAtlas(const PyramidAtlasView& a, const Eigen::Vector2d& u, int level) {
-  const double s = std::exp2(level);
-  return Eigen::Vector2d((u.x() - a.x0[level] + 0.5) * s - 0.5, (u.y() + 0.5) * s - 0.5);
-}
+Eigen::Vector2d fromLevel(const Eigen::Vector2d& u, int level) { return (u.array() + 0.5) * std::exp2(level) - 0.5; }
 
-PatchAlignment alignAtLevel(const PyramidAtlasView& a, const PatchTemplate& tpl, const Eigen::Vector2d& px, int level,
+PatchAlignment alignAtLevel(const PyramidView& pyramid, const PatchTemplate& tpl, const Eigen::Vector2d& px, int level,
                             int iterations) {
-  const PatchRegion region{double(a.x0[level]), double(a.x0[level] + a.width[level] - 1), 0.0,
-                           double(a.height[level] - 1)};
-  PatchAlignment r = alignPatch(a.image, tpl, toAtlas(a, px, level), region, iterations);
-  r.u = fromAtlas(a, r.u, level);
+  const GreyImageView& img = pyramid[level];
+  const PatchRegion region{0.0, img.width - 1.0, 0.0, img.height - 1.0};
+  PatchAlignment r = alignPatch(img, tpl, toLevel(px, level), region, iterations);
+  r.u = fromLevel(r.u, level);
   return r;
 }
 
@@ -85,7 +81,7 @@ bool warpedTemplate(const float* tiles, int n_levels, const Eigen::Matrix2d& A, 
   return inside;
 }
 
-MapPointFound searchMapPoint(const PyramidAtlasView& atlas, const MapPointQuery& q, const MapSearchSettings& s) {
+MapPointFound searchMapPoint(const PyramidView& pyramid, const MapPointQuery& q, const MapSearchSettings& s) {
   MapPointFound out;
   Eigen::Matrix2d A;
   if (!affineWarp(q.neighbour_px, s.warp_step_px, &A)) return out;
@@ -100,16 +96,16 @@ MapPointFound searchMapPoint(const PyramidAtlasView& atlas, const MapPointQuery&
   const bool inside = warpedTemplate(q.tiles, q.n_levels, A, level, &P);
   const PatchTemplate tpl = prepareTemplate(P, s.min_texture);
   if (inside) {
-    const PatchAlignment r = alignAtLevel(atlas, tpl, q.predicted, level, s.iterations);
+    const PatchAlignment r = alignAtLevel(pyramid, tpl, q.predicted, level, s.iterations);
     if (accept(r)) return {true, r.u};
   }
   if (level >= s.top_level) return out;
   // One level up (a larger basin), then again at the search level from where that converged.
   const bool inside_up = warpedTemplate(q.tiles, q.n_levels, A, level + 1, &P);
   if (!inside_up) return out;
-  const PatchAlignment up = alignAtLevel(atlas, prepareTemplate(P, s.min_texture), q.predicted, level + 1, s.iterations);
+  const PatchAlignment up = alignAtLevel(pyramid, prepareTemplate(P, s.min_texture), q.predicted, level + 1, s.iterations);
   if (!up.converged || !inside) return out;
-  const PatchAlignment r = alignAtLevel(atlas, tpl, up.u, level, s.iterations);
+  const PatchAlignment r = alignAtLevel(pyramid, tpl, up.u, level, s.iterations);
   if (accept(r)) return {true, r.u};
   return out;
 }

@@ -24,12 +24,12 @@ double waves(double x, double y) {
 // coarse ones (~25 px) remain at level 1.
 double texture(double x, double y) { return 0.5 * waves(2.2 * x, 2.2 * y) + 0.5 * waves(0.6 * x, 0.6 * y); }
 
-// A 160 x 120 image of texture() and its 2 x 2 mean (level 1) side by side, with the reference tiles of
+// A 160 x 120 image of texture() and its 2 x 2 mean (level 1), with the reference tiles of
 // a pixel at both levels sampled from them.
 struct Scene {
   static constexpr int kW = 160, kH = 120;
-  std::vector<std::uint8_t> atlas_pixels;
-  PyramidAtlasView atlas;
+  std::vector<std::uint8_t> pixels[2];
+  PyramidView pyramid;
   std::vector<float> level[2];
 
   Scene() {
@@ -42,13 +42,10 @@ struct Scene {
         const float* a = &level[0][2 * y * kW + 2 * x];
         level[1][y * kW / 2 + x] = std::round(0.25f * (a[0] + a[1] + a[kW] + a[kW + 1]));
       }
-    const int aw = kW + kW / 2;
-    atlas_pixels.assign(aw * kH, 0);
-    for (int y = 0; y < kH; ++y)
-      for (int x = 0; x < kW; ++x) atlas_pixels[y * aw + x] = std::uint8_t(level[0][y * kW + x]);
-    for (int y = 0; y < kH / 2; ++y)
-      for (int x = 0; x < kW / 2; ++x) atlas_pixels[y * aw + kW + x] = std::uint8_t(level[1][y * kW / 2 + x]);
-    atlas = {{atlas_pixels.data(), aw, kH}, {0, kW}, {kW, kW / 2}, {kH, kH / 2}};
+    for (int l = 0; l < 2; ++l) {
+      pixels[l].assign(level[l].begin(), level[l].end());
+      pyramid.push_back({pixels[l].data(), kW >> l, kH >> l});
+    }
   }
 
   // Tiles (2, kTile, kTile) of level-0 pixel px: bilinear, beyond the border the border repeats.
@@ -147,7 +144,7 @@ TEST(MapSearch, FindsAPointAtItsPixel) {
   const Scene sc;
   const Eigen::Vector2d px(70.0, 50.0);
   const std::vector<float> tiles = sc.tiles(px);
-  const MapPointFound f = searchMapPoint(sc.atlas, query(tiles, px, px + Eigen::Vector2d(1.2, -0.8)), settings(1));
+  const MapPointFound f = searchMapPoint(sc.pyramid, query(tiles, px, px + Eigen::Vector2d(1.2, -0.8)), settings(1));
   ASSERT_TRUE(f.found);
   EXPECT_LT((f.px - px).norm(), 0.05);
 }
@@ -157,8 +154,8 @@ TEST(MapSearch, AFarPredictionIsFoundThroughTheLevelAbove) {
   const Scene sc;
   const Eigen::Vector2d px(60.0, 52.0), predicted = px + Eigen::Vector2d(3.8, -1.9);
   const std::vector<float> tiles = sc.tiles(px);
-  EXPECT_FALSE(searchMapPoint(sc.atlas, query(tiles, px, predicted), settings(0)).found);
-  const MapPointFound f = searchMapPoint(sc.atlas, query(tiles, px, predicted), settings(1));
+  EXPECT_FALSE(searchMapPoint(sc.pyramid, query(tiles, px, predicted), settings(0)).found);
+  const MapPointFound f = searchMapPoint(sc.pyramid, query(tiles, px, predicted), settings(1));
   ASSERT_TRUE(f.found);
   EXPECT_LT((f.px - px).norm(), 0.05);
 }
@@ -170,22 +167,22 @@ TEST(MapSearch, BadPointsAreNotFound) {
   // A neighbour behind the camera (NaN projection).
   MapPointQuery q = query(tiles, px, px);
   q.neighbour_px(1, 0) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(searchMapPoint(sc.atlas, q, settings(1)).found);
+  EXPECT_FALSE(searchMapPoint(sc.pyramid, q, settings(1)).found);
   // A textureless reference patch.
   const std::vector<float> flat(2 * kTile * kTile, 128.0f);
-  EXPECT_FALSE(searchMapPoint(sc.atlas, query(flat, px, px), settings(1)).found);
+  EXPECT_FALSE(searchMapPoint(sc.pyramid, query(flat, px, px), settings(1)).found);
   // On the image border: the patch would leave the image.
   for (const Eigen::Vector2d& b : {Eigen::Vector2d(2.0, 50.0), Eigen::Vector2d(70.0, 118.0), Eigen::Vector2d(159.0, 0.0)}) {
     const std::vector<float> t = sc.tiles(b);
-    EXPECT_FALSE(searchMapPoint(sc.atlas, query(t, b, b), settings(1)).found) << b.transpose();
+    EXPECT_FALSE(searchMapPoint(sc.pyramid, query(t, b, b), settings(1)).found) << b.transpose();
   }
   // Found, but farther from the prediction than max_shift_px.
   MapSearchSettings s = settings(1);
   s.max_shift_px = 1.0;
-  EXPECT_FALSE(searchMapPoint(sc.atlas, query(tiles, px, px + Eigen::Vector2d(1.2, -0.8)), s).found);
+  EXPECT_FALSE(searchMapPoint(sc.pyramid, query(tiles, px, px + Eigen::Vector2d(1.2, -0.8)), s).found);
   // A prediction that is not finite.
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(searchMapPoint(sc.atlas, query(tiles, px, Eigen::Vector2d(nan, nan)), settings(1)).found);
+  EXPECT_FALSE(searchMapPoint(sc.pyramid, query(tiles, px, Eigen::Vector2d(nan, nan)), settings(1)).found);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@ cv2.pyrDown), the reference tiles stored per map point, and the texture test of 
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import cv2
 import numpy as np
 
@@ -23,23 +25,34 @@ _GRID = np.meshgrid(_OFF, _OFF)  # template offsets (x, y), (S, S) each
 
 
 class PyramidAtlas:
-    """An image pyramid (levels + 1 images by cv2.pyrDown) with its levels side by side in one image of
-    the input's type, so that patches at any level are read from one array: level l occupies columns
-    x0[l] .. x0[l] + width_l - 1 and rows 0 .. height_l - 1 (shape[l] = height_l, width_l)."""
+    """An image pyramid (levels + 1 images by cv2.pyrDown; `levels()`, what the map search reads) and, built
+    when first asked for (by the sparse image alignment), the atlas: the levels side by side in one image of
+    the input's type, level l in columns x0[l] .. x0[l] + width_l - 1 and rows 0 .. height_l - 1
+    (shape[l] = height_l, width_l)."""
 
     def __init__(self, img: np.ndarray, levels: int):
-        pyr = [img]
+        self._pyr = [img]
         for _ in range(levels):
-            pyr.append(cv2.pyrDown(pyr[-1]))
-        h = pyr[0].shape[0]
-        self.x0 = np.cumsum([0] + [p.shape[1] for p in pyr[:-1]])
-        self.shape = np.array([p.shape for p in pyr])  # (levels + 1, 2): height, width
-        self.image = np.zeros((h, int(self.x0[-1] + pyr[-1].shape[1])), img.dtype)
-        for x0, p in zip(self.x0, pyr):
-            self.image[: p.shape[0], x0:x0 + p.shape[1]] = p
+            self._pyr.append(cv2.pyrDown(self._pyr[-1]))
 
     def levels(self) -> list[np.ndarray]:
-        return [self.image[:h, x0:x0 + w] for x0, (h, w) in zip(self.x0, self.shape)]
+        return self._pyr
+
+    @cached_property
+    def shape(self) -> np.ndarray:
+        return np.array([p.shape for p in self._pyr])  # (levels + 1, 2): height, width
+
+    @cached_property
+    def x0(self) -> np.ndarray:
+        return np.cumsum([0] + [p.shape[1] for p in self._pyr[:-1]])
+
+    @cached_property
+    def image(self) -> np.ndarray:
+        pyr = self._pyr
+        out = np.zeros((pyr[0].shape[0], int(self.x0[-1] + pyr[-1].shape[1])), pyr[0].dtype)
+        for x0, p in zip(self.x0, pyr):
+            out[: p.shape[0], x0:x0 + p.shape[1]] = p
+        return out
 
 
 def to_level(px: np.ndarray, level) -> np.ndarray:

@@ -85,8 +85,7 @@ class Reprojector:
         nb = neighbour_pixels(self.cam, lmap.X[rows], R_ref, lmap.ref_c[rows], lmap.ref_px[rows], R_WC, p_WC)
         atlas = atlas_of()
         cfg = self.cfg
-        hit, pos = search_map_points(atlas.image, atlas.x0, atlas.shape, lmap.tiles_of(rows), nb, uv, self._size, top,
-                                     WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
+        hit, pos = search_map_points(atlas.levels(), lmap.tiles_of(rows), nb, uv, self._size, top, WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
                                      cfg.reobserve_max_shift_px)
         found = np.flatnonzero(hit)[:n_max]
         lmap.n_found[rows[found]] += 1

@@ -17,15 +17,11 @@ namespace previo {
 
 constexpr int kTile = 32;  // side of a stored reference tile per pyramid level [px]
 
-// An image pyramid with its levels side by side in one image (the Python front-end's PyramidAtlas):
-// level l occupies columns x0[l] .. x0[l] + width[l] - 1 and rows 0 .. height[l] - 1.
-struct PyramidAtlasView {
-  GreyImageView image;
-  std::vector<int> x0, width, height;
-};
+// An image pyramid: level l + 1 halves level l about pixel centres (as cv2.pyrDown).
+using PyramidView = std::vector<GreyImageView>;
 
 struct MapSearchSettings {
-  int top_level = 2;          // coarsest level searched (the atlas must hold it)
+  int top_level = 2;          // coarsest level searched (the pyramid must hold it)
   double warp_step_px = 4.0;  // of the neighbours of the reference pixel (+x, +y) [level-0 px]
   double min_texture = 4.0;   // patchTexture of the template
   double min_ncc = 0.93;
@@ -67,6 +63,6 @@ int searchLevel(const Eigen::Matrix2d& A, int max_level);
 // the tile (then *P holds clamped samples).
 bool warpedTemplate(const float* tiles, int n_levels, const Eigen::Matrix2d& A, int level, BorderedPatch* P);
 
-MapPointFound searchMapPoint(const PyramidAtlasView& atlas, const MapPointQuery& q, const MapSearchSettings& s);
+MapPointFound searchMapPoint(const PyramidView& pyramid, const MapPointQuery& q, const MapSearchSettings& s);
 
 }  // namespace previo
