@@ -1,6 +1,6 @@
-// The front-end's map search (docs/frontend.md, Re-observation): previo/vision/map_search.h and
-// patch_alignment.h over numpy arrays. The Python front-end selects the candidates, projects them with its
-// camera model and builds the pyramid (previo.frontend.reproject, patch_align).
+// The front-end's map search (docs/frontend.md, Re-observation): previo/vision/map_candidates.h,
+// map_search.h and patch_alignment.h over numpy arrays. The Python front-end orders the steps, projects
+// with its camera model and builds the pyramid (previo.frontend.reproject, patch_align).
 #include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>

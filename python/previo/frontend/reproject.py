@@ -9,8 +9,7 @@ first, and at most reobserve_max_search (and twice the room left below max_featu
 alignment work per frame is bounded however large the map grows. The tests before and after the projection
 with the lens model (which stays here, in the camera model) are compiled: previo._core.map_points_in_view
 and pick_one_per_cell (previo/vision/map_candidates.h). The candidates' reference pixels and two
-neighbours each are projected on the points' fronto-parallel planes (neighbour_pixels: the camera model
-stays here); the search itself is compiled (previo._core.search_map_points, previo/vision/map_search.h):
+neighbours each are projected on the points' fronto-parallel planes (neighbour_pixels); the search itself is compiled (previo._core.search_map_points, previo/vision/map_search.h):
 each candidate's patch warp, search level and template, its alignment at that level, where that fails
 once more from the result one level up (when that converged), and acceptance when it converged with a
 zero-mean NCC of at least reobserve_min_ncc, within reobserve_max_shift_px of its projection.
