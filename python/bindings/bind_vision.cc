@@ -12,6 +12,7 @@
 #include "bindings.h"
 #include "previo/vision/map_candidates.h"
 #include "previo/vision/map_search.h"
+#include "previo/vision/reference_tiles.h"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -138,12 +139,35 @@ nb::ndarray<nb::numpy, double, nb::ndim<3>> patchPlanePointsBatch(const DoubleAr
   return nb::ndarray<nb::numpy, double, nb::ndim<3>>(out, {K, 3, 3}, owner);
 }
 
-Eigen::VectorXd patchTextures(const DoubleArray& patches) {
-  if (patches.ndim() != 3 || patches.shape(1) != kBorderedPatch || patches.shape(2) != kBorderedPatch)
-    throw nb::value_error("patch_texture: patches must have shape (K, 10, 10)");
-  Eigen::VectorXd out(patches.shape(0));
-  for (std::size_t k = 0; k < patches.shape(0); ++k)
-    out(k) = patchTexture(Eigen::Map<const BorderedPatch>(patches.data() + k * kBorderedPatch * kBorderedPatch));
+std::size_t pixelRows(const DoubleArray& px, const char* what) {
+  if (px.ndim() != 2 || px.shape(1) != 2) throw nb::value_error((std::string(what) + ": px must have shape (K, 2)").c_str());
+  return px.shape(0);
+}
+
+nb::ndarray<nb::numpy, float, nb::ndim<4>> referenceTilesBatch(const std::vector<ImageArray>& levels,
+                                                               const DoubleArray& px) {
+  const std::size_t K = pixelRows(px, "reference_tiles");
+  PyramidView pyramid;
+  for (const ImageArray& l : levels) {
+    if (l.shape(0) < 2 || l.shape(1) < 2) throw nb::value_error("reference_tiles: every level needs 2 x 2 pixels");
+    pyramid.push_back({l.data(), static_cast<int>(l.shape(1)), static_cast<int>(l.shape(0))});
+  }
+  const std::size_t per_point = pyramid.size() * kTile * kTile;
+  float* out = new float[K * per_point];
+  nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<float*>(p); });
+  for (std::size_t k = 0; k < K; ++k)
+    referenceTiles(pyramid, Eigen::Vector2d(px.data()[2 * k], px.data()[2 * k + 1]), out + k * per_point);
+  return nb::ndarray<nb::numpy, float, nb::ndim<4>>(out, {K, pyramid.size(), std::size_t(kTile), std::size_t(kTile)},
+                                                    owner);
+}
+
+Eigen::VectorXd patchTextures(const ImageArray& image, const DoubleArray& px) {
+  const std::size_t K = pixelRows(px, "patch_texture");
+  if (image.shape(0) < 2 || image.shape(1) < 2) throw nb::value_error("patch_texture: the image needs 2 x 2 pixels");
+  const GreyImageView img{image.data(), static_cast<int>(image.shape(1)), static_cast<int>(image.shape(0))};
+  Eigen::VectorXd out(K);
+  for (std::size_t k = 0; k < K; ++k)
+    out(k) = patchTexture(borderedPatchAt(img, Eigen::Vector2d(px.data()[2 * k], px.data()[2 * k + 1])));
   return out;
 }
 }  // namespace
@@ -173,9 +197,13 @@ void bindVision(nb::module_& m) {
         "undistorted normalized coordinates, then the K right and the K lower neighbours') on the plane "
         "through X_W (K, 3) parallel to its reference image plane (R_ref (K, 3, 3), ref_centre (K, 3)), in "
         "the camera (R_WC, p_WC) (previo/vision/map_search.h).");
-  m.def("patch_texture", &patchTextures, "patches"_a,
-        "RMS gradient [grey levels / px] along the weakest direction of each bordered 10 x 10 patch (K, 10, "
-        "10) after gain and offset are taken out (previo/vision/patch_alignment.h).");
+  m.def("reference_tiles", &referenceTilesBatch, "levels"_a, "px"_a,
+        "(K, levels, 32, 32) float32: the tiles of each level-0 pixel px (K, 2) at every level of the uint8 "
+        "pyramid (previo/vision/reference_tiles.h).");
+  m.def("patch_texture", &patchTextures, "image"_a, "px"_a,
+        "(K,): RMS gradient [grey levels / px] along the weakest direction, once gain and offset are taken "
+        "out, of the bordered 10 x 10 patch of the uint8 image centred on each pixel px (K, 2) "
+        "(previo/vision/reference_tiles.h, patch_alignment.h).");
 }
 
 }  // namespace previo::py

@@ -317,3 +317,23 @@ def test_median_is_numpy_median():
     for n in (1, 2, 3, 20, 141):
         x = rng.normal(size=n) * 10
         assert median(x) == float(np.median(x)) and median(list(x)) == float(np.median(x))
+
+
+def test_reference_tiles_and_texture_patches_are_the_bilinear_samples():
+    """The compiled tiles (and texture patches) sample like patch_align.bilinear, border repeated: the
+    same float32 values, also for pixels near and beyond the image border."""
+    from previo.frontend.patch_align import TILE, bilinear, to_level
+
+    img = textured(5)
+    levels = PyramidAtlas(img, 2).levels()
+    px = np.array([[100.3, 80.7], [2.0, 3.5], [318.2, 239.0], [-5.0, 250.0]])
+    tiles = reference_tiles(levels, px)
+    g = np.arange(TILE) - 0.5 * (TILE - 1)
+    for lvl, im in enumerate(levels):
+        c = to_level(px, lvl)
+        x = np.broadcast_to(c[:, 0, None, None] + g[None, None, :], (len(px), TILE, TILE))
+        y = np.broadcast_to(c[:, 1, None, None] + g[None, :, None], (len(px), TILE, TILE))
+        ref = bilinear(im[None], np.zeros(len(px), np.int64), x, y)[0].astype(np.float32)
+        np.testing.assert_array_equal(tiles[:, lvl], ref)
+    flat = np.full((H, W), 77, np.uint8)
+    assert (patch_texture(flat, px) == 0).all() and (patch_texture(img, px[:1]) > 4).all()

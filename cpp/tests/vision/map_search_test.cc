@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "previo/vision/map_search.h"
+#include "previo/vision/reference_tiles.h"
 
 namespace previo {
 namespace {
@@ -158,6 +159,23 @@ TEST(MapSearch, AFarPredictionIsFoundThroughTheLevelAbove) {
   const MapPointFound f = searchMapPoint(sc.pyramid, query(tiles, px, predicted), settings(1));
   ASSERT_TRUE(f.found);
   EXPECT_LT((f.px - px).norm(), 0.05);
+}
+
+TEST(MapSearch, ReferenceTilesAreTheLevelsAroundThePixel) {
+  // At a pixel half-way between pixels the level-0 tile's samples are pixels (the tile's centre lies
+  // between its samples), the border repeated beyond it; the scene's own tiles (bilinear in float) agree.
+  const Scene sc;
+  const Eigen::Vector2d px(70.5, 50.5);
+  std::vector<float> tiles(2 * kTile * kTile);
+  referenceTiles(sc.pyramid, px, tiles.data());
+  EXPECT_EQ(tiles[0], sc.level[0][35 * Scene::kW + 55]);  // tile pixel (0, 0): px - 15.5
+  EXPECT_EQ(tiles[16 * kTile + 16], sc.level[0][51 * Scene::kW + 71]);
+  const std::vector<float> ref = sc.tiles(px);
+  for (std::size_t k = 0; k < tiles.size(); ++k) EXPECT_NEAR(tiles[k], ref[k], 1e-3);
+  referenceTiles(sc.pyramid, Eigen::Vector2d(0.0, 0.0), tiles.data());
+  EXPECT_EQ(tiles[0], sc.level[0][0]);  // beyond the corner: the corner
+  const BorderedPatch P = borderedPatchAt(sc.pyramid[0], Eigen::Vector2d(70.5, 50.5));
+  EXPECT_EQ(P(0, 0), sc.level[0][(50 - 4) * Scene::kW + 70 - 4]);
 }
 
 TEST(MapSearch, BadPointsAreNotFound) {

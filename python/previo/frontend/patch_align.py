@@ -5,7 +5,8 @@ The search itself (affine warp of each reference patch from the relative pose, s
 warped from the stored reference tiles, inverse-compositional Gauss-Newton with affine brightness, the NCC
 test, the retry from one level up) is compiled: previo/vision/map_search.h and patch_alignment.h, called as
 previo._core.search_map_points by reproject.py. Here: the pyramid it searches (PyramidAtlas, by
-cv2.pyrDown), the reference tiles stored per map point, and the texture test of a reference patch.
+cv2.pyrDown), and the entry points to the compiled reference tiles stored per map point and texture test
+of a reference patch (previo/vision/reference_tiles.h); bilinear sampling for the sparse image alignment.
 """
 
 from __future__ import annotations
@@ -17,11 +18,9 @@ import numpy as np
 
 from previo._core import MAP_SEARCH_PATCH, MAP_SEARCH_TILE
 from previo._core import patch_texture as _texture
+from previo._core import reference_tiles as _tiles
 
 PATCH = MAP_SEARCH_PATCH  # side of the aligned patch [px at the search level]
-_S = PATCH + 2  # with a one-pixel border for the template gradient
-_OFF = np.arange(_S, dtype=np.float64) - 0.5 * (_S - 1)  # sample offsets, centred on the point
-_GRID = np.meshgrid(_OFF, _OFF)  # template offsets (x, y), (S, S) each
 
 
 class PyramidAtlas:
@@ -62,7 +61,6 @@ def to_level(px: np.ndarray, level) -> np.ndarray:
 
 
 TILE = MAP_SEARCH_TILE  # side of the stored reference patch per pyramid level (templates are sampled inside it)
-_TC = 0.5 * (TILE - 1)
 
 
 def bilinear(stack: np.ndarray, k: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,23 +79,14 @@ def bilinear(stack: np.ndarray, k: np.ndarray, x: np.ndarray, y: np.ndarray) -> 
 
 
 def reference_tiles(pyramid: list, px: np.ndarray) -> np.ndarray:
-    """The TILE x TILE neighbourhood of each level-0 pixel px (K, 2) at every pyramid level: (K, levels,
-    TILE, TILE) float32, tile pixel (i, j) at level coordinates to_level(px) + (j, i) - (TILE - 1) / 2
-    (samples beyond the image border repeat the border)."""
-    g = np.arange(TILE) - _TC
-    out = np.empty((len(px), len(pyramid), TILE, TILE), np.float32)
-    for lvl, img in enumerate(pyramid):
-        c = to_level(np.asarray(px, float), lvl)
-        x = np.broadcast_to(c[:, 0, None, None] + g[None, None, :], (len(px), TILE, TILE))
-        y = np.broadcast_to(c[:, 1, None, None] + g[None, :, None], (len(px), TILE, TILE))
-        out[:, lvl] = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), x, y)[0]
-    return out
+    """The TILE x TILE neighbourhood of each level-0 pixel px (K, 2) at every pyramid level (uint8 levels):
+    (K, levels, TILE, TILE) float32, tile pixel (i, j) at level coordinates to_level(px) + (j, i) -
+    (TILE - 1) / 2 (bilinear; samples beyond the image border repeat the border; vision/reference_tiles.h)."""
+    return _tiles([np.ascontiguousarray(p) for p in pyramid], np.ascontiguousarray(px, np.float64).reshape(-1, 2))
 
 
 def patch_texture(img: np.ndarray, px: np.ndarray) -> np.ndarray:
-    """Texture of the level-0 patches of img centred on px (K, 2), the test a reference patch must pass: RMS
-    gradient [grey levels / px] along the weakest direction once gain and offset are taken out (the
-    template test of the search, previo/vision/patch_alignment.h)."""
-    ox, oy = _GRID
-    P = bilinear(np.asarray(img)[None], np.zeros(len(px), np.int64), px[:, 0, None, None] + ox, px[:, 1, None, None] + oy)[0]
-    return _texture(np.ascontiguousarray(P, dtype=np.float64))
+    """Texture of the level-0 patches of img (uint8) centred on px (K, 2), the test a reference patch must
+    pass: RMS gradient [grey levels / px] along the weakest direction of the bordered 10 x 10 patch once
+    gain and offset are taken out (the template test of the search, previo/vision/patch_alignment.h)."""
+    return _texture(np.ascontiguousarray(img), np.ascontiguousarray(px, np.float64).reshape(-1, 2))
