@@ -6,10 +6,13 @@ below 0.1 m), outside the image (with a patch-sized margin), or seen at more tha
 from their reference view are skipped. The rest compete for the cells of a reobserve_cell_px grid whose
 cells hold no live track: one candidate per cell, the best viewed (smallest angle to the reference view)
 first, and at most reobserve_max_search (and twice the room left below max_features) per frame, so the
-alignment work per frame is bounded however large the map grows. Each candidate is aligned
-(patch_align.py) at its search level, where that fails once more from the result one level up (when
-that converged), and accepted when it converged with a zero-mean NCC of at least reobserve_min_ncc, within
-reobserve_max_shift_px of its projection.
+alignment work per frame is bounded however large the map grows. The tests before and after the projection
+with the lens model (which stays here, in the camera model) are compiled: previo._core.map_points_in_view
+and pick_one_per_cell (previo/vision/map_candidates.h). The candidates' reference pixels and two
+neighbours each are projected on the points' fronto-parallel planes (neighbour_pixels); the search itself is compiled (previo._core.search_map_points, previo/vision/map_search.h):
+each candidate's patch warp, search level and template, its alignment at that level, where that fails
+once more from the result one level up (when that converged), and acceptance when it converged with a
+zero-mean NCC of at least reobserve_min_ncc, within reobserve_max_shift_px of its projection.
 """
 
 from __future__ import annotations
@@ -19,16 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from previo._core import map_points_in_view, patch_plane_points, pick_one_per_cell, search_map_points
 from previo.frontend.map_points import LandmarkMap
-from previo.frontend.patch_align import (
-    PATCH,
-    PyramidAtlas,
-    Templates,
-    affine_warps,
-    align,
-    search_levels,
-    warped_templates,
-)
+from previo.frontend.patch_align import PATCH, PyramidAtlas
+
+WARP_STEP_PX = 4.0  # the neighbours of a reference pixel whose projections give its patch's affine warp
 
 
 @dataclass
@@ -50,6 +48,7 @@ class Reprojector:
         c = config.reobserve_cell_px
         self._grid = (h // c + 1, w // c + 1)
         self._cos_max = np.cos(np.deg2rad(config.reobserve_max_angle_deg))
+        self._size = (int(w), int(h))
 
     def candidates(self, lmap: LandmarkMap, R_WC: np.ndarray, p_WC: np.ndarray, live_ids: np.ndarray,
                    live_px: np.ndarray, max_levels: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -59,44 +58,15 @@ class Reprojector:
         live = np.zeros(len(lmap), bool)
         r = lmap.rows(live_ids)
         live[r[r >= 0]] = True
-        rows = np.flatnonzero(~live & np.isfinite(lmap.X).all(axis=1))
-        # The cheap tests first (each keeps the rows in order, so the order of the tests does not change
-        # the result): depth, viewing angle, bearing; the lens model only for the points left.
-        d_cur = lmap.X[rows] - p_WC
-        Xc = d_cur @ R_WC
-        front = Xc[:, 2] > 0.1
-        rows, Xc, d_cur = rows[front], Xc[front], d_cur[front]
-        d_ref = lmap.X[rows] - lmap.ref_c[rows]
-        cos = np.sum(d_cur * d_ref, axis=1) / np.maximum(np.linalg.norm(d_cur, axis=1) * np.linalg.norm(d_ref, axis=1),
-                                                       1e-12)
-        xn = Xc[:, :2] / Xc[:, 2:]
-        keep = (cos >= self._cos_max) & (np.abs(xn).max(axis=1) < 4.0)
-        rows, Xc, cos = rows[keep], Xc[keep], cos[keep]
+        # Depth, viewing angle and bearing in C++ (map_candidates.h), the lens model here, then the cells.
+        rows, Xc, cos = map_points_in_view(lmap.X, lmap.ref_c, live, R_WC, p_WC, self._cos_max)
         if len(rows) == 0:
             return rows, np.zeros((0, 2))
         uv = self.cam.project(Xc)
         margin = (0.5 * PATCH + 2) * 2 ** max_levels
-        inside = np.isfinite(uv).all(axis=1) & self.cam.in_image(uv, border=margin)
-        rows, uv, cos = rows[inside], uv[inside], cos[inside]
-        if len(rows) == 0:
-            return rows, uv
-        c = self.cfg.reobserve_cell_px
-        blocked = np.zeros(self._grid, bool)
-        if len(live_px):
-            lc = np.clip((np.asarray(live_px) // c).astype(int), 0, np.array(self._grid[::-1]) - 1)
-            blocked[lc[:, 1], lc[:, 0]] = True
-        cell = (uv // c).astype(int)
-        free = ~blocked[cell[:, 1], cell[:, 0]]
-        rows, uv, cos, cell = rows[free], uv[free], cos[free], cell[free]
-        order = np.argsort(-cos, kind="stable")
-        _, first = np.unique((cell[order, 1] * self._grid[1] + cell[order, 0]), return_index=True)
-        pick = order[np.sort(first)][:n]
+        pick = pick_one_per_cell(uv, cos, np.asarray(live_px, np.float64).reshape(-1, 2), self.cfg.reobserve_cell_px,
+                                 self._grid[0], self._grid[1], self._size, margin, n)
         return rows[pick], uv[pick]
-
-    def _align(self, atlas: PyramidAtlas, T: Templates, px, level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Level-0 pixels, converged mask and NCC of the templates T aligned at the given levels from px."""
-        u, conv, score = align(atlas.image, T, atlas.to_atlas(px, level), bounds=atlas.bounds(level))
-        return atlas.from_atlas(u, level), conv, score
 
     def find(self, lmap: LandmarkMap, atlas_of: Callable[[], PyramidAtlas], R_WC: np.ndarray, p_WC: np.ndarray,
              live_ids: np.ndarray, live_px: np.ndarray, n_max: int) -> Refound:
@@ -110,51 +80,31 @@ class Reprojector:
         rows, uv = self.candidates(lmap, R_WC, p_WC, live_ids, live_px, top, n_search)
         if len(rows) == 0:
             return _empty()
-        kfs = [lmap.keyframes[int(k)] for k in lmap.kf[rows]]
-        R_ref = np.array([k.R_WC for k in kfs])
-        ref_c = lmap.ref_c[rows]
-        z_ref = np.einsum("ni,ni->n", lmap.X[rows] - ref_c, R_ref[:, :, 2])
-        A = affine_warps(self.cam, R_ref, ref_c, lmap.ref_px[rows], z_ref, R_WC, p_WC)
-        ok = np.isfinite(A).all(axis=(1, 2))
-        A = np.where(ok[:, None, None], A, np.eye(2))
-        ok &= np.abs(np.linalg.det(A)) > 1e-3
-        level = search_levels(A, top)
+        R_ref = np.array([lmap.keyframes[int(k)].R_WC for k in lmap.kf[rows]])
+        nb = neighbour_pixels(self.cam, lmap.X[rows], R_ref, lmap.ref_c[rows], lmap.ref_px[rows], R_WC, p_WC)
         atlas = atlas_of()
-        tiles = lmap.tiles_of(rows)
-        # At the search level from the prediction; where that fails, again from the result of a pass one
-        # level higher (a larger basin), when there is one. The patches are independent: the pass one level
-        # higher runs beside the first (one batch), for every candidate that has a level above.
-        sel = np.flatnonzero(ok)
-        up = sel[level[sel] < top]
-        both = np.concatenate((sel, up))
-        lv = np.concatenate((level[sel], level[up] + 1))
-        P_both, inside_both = warped_templates(tiles[both], A[both], lv)
-        T_both = Templates(P_both, self.cfg.reobserve_min_texture)
-        u, conv, score = self._align(atlas, T_both, uv[both], lv)
-        conv &= inside_both
-        inside = inside_both[: len(sel)]
-        pos, hit = uv.copy(), np.zeros(len(rows), bool)
-        found = self._accept(u[: len(sel)], conv[: len(sel)], score[: len(sel)], uv[sel])
-        pos[sel[found]], hit[sel[found]] = u[: len(sel)][found], True
-        # Again only from a converged result one level up: from the prediction the retry would repeat the
-        # first pass exactly (each patch's alignment is independent of the batch), and fail again.
-        retry = np.flatnonzero(~hit[up] & conv[len(sel):])  # indices into up
-        if len(retry):
-            again = up[retry]
-            start = u[len(sel):][retry]
-            j = np.searchsorted(sel, again)  # rows of T for these candidates
-            u2, conv2, score2 = self._align(atlas, T_both.subset(j), start, level[again])
-            found = self._accept(u2, conv2 & inside[j], score2, uv[again])
-            pos[again[found]], hit[again[found]] = u2[found], True
-        ok &= hit
-        found = np.flatnonzero(ok)[:n_max]
+        cfg = self.cfg
+        hit, pos = search_map_points(atlas.levels(), lmap.tiles_of(rows), nb, uv, self._size, top, WARP_STEP_PX, cfg.reobserve_min_texture, cfg.reobserve_min_ncc,
+                                     cfg.reobserve_max_shift_px)
+        found = np.flatnonzero(hit)[:n_max]
         lmap.n_found[rows[found]] += 1
-        failed = rows[~ok]
-        lmap.n_failed[failed] += 1
+        lmap.n_failed[rows[~hit]] += 1
         return Refound(lmap.ids[rows[found]].copy(), pos[found], lmap.n_obs[rows[found]].copy(), len(rows))
 
-    def _accept(self, u: np.ndarray, conv: np.ndarray, score: np.ndarray, predicted: np.ndarray) -> np.ndarray:
-        """Converged with a zero-mean NCC of at least reobserve_min_ncc, inside the image, within
-        reobserve_max_shift_px of the prediction."""
-        conv = conv & (score >= self.cfg.reobserve_min_ncc) & self.cam.in_image(u, border=0.5 * PATCH)
-        return conv & (np.linalg.norm(u - predicted, axis=1) <= self.cfg.reobserve_max_shift_px)
+
+def neighbour_pixels(cam, X_W: np.ndarray, R_ref: np.ndarray, ref_c: np.ndarray, ref_px: np.ndarray, R_cur: np.ndarray,
+                     p_cur: np.ndarray, step: float = WARP_STEP_PX) -> np.ndarray:
+    """(K, 3, 2): the pixels in the current camera of each reference pixel and of its neighbours `step` px
+    to the right and below, back-projected to the point's depth in the reference camera (on the plane
+    through X_W parallel to the reference image plane: SVO's fronto-parallel approximation; R_ref (K, 3, 3),
+    ref_c (K, 3): the reference cameras' attitudes and centres); NaN where a neighbour falls behind the
+    current camera. Their differences / step are the patch's affine warp. The lens model here, the
+    geometry in C++ (patch_plane_points)."""
+    K = len(ref_px)
+    xn = cam.pixel_to_normalized(np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step))))
+    P = patch_plane_points(X_W, R_ref, ref_c, xn, R_cur, p_cur).reshape(3 * K, 3)
+    front = P[:, 2] > 1e-3
+    uv = np.full((3 * K, 2), np.nan)
+    if np.any(front):
+        uv[front] = cam.project(P[front])
+    return uv.reshape(K, 3, 2)
