@@ -23,8 +23,11 @@ bool finiteState(const KeyframeState& x) {
 // ill-conditioned landmark or keyframe block) can leave negative directions, along which the prior's
 // cost 1/2 d^T H d + b^T d would be unbounded below and the window would run away. A cheap LDL^T
 // test; only when it finds a clearly negative pivot are the negative eigenvalues dropped (with the
-// gradient's components along them).
+// gradient's components along them). A Cholesky factor, blocked and so several times faster than the
+// LDL^T, is tried first: where it exists the matrix is positive definite to round-off, and the LDL^T's
+// pivots could not be negative beyond round-off either, far inside the test's 1e-9 margin.
 void projectPositiveSemidefinite(LinearPrior* pr) {
+  if (Eigen::LLT<Eigen::MatrixXd>(pr->H).info() == Eigen::Success) return;
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(pr->H);
   const Eigen::VectorXd D = ldlt.vectorD();
   // (Eigen's LDLT reports NumericalIssue for exactly semi-definite matrices too: the pivots decide.)

@@ -15,9 +15,12 @@ const char* toString(LandmarkStatus s) {
 }
 
 bool triangulateLandmark(const VisionOptions& vo, const std::vector<KeyframeState>& states, Landmark* l) {
-  std::vector<const NavState*> poses;
-  std::vector<Vec2> uv;
-  std::vector<Mat2> W;
+  thread_local std::vector<const NavState*> poses;  // reused: this runs per landmark per linearization
+  thread_local std::vector<Vec2> uv;
+  thread_local std::vector<Mat2> W;
+  poses.clear();
+  uv.clear();
+  W.clear();
   for (const Observation& o : l->obs) {
     poses.push_back(&states[o.keyframe].nav);
     uv.push_back(o.uv);

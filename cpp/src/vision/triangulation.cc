@@ -53,7 +53,8 @@ TriangulationStatus triangulate(const std::vector<const NavState*>& poses, const
 bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Vec2>& uv, const CameraExtrinsics& cam,
                  double min_parallax_deg) {
   const std::size_t n = poses.size();
-  std::vector<Vec3> rays(n);
+  thread_local std::vector<Vec3> rays;  // reused: this runs per landmark per linearization
+  rays.resize(n);
   for (std::size_t k = 0; k < n; ++k) rays[k] = (poses[k]->R * cam.R_BC * Vec3(uv[k].x(), uv[k].y(), 1.0)).normalized();
   const double cos_max = std::cos(min_parallax_deg * M_PI / 180.0);
   for (std::size_t a = 0; a < n; ++a)
@@ -65,7 +66,8 @@ bool hasParallax(const std::vector<const NavState*>& poses, const std::vector<Ve
 bool pointHasParallax(const std::vector<const NavState*>& poses, const CameraExtrinsics& cam, const Vec3& p_W,
                       double min_parallax_deg) {
   const std::size_t n = poses.size();
-  std::vector<Vec3> dirs(n);
+  thread_local std::vector<Vec3> dirs;  // reused, as in hasParallax
+  dirs.resize(n);
   for (std::size_t k = 0; k < n; ++k) dirs[k] = (poses[k]->p + poses[k]->R * cam.t_BC - p_W).normalized();
   const double cos_max = std::cos(min_parallax_deg * M_PI / 180.0);
   for (std::size_t a = 0; a < n; ++a)
