@@ -114,6 +114,19 @@ double Problem::cost() const {
   return c;
 }
 
+namespace {
+// J_a^T M J_c for two local Jacobians, which differ from the identity only in their rotation and position
+// blocks (graph/prior_factor.h localJacobian): the three-row and three-column strips of those blocks, in
+// O(15^2 * 6) instead of the O(15^3) of the two full products.
+Mat15 localCongruence(const Mat15& Ja, const Mat15& M, const Mat15& Jc) {
+  Mat15 T = M;
+  for (int s = 0; s < 6; s += 3) T.middleRows<3>(s) = Ja.block<3, 3>(s, s).transpose().lazyProduct(M.middleRows<3>(s));
+  Mat15 B = T;
+  for (int s = 0; s < 6; s += 3) B.middleCols<3>(s) = T.middleCols<3>(s).lazyProduct(Jc.block<3, 3>(s, s));
+  return B;
+}
+}  // namespace
+
 double linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::MatrixXd* H,
                       Eigen::VectorXd* g) {
   const std::size_t n = p.keys.size();
@@ -130,7 +143,7 @@ double linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& st
   for (std::size_t a = 0; a < n; ++a) {
     g->segment<15>(15 * a).noalias() = J[a].transpose() * grad_d.segment<15>(15 * a);
     for (std::size_t c = a; c < n; ++c) {
-      const Mat15 B = J[a].transpose() * p.H.block<15, 15>(15 * a, 15 * c) * J[c];
+      const Mat15 B = localCongruence(J[a], p.H.block<15, 15>(15 * a, 15 * c), J[c]);
       H->block<15, 15>(15 * a, 15 * c) = B;
       H->block<15, 15>(15 * c, 15 * a) = B.transpose();
     }

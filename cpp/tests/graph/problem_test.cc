@@ -1,8 +1,11 @@
 // Problem::addFactor holds every factor to the solver's fixed-size arrays: at most kFactorMaxKeys keys
-// and kFactorMaxRows rows, keys that exist.
+// and kFactorMaxRows rows, keys that exist. linearizePrior, which uses the block structure of the local
+// Jacobians, gives J^T H J and J^T (H d + b) of the full products.
 #include "previo/graph/problem.h"
 
 #include <gtest/gtest.h>
+
+#include "previo/graph/prior_factor.h"
 
 #include <numeric>
 #include <stdexcept>
@@ -45,6 +48,32 @@ TEST(Problem, AddFactorChecksKeysAndRowsAgainstTheSolverLimits) {
   EXPECT_THROW(p.addFactor(std::make_shared<ZeroFactor>(std::vector<int>{0, kFactorMaxKeys + 1}, 3)),
                std::invalid_argument);
   EXPECT_EQ(p.factors().size(), 1u);
+}
+
+TEST(Problem, LinearizePriorIsTheFullProductOfTheLocalJacobians) {
+  std::srand(3);
+  LinearPrior pr;
+  std::vector<KeyframeState> states;
+  for (int k = 0; k < 3; ++k) {
+    pr.keys.push_back(k);
+    const Vec15 d = 0.3 * Vec15::Random();
+    pr.linearization.push_back(KeyframeState().retract(Vec15::Random()));
+    states.push_back(pr.linearization.back().retract(d));  // away from the linearization point
+  }
+  const Eigen::MatrixXd A = Eigen::MatrixXd::Random(45, 45);
+  pr.H = A * A.transpose();
+  pr.b = Eigen::VectorXd::Random(45);
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  linearizePrior(pr, states, &H, &g);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(45, 45);
+  Eigen::VectorXd d(45);
+  for (int k = 0; k < 3; ++k) {
+    J.block<15, 15>(15 * k, 15 * k) = localJacobian(pr.linearization[k], states[k]);
+    d.segment<15>(15 * k) = pr.linearization[k].local(states[k]);
+  }
+  EXPECT_LT((H - J.transpose() * pr.H * J).norm(), 1e-12 * pr.H.norm());
+  EXPECT_LT((g - J.transpose() * (pr.H * d + pr.b)).norm(), 1e-12 * g.norm());
 }
 
 }  // namespace
