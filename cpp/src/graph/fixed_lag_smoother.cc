@@ -6,6 +6,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "previo/graph/keyframe_observations.h"
 #include "previo/graph/prior_factor.h"
@@ -23,15 +24,19 @@ bool finiteState(const KeyframeState& x) {
 // ill-conditioned landmark or keyframe block) can leave negative directions, along which the prior's
 // cost 1/2 d^T H d + b^T d would be unbounded below and the window would run away. A cheap LDL^T
 // test; only when it finds a clearly negative pivot are the negative eigenvalues dropped (with the
-// gradient's components along them). A Cholesky factor, blocked and so several times faster than the
-// LDL^T, is tried first: where it exists the matrix is positive definite to round-off, and the LDL^T's
-// pivots could not be negative beyond round-off either, far inside the test's 1e-9 margin.
+// gradient's components along them). The test leaves out the rows (and columns) that are exactly zero,
+// most of the velocity and bias rows of keyframes tied to the oldest one by landmarks alone: the LDL^T
+// pivots them last (it orders by the diagonal's magnitude) with pivots exactly zero, which pass the test,
+// and they take no part in the other pivots; so the test is the same (up to round-off in the pivots) on
+// the rest, 40-50 % of the rows on the figure-eight of bench/bench_pipeline.py.
 void projectPositiveSemidefinite(LinearPrior* pr) {
-  if (Eigen::LLT<Eigen::MatrixXd>(pr->H).info() == Eigen::Success) return;
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(pr->H);
+  std::vector<int> nonzero;
+  for (int i = 0; i < pr->H.rows(); ++i)
+    if (!(pr->H.row(i).array() == 0.0).all()) nonzero.push_back(i);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Eigen::MatrixXd(pr->H(nonzero, nonzero)));
   const Eigen::VectorXd D = ldlt.vectorD();
   // (Eigen's LDLT reports NumericalIssue for exactly semi-definite matrices too: the pivots decide.)
-  if (D.allFinite() && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
+  if (D.size() > 0 && D.allFinite() && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
   const linalg::SymmetricEigen es = linalg::symmetricEigen(pr->H);
   const Eigen::VectorXd& l = es.values;
   const Eigen::MatrixXd& U = es.vectors;
