@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="the measurements, their commands and regions")
     ap.add_argument("--check", action="store_true", help="every region names a known measurement (no command run)")
     ap.add_argument("--save-output", metavar="DIR", help="also write each command's output to DIR/<name>_output.txt "
-                    "(tests/cli/data holds the ones the parser tests read)")
+                    "(paths relative to the checkout; tests/cli/data holds the ones the parser tests read)")
     args = ap.parse_args(argv)
     found = regions()
     if args.list or args.check:
@@ -255,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             values = {**prov, **parse(out)}
             stamp_text = stamp(prov)
         if save_dir:
-            (pathlib.Path(save_dir) / f"{name.replace('-', '_')}_output.txt").write_text(out)
+            (pathlib.Path(save_dir) / f"{name.replace('-', '_')}_output.txt").write_text(out.replace(f"{REPO}/", ""))
         for path in sorted({p for p, n, _ in found if n == name}):
             missing = set().union(*(template_fields(t) for p, n, t in found if p == path and n == name)) - set(values)
             if missing:
