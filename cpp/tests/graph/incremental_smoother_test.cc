@@ -62,12 +62,14 @@ Dense assemble(const BayesTree& t, const std::vector<HessianFactor>& fs, const s
   return D;
 }
 
-// A growing chain of 6- and 9-dim nodes with 3-dim "points" that couple nodes far apart, factors
-// replaced and removed on the way: after every update the steps solve the dense system and the
-// newest node's marginal is the dense inverse's block.
-TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemovals) {
+// A growing chain of 6- and 9-dim nodes with 3-dim "points" that couple nodes far apart (all dims times
+// `scale`), factors replaced and removed on the way: after every `every`-th update (and the last) the
+// steps solve the dense system and the newest node's marginal is the dense inverse's block. Returns the
+// values the tree holds.
+std::size_t checkAgainstDense(int scale, int cache_horizon, int every = 1) {
   std::mt19937 rng(7);
   BayesTree t;
+  t.setCacheHorizon(cache_horizon);
   std::vector<HessianFactor> fs;
   std::vector<bool> alive;
   std::vector<int> handles, chain, points;
@@ -78,10 +80,10 @@ TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemoval
   };
   int partial = 0;
   for (int k = 0; k < 40; ++k) {
-    chain.push_back(t.addNode(k % 2 ? 9 : 6));
+    chain.push_back(t.addNode((k % 2 ? 9 : 6) * scale));
     if (k == 0) add({chain[0]});
     else add({chain[k - 1], chain[k]});
-    if (k % 5 == 0) points.push_back(t.addNode(3));
+    if (k % 5 == 0) points.push_back(t.addNode(3 * scale));
     add({chain[k], points.back()});
     if (k % 7 == 3) add({chain[k], points[(k * 3) % points.size()]});  // an old point seen again
     if (k % 6 == 5) {                                                   // a factor relinearized
@@ -91,7 +93,8 @@ TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemoval
     }
     if (k % 9 == 8) {  // a factor removed (of an older point: every node stays determined)
       for (int i = static_cast<int>(fs.size()) - 1; i >= 0; --i)
-        if (alive[i] && fs[i].nodes.size() == 2 && t.dim(fs[i].nodes[1]) == 3 && fs[i].nodes[1] != points.back() && i % 2 == 0) {
+        if (alive[i] && fs[i].nodes.size() == 2 && t.dim(fs[i].nodes[1]) == 3 * scale && fs[i].nodes[1] != points.back() &&
+            i % 2 == 0) {
           alive[i] = false;
           t.removeFactor(handles[i]);
           break;
@@ -101,20 +104,35 @@ TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemoval
     partial += st.nodes < t.numNodes();
     EXPECT_EQ(st.regularized, 0);
     t.solve(0.0);
+    if (k % every != 0 && k != 39) continue;
     const Dense D = assemble(t, fs, alive);
     const Eigen::LLT<Eigen::MatrixXd> llt(D.H);
-    ASSERT_EQ(llt.info(), Eigen::Success);
+    EXPECT_EQ(llt.info(), Eigen::Success);
+    if (llt.info() != Eigen::Success) return 0;
     const Eigen::VectorXd x = llt.solve(-D.g);
     double err = 0.0;
     for (int v = 0; v < t.numNodes(); ++v) err = std::max(err, (t.step(v) - x.segment(D.off[v], t.dim(v))).cwiseAbs().maxCoeff());
     EXPECT_LT(err, 1e-8 * std::max(1.0, x.cwiseAbs().maxCoeff())) << "after update " << k;
-    ASSERT_TRUE(t.inRoot({chain[k]}));
-    const Eigen::MatrixXd cov = llt.solve(Eigen::MatrixXd::Identity(D.H.rows(), D.H.cols()));
+    EXPECT_TRUE(t.inRoot({chain[k]}));
+    if (!t.inRoot({chain[k]})) return 0;
     const int dk = t.dim(chain[k]);
-    EXPECT_LT((t.rootMarginal({chain[k]}) - cov.block(D.off[chain[k]], D.off[chain[k]], dk, dk)).norm(),
-              1e-8 * cov.block(D.off[chain[k]], D.off[chain[k]], dk, dk).norm());
+    const Eigen::MatrixXd cols = llt.solve(Eigen::MatrixXd::Identity(D.H.rows(), D.H.cols()).middleCols(D.off[chain[k]], dk));
+    const auto cov = cols.middleRows(D.off[chain[k]], dk);
+    EXPECT_LT((t.rootMarginal({chain[k]}) - cov).norm(), 1e-8 * cov.norm());
   }
   EXPECT_GT(partial, 30);  // most updates re-eliminate only the top of the tree
+  return t.storedValues();
+}
+
+TEST(BayesTree, EqualsDenseSolveAndInverseThroughAdditionsReplacementsAndRemovals) { checkAgainstDense(1, 0); }
+
+// Cliques of hundreds of dimensions, whose blocks an update hands on to the cliques it eliminates after
+// them, and a cache horizon of 3 updates: cliques drop their separator information, and an old point
+// seen again restores it. The same solves, and less held.
+TEST(BayesTree, EqualsDenseSolveWithLargeReusedBlocksAndACacheHorizon) {
+  const std::size_t kept = checkAgainstDense(6, 0, 5);
+  EXPECT_LT(checkAgainstDense(6, 3, 5), kept);
+  EXPECT_LT(checkAgainstDense(1, 3), checkAgainstDense(1, 0));
 }
 
 TEST(BayesTree, ALowRankFactorIsItsDenseForm) {
