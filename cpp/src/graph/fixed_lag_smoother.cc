@@ -11,7 +11,6 @@
 #include "previo/graph/keyframe_observations.h"
 #include "previo/graph/prior_factor.h"
 #include "previo/imu/bias_factor.h"
-#include "previo/linalg/dense_decompositions.h"
 #include "previo/vision/projection.h"
 
 namespace previo {
@@ -20,31 +19,6 @@ namespace {
 bool finiteState(const KeyframeState& x) {
   return x.nav.R.allFinite() && x.nav.p.allFinite() && x.nav.v.allFinite() && x.ba.allFinite() && x.bg.allFinite();
 }
-// The Schur complement of a positive semi-definite system is positive semi-definite; round-off (an
-// ill-conditioned landmark or keyframe block) can leave negative directions, along which the prior's
-// cost 1/2 d^T H d + b^T d would be unbounded below and the window would run away. A cheap LDL^T
-// test; only when it finds a clearly negative pivot are the negative eigenvalues dropped (with the
-// gradient's components along them). The test leaves out the rows (and columns) that are exactly zero,
-// most of the velocity and bias rows of keyframes tied to the oldest one by landmarks alone: the LDL^T
-// pivots them last (it orders by the diagonal's magnitude) with pivots exactly zero, which pass the test,
-// and they take no part in the other pivots; so the test is the same (up to round-off in the pivots) on
-// the rest, 40-50 % of the rows on the figure-eight of bench/bench_pipeline.py.
-void projectPositiveSemidefinite(LinearPrior* pr) {
-  std::vector<int> nonzero;
-  for (int i = 0; i < pr->H.rows(); ++i)
-    if (!(pr->H.row(i).array() == 0.0).all()) nonzero.push_back(i);
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Eigen::MatrixXd(pr->H(nonzero, nonzero)));
-  const Eigen::VectorXd D = ldlt.vectorD();
-  // (Eigen's LDLT reports NumericalIssue for exactly semi-definite matrices too: the pivots decide.)
-  if (D.size() > 0 && D.allFinite() && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
-  const linalg::SymmetricEigen es = linalg::symmetricEigen(pr->H);
-  const Eigen::VectorXd& l = es.values;
-  const Eigen::MatrixXd& U = es.vectors;
-  const Eigen::VectorXd keep = (l.array() > 1e-12 * l.cwiseAbs().maxCoeff()).cast<double>();
-  pr->H = U * (l.cwiseProduct(keep)).asDiagonal() * U.transpose();
-  pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);
-}
-
 void checkObservations(const std::vector<std::pair<int, Vec2>>& obs, const std::vector<Mat2>& whitening) {
   checkKeyframeObservations("FixedLagSmoother", obs, whitening);
 }

@@ -1,12 +1,15 @@
 #include "previo/graph/problem.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "previo/graph/prior_factor.h"
+#include "previo/linalg/dense_decompositions.h"
 #include "previo/vision/landmark_block.h"
 
 namespace previo {
@@ -126,6 +129,28 @@ Mat15 localCongruence(const Mat15& Ja, const Mat15& M, const Mat15& Jc) {
   return B;
 }
 }  // namespace
+
+// The test leaves out the rows (and columns) that are exactly zero, most of the velocity and bias rows
+// of keyframes tied to the oldest one by landmarks alone: the LDL^T pivots them last (it orders by the
+// diagonal's magnitude) with pivots exactly zero, which pass the test, and they take no part in the other
+// pivots; so the test is the same (up to round-off in the pivots) on the rest, 40-50 % of the rows on the
+// figure-eight of bench/bench_pipeline.py.
+void projectPositiveSemidefinite(LinearPrior* pr) {
+  std::vector<int> nonzero;
+  for (int i = 0; i < pr->H.rows(); ++i)
+    if (!(pr->H.row(i).array() == 0.0).all()) nonzero.push_back(i);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Eigen::MatrixXd(pr->H(nonzero, nonzero)));
+  const Eigen::VectorXd D = ldlt.vectorD();
+  // (Eigen's LDLT reports NumericalIssue for exactly semi-definite matrices too: the pivots decide.)
+  if (D.size() > 0 && D.allFinite() && D.minCoeff() > -1e-9 * D.cwiseAbs().maxCoeff()) return;
+  const linalg::SymmetricEigen es = linalg::symmetricEigen(pr->H);
+  const Eigen::VectorXd& l = es.values;
+  const Eigen::MatrixXd& U = es.vectors;
+  const Eigen::VectorXd keep = (l.array() > 1e-12 * l.cwiseAbs().maxCoeff()).cast<double>();
+  pr->H = U * (l.cwiseProduct(keep)).asDiagonal() * U.transpose();
+  pr->b = U * keep.asDiagonal() * (U.transpose() * pr->b);
+}
+
 
 double linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::MatrixXd* H,
                       Eigen::VectorXd* g) {

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
+
 #include "previo/graph/prior_factor.h"
 
 #include <numeric>
@@ -74,6 +76,51 @@ TEST(Problem, LinearizePriorIsTheFullProductOfTheLocalJacobians) {
   }
   EXPECT_LT((H - J.transpose() * pr.H * J).norm(), 1e-12 * pr.H.norm());
   EXPECT_LT((g - J.transpose() * (pr.H * d + pr.b)).norm(), 1e-12 * g.norm());
+}
+
+// A prior whose rows 5..9 are exactly zero (a keyframe's velocity and biases that only landmarks tie to
+// the oldest one): positive semi-definite, it is kept as it is; with one negative direction among the
+// other rows, that direction (and b's components along it and the zero rows) is dropped, the rest kept.
+TEST(Problem, APriorKeepsItsPositiveSemiDefinitePartAndItsZeroRows) {
+  std::srand(5);
+  const int n = 15, z0 = 5, nz = 5;
+  Eigen::MatrixXd Q = Eigen::MatrixXd(Eigen::HouseholderQR<Eigen::MatrixXd>(Eigen::MatrixXd::Random(n - nz, n - nz)).householderQ());
+  Eigen::VectorXd l = Eigen::VectorXd::LinSpaced(n - nz, 1.0, 10.0);
+  auto embed = [&](const Eigen::MatrixXd& M) {  // rows and columns z0..z0+nz-1 zero
+    std::vector<int> at;
+    for (int i = 0; i < n; ++i)
+      if (i < z0 || i >= z0 + nz) at.push_back(i);
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+    H(at, at) = M;
+    return H;
+  };
+  LinearPrior pr;
+  pr.H = embed(Q * l.asDiagonal() * Q.transpose());
+  pr.b = pr.H * Eigen::VectorXd::Random(n);  // in the range of H
+  const LinearPrior psd = pr;
+  projectPositiveSemidefinite(&pr);
+  EXPECT_EQ(pr.H, psd.H);
+  EXPECT_EQ(pr.b, psd.b);
+
+  l[0] = -3.0;  // one clearly negative direction, Q.col(0)
+  pr.H = embed(Q * l.asDiagonal() * Q.transpose());
+  const Eigen::VectorXd b = Eigen::VectorXd::Random(n);
+  pr.b = b;
+  projectPositiveSemidefinite(&pr);
+  l[0] = 0.0;
+  EXPECT_LT((pr.H - embed(Q * l.asDiagonal() * Q.transpose())).norm(), 1e-12 * pr.H.norm());
+  EXPECT_LT(pr.H.middleRows(z0, nz).norm(), 1e-12 * pr.H.norm());  // zero to round-off (the eigenvectors mix them)
+  Eigen::MatrixXd Qf = Eigen::MatrixXd::Zero(n, n - nz);  // Q's columns in the full space
+  for (int i = 0, j = 0; i < n; ++i)
+    if (i < z0 || i >= z0 + nz) Qf.row(i) = Q.row(j++);
+  const Eigen::MatrixXd kept = Qf.rightCols(n - nz - 1);  // the positive directions
+  EXPECT_LT((pr.b - kept * (kept.transpose() * b)).norm(), 1e-12 * b.norm());  // b along them only
+
+  pr.H.setZero();  // an all-zero prior stays zero
+  pr.b.setZero();
+  projectPositiveSemidefinite(&pr);
+  EXPECT_EQ(pr.H.norm(), 0.0);
+  EXPECT_EQ(pr.b.norm(), 0.0);
 }
 
 }  // namespace

@@ -76,6 +76,13 @@ class Problem {
   std::shared_ptr<LinearPrior> prior_;
 };
 
+// Keeps a marginalization's prior positive semi-definite. The Schur complement of a positive
+// semi-definite system is positive semi-definite; round-off (an ill-conditioned landmark or keyframe
+// block) can leave negative directions, along which the prior's cost would be unbounded below and a
+// window would run away. A cheap LDL^T test of H; only when it finds a clearly negative pivot are H's
+// negative eigenvalues dropped, with b's components along them.
+void projectPositiveSemidefinite(LinearPrior* prior);
+
 // Gauss-Newton Hessian and gradient of a linear prior wrt the right perturbations of its keys at the
 // given states (the chart Jacobians of local() applied to H and b); returns its cost there.
 double linearizePrior(const LinearPrior& p, const std::vector<KeyframeState>& states, Eigen::MatrixXd* H,
