@@ -251,7 +251,6 @@ def main(argv=None) -> int:
                     times[j].append(dt)
         it, ot = np.array(times[0]), np.array(times[1])
         hist, causal = [h.x for h in runs[1].s.history()], [h.x for h in runs[1].s.causal_history()]
-        g_ate = None
         if failed:
             print(f"{'gtsam ISAM2, ' + vision + ' factors':<34} failed: {failed}")
         else:

@@ -64,7 +64,6 @@ bool warpedTemplate(const float* tiles, int n_levels, const Eigen::Matrix2d& A, 
   const int lr = static_cast<int>(std::fmin(std::fmax(lr_real, 0.0), n_levels - 1.0));  // fmax maps NaN to 0
   const Eigen::Matrix2d M = Ainv * std::exp2(level - lr);  // current-level offsets -> tile-level offsets
   const float* tile = tiles + static_cast<std::ptrdiff_t>(lr) * kTile * kTile;
-  const double last = kTile - 1.001;  // the last row and column are read with weight 0.999
   bool inside = true;
   for (int i = 0; i < kBorderedPatch; ++i)
     for (int j = 0; j < kBorderedPatch; ++j) {
@@ -72,11 +71,7 @@ bool warpedTemplate(const float* tiles, int n_levels, const Eigen::Matrix2d& A, 
       const double x = kTileCentre + M(0, 0) * ox + M(0, 1) * oy;
       const double y = kTileCentre + M(1, 0) * ox + M(1, 1) * oy;
       inside = inside && x >= 0 && y >= 0 && x <= kTile - 1 && y <= kTile - 1;
-      const double xc = std::fmin(std::fmax(x, 0.0), last), yc = std::fmin(std::fmax(y, 0.0), last);
-      const double x0 = std::floor(xc), y0 = std::floor(yc), fx = xc - x0, fy = yc - y0;
-      const float* v = tile + static_cast<int>(y0) * kTile + static_cast<int>(x0);
-      (*P)(i, j) = (double(v[0]) * (1 - fx) + double(v[1]) * fx) * (1 - fy) +
-                   (double(v[kTile]) * (1 - fx) + double(v[kTile + 1]) * fx) * fy;
+      (*P)(i, j) = sampleClamped(tile, kTile, kTile, x, y);
     }
   return inside;
 }

@@ -5,6 +5,8 @@
 // patch with the template. A patch without texture, that leaves its region or diverges is reported as not
 // converged, never an error.
 #pragma once
+#include <cmath>
+#include <cstddef>
 #include <Eigen/Core>
 #include <cstdint>
 
@@ -23,6 +25,19 @@ struct GreyImageView {
   const std::uint8_t* data = nullptr;
   int width = 0, height = 0;
 };
+
+// Bilinear sample of a row-major image of width x height pixels at (x, y), clamped to [0, width - 1.001]
+// x [0, height - 1.001] (so the last row and column are read with weight 0.999; NaN maps to 0). For the
+// 8-bit images and the float reference tiles alike.
+template <class Pixel>
+double sampleClamped(const Pixel* data, int width, int height, double x, double y) {
+  x = std::fmin(std::fmax(x, 0.0), width - 1.001);
+  y = std::fmin(std::fmax(y, 0.0), height - 1.001);
+  const double x0 = std::floor(x), y0 = std::floor(y), fx = x - x0, fy = y - y0;
+  const Pixel* v = data + static_cast<std::ptrdiff_t>(y0) * width + static_cast<std::ptrdiff_t>(x0);
+  return (double(v[0]) * (1 - fx) + double(v[1]) * fx) * (1 - fy) +
+         (double(v[width]) * (1 - fx) + double(v[width + 1]) * fx) * fy;
+}
 
 // The pixels [x_min, x_max] x [y_min, y_max] an aligned patch must stay inside.
 struct PatchRegion {
