@@ -34,6 +34,18 @@ def test_undistortion_matches_the_camera_model(calibration):
     assert cam.model is model and cam.K is not model.K and np.array_equal(cam.K, model.K)
 
 
+def test_radtan_undistortion_reprojects_to_its_tolerance():
+    """Radial-tangential undistortion stops at a reprojection error of 1e-12 px (camera_points.py): over a
+    grid of the EuRoC cam0 image with its corners every point reprojects within 2e-12 px (the 1e-12 of the
+    criterion plus OpenCV's projection rounding, ~1e-13 px at these coordinates)."""
+    cam = CameraPoints.from_calibration(Calibration.euroc_default())
+    w, h = cam.resolution
+    u, v = np.meshgrid(np.linspace(0, w - 1, 48), np.linspace(0, h - 1, 31))
+    px = np.c_[u.ravel(), v.ravel()]
+    err = np.abs(cam.normalized_to_pixel(cam.pixel_to_normalized(px)) - px).max()
+    assert err < 2e-12, err
+
+
 @pytest.mark.parametrize("calibration", [Calibration.euroc_default(), equidistant_calibration()],
                          ids=["radtan", "equidistant"])
 def test_pixel_jacobian_matches_central_differences(calibration):

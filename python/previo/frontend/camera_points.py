@@ -2,9 +2,12 @@
 
 CameraPoints holds a CameraModel (its names and checks: DISTORTION_MODELS in datasets/camera.py) with a
 known resolution, and computes the same maps with OpenCV, which is faster on the tracker's batches:
-radial-tangential is OpenCV's 4-coefficient model, equidistant its fisheye model. Undistortion iterates to
-1e-14 (OpenCV's default 5 iterations leave ~0.3 px at the corners of the EuRoC cam0 image, too much for a
-tracker whose errors are a tenth of a pixel).
+radial-tangential is OpenCV's 4-coefficient model, equidistant its fisheye model. Undistortion iterates until
+the point reprojects within 1e-12 px (radial-tangential) or the angle's Newton step is below 1e-14 rad
+(equidistant): OpenCV's default 5 iterations leave ~0.3 px at the corners of the EuRoC cam0 image, too much
+for a tracker whose errors are a tenth of a pixel. A tighter pixel tolerance is not reachable: pixel
+coordinates near 750 round at ~1e-13 px, and points that never get below it run to the 100-iteration cap
+(1e-14 px took 3x the time of 1e-12 px, for results within 2e-12 px; docs/measurements/frontend_speed.md).
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ import numpy as np
 
 from previo.datasets.camera import CameraModel
 
-_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
+_CRITERIA_PX = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)  # reprojection error [px]
+_CRITERIA_RAD = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)  # Newton step in the angle [rad]
 
 
 def homogeneous(x: np.ndarray) -> np.ndarray:
@@ -96,9 +100,9 @@ class CameraPoints:
             return np.zeros((0, 2))
         D = np.asarray(self.model.distortion)
         if self.model.distortion_model == "equidistant":
-            out = cv2.fisheye.undistortPoints(px, self.K, D, criteria=_CRITERIA)
+            out = cv2.fisheye.undistortPoints(px, self.K, D, criteria=_CRITERIA_RAD)
         elif self.model.distortion_model == "radial-tangential":
-            out = cv2.undistortPoints(px, self.K, D, criteria=_CRITERIA)
+            out = cv2.undistortPoints(px, self.K, D, criteria=_CRITERIA_PX)
         else:
             fu, fv, cu, cv = self.intrinsics
             return (px.reshape(-1, 2) - (cu, cv)) / (fu, fv)
