@@ -482,11 +482,12 @@ class Frontend:
         which near the border of a distorted image is a fraction of a pixel (0.5 px in the EuRoC cam0
         corners, where J shrinks by up to 1.95 x), and rejects good tracks there."""
         h0, h1 = homogeneous(x0), homogeneous(x1)
-        J1 = self.cam.pixel_jacobian(x1)
         if model == "H":
+            J1 = self.cam.pixel_jacobian(x1)
             p = h0 @ M.T
             r = p[:, :2] / p[:, 2:] - x1
             err = np.linalg.norm(np.einsum("nij,nj->ni", J1, r), axis=1)
-        else:
-            err = np.maximum(_line_distance_px(h0 @ M.T, h1, J1), _line_distance_px(h1 @ M, h0, self.cam.pixel_jacobian(x0)))
+        else:  # both images' Jacobians in one call (OpenCV's are per point: the same values)
+            J = self.cam.pixel_jacobian(np.concatenate((x1, x0)))
+            err = np.maximum(_line_distance_px(h0 @ M.T, h1, J[:len(x1)]), _line_distance_px(h1 @ M, h0, J[len(x1):]))
         return err < self.cfg.ransac_threshold_px
