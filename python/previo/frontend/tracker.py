@@ -107,7 +107,7 @@ def _predict(cam: CameraPoints, xn: np.ndarray, px: np.ndarray, R_prev_cur: np.n
     tracks rotated behind the camera or out of the image keep their last pixel."""
     b = homogeneous(xn) @ R_prev_cur  # rows: (R^T b)^T
     front = b[:, 2] > 0.1
-    pred = px.astype(np.float64).copy()
+    pred = px.astype(np.float64)  # a new array
     if np.any(front):
         p = cam.project(b[front])
         inside = cam.in_image(p)
