@@ -211,7 +211,7 @@ void IncrementalSmoother::addObservations(int k, const std::vector<std::pair<int
   }
 }
 
-int IncrementalSmoother::relinearize(double tol, bool whole_run) {
+int IncrementalSmoother::relinearize(double tol, bool whole_run, const std::vector<std::pair<int, Vec2>>* seen_now) {
   std::set<int> kfs, pts;
   // Within the cached keyframes only, unless asked for the whole run: relinearizing an older variable
   // would re-eliminate its clique's subtree, whose cached information was dropped (a spike in proportion
@@ -227,15 +227,24 @@ int IncrementalSmoother::relinearize(double tol, bool whole_run) {
       kfs.insert(k);
     }
   }
-  for (auto it = point_track_.lower_bound(k0 > 0 ? pose_node_[k0] : 0); it != point_track_.end(); ++it) {
-    const auto& pn = *it;
-    const Eigen::VectorXd& s = tree_.step(pn.first);
+  auto relinearizePoint = [&](int id, Track& tr) {
+    const Eigen::VectorXd& s = tree_.step(tr.point);
     if (s.cwiseAbs().maxCoeff() > tol) {
-      tracks_[pn.second].theta += s;
-      tree_.clearStep(pn.first);
-      pts.insert(pn.second);
+      tr.theta += s;
+      tree_.clearStep(tr.point);
+      pts.insert(id);
     }
-  }
+  };
+  const int first_node = k0 > 0 ? pose_node_[k0] : 0;
+  for (auto it = point_track_.lower_bound(first_node); it != point_track_.end(); ++it)
+    relinearizePoint(it->second, tracks_[it->second]);
+  // An older point that the new keyframe sees again: its clique is in this update's top anyway, and so
+  // are its views' cliques, mostly (docs/incremental_smoothing.md, "Relinearization").
+  if (seen_now)
+    for (const auto& o : *seen_now) {
+      auto f = tracks_.find(o.first);
+      if (f != tracks_.end() && f->second.point >= 0 && f->second.point < first_node) relinearizePoint(f->first, f->second);
+    }
   std::set<int> factors, landmarks(pts.begin(), pts.end());
   for (int k : kfs) {
     factors.insert(kf_factors_of_[k].begin(), kf_factors_of_[k].end());
@@ -328,7 +337,7 @@ IncrementalUpdate IncrementalSmoother::addKeyframe(double t, const Preintegrated
   checkKeyframeObservations(kWho, obs, whitening);
   const auto t0 = std::chrono::steady_clock::now();
   IncrementalUpdate up;
-  up.relinearized += relinearize(opt_.relinearize_threshold, false);
+  up.relinearized += relinearize(opt_.relinearize_threshold, false, &obs);
   const KeyframeState prev = estimate(numKeyframes() - 1);
   const KeyframeState predicted(pim.predict(prev.nav, prev.ba, prev.bg), prev.ba, prev.bg);
   if (!(predicted.nav.p.allFinite() && predicted.nav.v.allFinite() && predicted.nav.R.allFinite()))

@@ -36,8 +36,8 @@ struct IncrementalOptions {
   double zero_velocity_sigma = 0.01;
   // Memory: cliques that no update eliminated in this many keyframes' updates keep no cached separator
   // information (BayesTree::setCacheHorizon), and the updates relinearize only the variables of this
-  // many latest keyframes, points first seen there (converge() relinearizes the whole run); 0 keeps
-  // everything and relinearizes everything.
+  // many latest keyframes, the points first seen there and the points the new keyframe sees again
+  // (converge() relinearizes the whole run); 0 keeps everything and relinearizes everything.
   int cached_keyframes = 100;
   // Keyframes whose factors' cost the update reports (IncrementalUpdate.report.final_cost; 0: none,
   // the cost is then 0). The pipeline's consistency monitor asks for its window.
@@ -121,9 +121,10 @@ class IncrementalSmoother {
   // views; projection: the views in `keyframes`, all if empty).
   void relinearizeLandmark(int id, Track& tr, const std::set<int>* keyframes = nullptr);
   bool observationFactor(const Track& tr, std::size_t a, HessianFactor* f) const;
-  // Moves the linearization point of every variable whose step exceeds tol (of the cached keyframes and
-  // their points, or of the whole run); relinearizes their factors.
-  int relinearize(double tol, bool whole_run);
+  // Moves the linearization point of every variable whose step exceeds tol (of the cached keyframes,
+  // the points first seen there and the points of `seen_now`, or of the whole run); relinearizes their
+  // factors.
+  int relinearize(double tol, bool whole_run, const std::vector<std::pair<int, Vec2>>* seen_now = nullptr);
   void eliminateAndSolve(double wildfire, IncrementalUpdate* up);
   bool pointAtEstimates(const Track& tr, Vec3* p) const;
   // Cost at the current estimates of the keyframe factors within the last `keyframes` keyframes and of
