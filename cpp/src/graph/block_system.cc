@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "previo/graph/dense_elimination.h"
+
 namespace previo {
 
 BlockSystem::BlockSystem(int n, const std::vector<std::pair<int, int>>& pairs, int dense_max_dim,
@@ -175,9 +177,8 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping, const std::vector<Ma
       }
     }
     dense_.diagonal() += damping;
-    if (!llt_) llt_ = std::make_unique<Eigen::LLT<Eigen::MatrixXd>>(dim());
-    llt_->compute(dense_);
-    return llt_->info() == Eigen::Success;
+    // The lower triangle becomes the Cholesky factor L (the AVX2 kernel where the CPU has it).
+    return dense::kernels().factorFrontal(dense_.data(), dim(), dim());
   }
   chol_->setZero();
   for (std::size_t b = 0; b < block_ij_.size(); ++b) {
@@ -202,9 +203,14 @@ bool BlockSystem::factorize(const Eigen::VectorXd& damping, const std::vector<Ma
 }
 
 Eigen::MatrixXd BlockSystem::solveFactored(const Eigen::MatrixXd& rhs) const {
-  if (isDense(n_, dense_max_dim_)) return llt_->solve(rhs);
   Eigen::MatrixXd x = rhs;
-  chol_->solveInPlace(x);
+  if (isDense(n_, dense_max_dim_)) {
+    const auto L = dense_.triangularView<Eigen::Lower>();
+    L.solveInPlace(x);
+    L.transpose().solveInPlace(x);
+  } else {
+    chol_->solveInPlace(x);
+  }
   return x;
 }
 
@@ -241,6 +247,27 @@ bool BlockSystem::inverseColumns(const std::vector<int>& keyframes, Eigen::Matri
   }
   *cols = solveFactored(E);
   return cols->allFinite();
+}
+
+bool BlockSystem::marginal(const std::vector<int>& keyframes, Eigen::MatrixXd* C) {
+  const int k = static_cast<int>(keyframes.size()), m = 15 * k;
+  bool trailing = isDense(n_, dense_max_dim_) && numPoints() == 0;
+  for (int a = 0; a < k && trailing; ++a) trailing = keyframes[a] == n_ - k + a;
+  if (!trailing) {
+    Eigen::MatrixXd cols;
+    if (!inverseColumns(keyframes, &cols)) return false;
+    C->resize(m, m);
+    for (int a = 0; a < k; ++a) C->middleRows<15>(15 * a) = cols.middleRows<15>(15 * keyframes[a]);
+    *C = (0.5 * (*C + C->transpose())).eval();
+    return true;
+  }
+  // H = L L^T with the keyframes last: the trailing block of H^-1 is (L_22 L_22^T)^-1 = L_22^-T L_22^-1.
+  if (!factorize(Eigen::VectorXd::Zero(dim()), {}, {})) return false;
+  Eigen::MatrixXd Linv = Eigen::MatrixXd::Identity(m, m);
+  dense_.bottomRightCorner(m, m).triangularView<Eigen::Lower>().solveInPlace(Linv);
+  const Eigen::MatrixXd LtL = Linv.transpose() * Linv;
+  *C = 0.5 * (LtL + LtL.transpose());
+  return C->allFinite();
 }
 
 }  // namespace previo

@@ -415,12 +415,10 @@ Eigen::MatrixXd marginalCovariance(Problem& problem, const std::vector<int>& key
   lin.linearize();
   Eigen::VectorXd g;
   BlockSystem& sys = lin.reduced(&g);
-  Eigen::MatrixXd cols;
-  if (!sys.inverseColumns(keyframes, &cols))
+  Eigen::MatrixXd C;
+  if (!sys.marginal(keyframes, &C))
     throw std::runtime_error("marginalCovariance: the information matrix is singular (gauge not fixed?)");
-  Eigen::MatrixXd C(15 * keyframes.size(), 15 * keyframes.size());
-  for (std::size_t a = 0; a < keyframes.size(); ++a) C.middleRows<15>(15 * a) = cols.middleRows<15>(15 * keyframes[a]);
-  return 0.5 * (C + C.transpose());
+  return C;
 }
 
 }  // namespace previo

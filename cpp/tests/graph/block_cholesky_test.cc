@@ -111,6 +111,35 @@ TEST(BlockCholesky, SparseSolveAndInverseColumnsAgreeWithDenseLLT) {
   }
 }
 
+// BlockSystem::marginal: the trailing keyframes' block from the dense factor alone, any other set (and
+// the sparse path) from inverseColumns; all against the rows of the dense inverseColumns.
+TEST(BlockCholesky, MarginalIsTheKeyframesBlockOfTheInverse) {
+  std::mt19937 rng(11);
+  for (int K : {1, 2, 6, 20}) {
+    const RandomSystem s = randomSystem(K, 4, K / 3, &rng);
+    BlockSystem dense(K, s.pairs, 1 << 30, s.pose_pairs), sparse(K, s.pairs, 0, s.pose_pairs);
+    const std::mt19937 values = rng;
+    for (auto* sys : {&dense, &sparse}) {
+      std::mt19937 r = values;
+      fill(s, K, 1e-2, &r, sys);
+    }
+    rng.discard(1000);
+    std::vector<std::vector<int>> sets{{K - 1}};
+    if (K > 1) sets.push_back({K - 2, K - 1});
+    if (K > 2) sets.push_back({0, K - 1});
+    for (const auto& kfs : sets) {
+      Eigen::MatrixXd cols, ref(15 * kfs.size(), 15 * kfs.size()), Cd, Cs;
+      ASSERT_TRUE(dense.inverseColumns(kfs, &cols));
+      for (std::size_t a = 0; a < kfs.size(); ++a) ref.middleRows<15>(15 * a) = cols.middleRows<15>(15 * kfs[a]);
+      ASSERT_TRUE(dense.marginal(kfs, &Cd));
+      ASSERT_TRUE(sparse.marginal(kfs, &Cs));
+      EXPECT_LT((Cd - ref).norm(), 1e-10 * ref.norm()) << K << " " << kfs.size();
+      EXPECT_LT((Cs - ref).norm(), 1e-10 * ref.norm()) << K << " " << kfs.size();
+      EXPECT_EQ((Cd - Cd.transpose()).norm(), 0.0);
+    }
+  }
+}
+
 TEST(BlockCholesky, LargeBandedSystemSolvesToRoundOff) {
   // The batch bench's shape: 600 keyframes, co-visibility 30 keyframes wide, long-range loops.
   std::mt19937 rng(5);
@@ -146,6 +175,7 @@ TEST(BlockCholesky, ReportsSystemsThatAreNotPositiveDefinite) {
     EXPECT_FALSE(sys.solve(Eigen::VectorXd::Zero(15 * K), rhs, &x)) << dense_max;
     Eigen::MatrixXd cols;
     EXPECT_FALSE(sys.inverseColumns({3}, &cols)) << dense_max;
+    EXPECT_FALSE(sys.marginal({K - 1}, &cols)) << dense_max;
   }
 }
 

@@ -234,6 +234,23 @@ TEST(Covariance, MarginalCovarianceIsTheInverseOfTheReducedInformation) {
   EXPECT_LT((C.topRightCorner(15, 15) - C39).norm(), 1e-6 * C39.norm());
 }
 
+// The latest keyframes' marginal (the fixed-lag smoother's latestCovariance) is read off the trailing
+// block of the dense Cholesky factor; the reference is the same block of H^-1 by a full LLT solve.
+TEST(Covariance, MarginalOfTheLatestKeyframesIsTheirBlockOfTheInverse) {
+  const Sim s = simulate(10, 40, 1.0);
+  Problem p = buildProblem(s, VisionModel::kStructureless, 0.0);
+  solve(p);
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  linearizeDense(p, &H, &g);
+  const Eigen::MatrixXd Hinv = H.llt().solve(Eigen::MatrixXd::Identity(H.rows(), H.cols()));
+  const int n = p.numKeyframes();
+  for (const std::vector<int>& kfs : {std::vector<int>{n - 1}, std::vector<int>{n - 2, n - 1}}) {
+    const Eigen::MatrixXd ref = Hinv.bottomRightCorner(15 * kfs.size(), 15 * kfs.size());
+    EXPECT_LT((marginalCovariance(p, kfs) - ref).norm(), 1e-9 * ref.norm()) << kfs.size();
+  }
+}
+
 TEST(FixedLag, EqualsBatchWhenTheWindowHoldsEverything) {
   const Sim s = simulate(12, 50, 1.0);
   VisionOptions vo;

@@ -79,6 +79,10 @@ class BlockSystem {
   // Columns of H^{-1} for the given keyframes (15 each), i.e. marginal covariance blocks when H is the
   // information matrix (a system without point variables). Returns false if H is not positive definite.
   bool inverseColumns(const std::vector<int>& keyframes, Eigen::MatrixXd* cols);
+  // The marginal covariance block (15k x 15k, symmetric) of the given keyframes: the rows of
+  // inverseColumns, or, on the dense path for the last k keyframes in order, from the trailing block
+  // of the Cholesky factor alone (no solves over the whole system). False if H is not positive definite.
+  bool marginal(const std::vector<int>& keyframes, Eigen::MatrixXd* C);
   Eigen::MatrixXd dense() const;
   void fillDense(Eigen::MatrixXd* H) const;
 
@@ -99,9 +103,8 @@ class BlockSystem {
   std::vector<int> point_slot0_;  // per point: first entry in point_slots_; one more at the end
   std::vector<int> point_slots_;
   std::unique_ptr<BlockCholesky> chol_;
-  // Dense path.
+  // Dense path: the assembled matrix, its lower triangle overwritten by the Cholesky factor.
   Eigen::MatrixXd dense_;
-  std::unique_ptr<Eigen::LLT<Eigen::MatrixXd>> llt_;
 };
 
 }  // namespace previo
