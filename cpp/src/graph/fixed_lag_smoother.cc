@@ -56,6 +56,7 @@ void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15
   causal_.push_back(window_.back());
   addTrackObservations(window_.back().id, obs, whitening);
   prior_ = LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)};
+  window_prior_.reset();
   have_latest_cov_ = false;
 }
 
@@ -69,9 +70,12 @@ Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
     p.addFactor(edges_[k].imu->cloneWithKeys(keys));
     p.addFactor(edges_[k].bias->cloneWithKeys(keys));
   }
-  LinearPrior pr = prior_;
-  for (int& k : pr.keys) k -= id0;
-  p.setLinearPrior(pr);
+  if (!window_prior_) {
+    auto pr = std::make_shared<LinearPrior>(prior_);
+    for (int& k : pr->keys) k -= id0;
+    window_prior_ = std::move(pr);
+  }
+  p.setLinearPrior(window_prior_);
   const KeyframeState at_rest;  // v = 0 (only the velocity rows of the factor are used)
   const int nkeys = only_oldest ? 1 : static_cast<int>(window_.size());
   for (int k = 0; k < nkeys; ++k)
@@ -179,7 +183,8 @@ void FixedLagSmoother::marginalizeOldest() {
   np.H = 0.5 * (Hrr + Hrr.transpose());
   np.b = gr;
   projectPositiveSemidefinite(&np);
-  prior_ = np;
+  prior_ = std::move(np);
+  window_prior_.reset();
 
   for (auto it = tracks_.begin(); it != tracks_.end();) {
     auto& obs = it->second;
@@ -220,6 +225,7 @@ void FixedLagSmoother::resetWindow(const KeyframeState& x) {
   s << Vec3::Constant(opt_.reset_sigma_rot), Vec3::Constant(opt_.reset_sigma_pos), Vec3::Constant(opt_.reset_sigma_vel),
       Vec3::Constant(opt_.reset_sigma_acc_bias), Vec3::Constant(opt_.reset_sigma_gyro_bias);
   prior_ = LinearPrior{{last.id}, {x}, Eigen::MatrixXd(s.cwiseAbs2().cwiseInverse().asDiagonal()), Eigen::VectorXd::Zero(15)};
+  window_prior_.reset();
 }
 
 std::vector<KeyframeEstimate> FixedLagSmoother::history() const {

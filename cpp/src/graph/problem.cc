@@ -77,13 +77,16 @@ void Problem::setLandmarkPoint(int id, const Vec3& p) {
   l.has_point = true;
 }
 
-void Problem::setLinearPrior(const LinearPrior& p) {
+void Problem::setLinearPrior(const LinearPrior& p) { setLinearPrior(std::make_shared<const LinearPrior>(p)); }
+
+void Problem::setLinearPrior(std::shared_ptr<const LinearPrior> prior) {
+  const LinearPrior& p = *prior;
   const long n = 15 * static_cast<long>(p.keys.size());
   if (p.keys.size() != p.linearization.size() || p.H.rows() != n || p.H.cols() != n || p.b.size() != n)
     throw std::invalid_argument("Problem::setLinearPrior: inconsistent sizes");
   for (int k : p.keys)
     if (k < 0 || k >= numKeyframes()) throw std::invalid_argument("Problem::setLinearPrior: unknown keyframe");
-  prior_ = std::make_shared<LinearPrior>(p);
+  prior_ = std::move(prior);
 }
 
 bool Problem::triangulateLandmark(Landmark* l) const { return previo::triangulateLandmark(vision_, states_, l); }

@@ -129,8 +129,11 @@ class FixedLagSmoother {
   std::map<int, std::vector<TrackObservation>> tracks_;
   std::map<int, Vec3> points_;
   std::set<int> stationary_;  // window keyframe ids with a zero-velocity factor
-  // Prior over keyframe ids (keys are ids, not window positions).
+  // Prior over keyframe ids (keys are ids, not window positions), and the same with its keys as window
+  // positions, shared by the problems built until the prior or the window's first keyframe changes
+  // (reset where prior_ is set).
   LinearPrior prior_;
+  mutable std::shared_ptr<const LinearPrior> window_prior_;
   std::vector<KeyframeEstimate> done_, causal_;
   int next_id_ = 0;
   int resets_ = 0;

@@ -41,6 +41,8 @@ class Problem {
   // Initial point of a landmark (kLandmark model; otherwise a warm start for triangulation).
   void setLandmarkPoint(int landmark_id, const Vec3& p_W);
   void setLinearPrior(const LinearPrior& prior);
+  // The same, shared without a copy (problems built one after another over the same prior).
+  void setLinearPrior(std::shared_ptr<const LinearPrior> prior);
   void clearLinearPrior() { prior_.reset(); }
 
   int numKeyframes() const { return static_cast<int>(states_.size()); }
@@ -73,7 +75,7 @@ class Problem {
   std::vector<KeyframeState> states_;
   std::vector<std::shared_ptr<KeyframeFactor>> factors_;
   std::unordered_map<int, Landmark> landmarks_;
-  std::shared_ptr<LinearPrior> prior_;
+  std::shared_ptr<const LinearPrior> prior_;
 };
 
 // Keeps a marginalization's prior positive semi-definite. The Schur complement of a positive
