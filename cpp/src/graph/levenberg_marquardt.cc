@@ -403,7 +403,9 @@ SolveReport solve(Problem& problem, const SolverOptions& o) {
 }
 
 double linearizeDense(Problem& problem, Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  // Nothing is factored: the dense path's pattern, without the sparse path's symbolic analysis.
   SolverOptions o;
+  o.dense_max_dim = std::numeric_limits<int>::max();
   Linearizer lin(problem, o);
   const double cost = lin.linearize();
   *H = lin.reduced(g).dense();
