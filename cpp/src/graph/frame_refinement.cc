@@ -67,7 +67,7 @@ FrameRefinement refineFrame(const VisionOptions& vision, const KeyframeState& pr
 
 Mat3 pointInformation(const VisionOptions& vision, const NavState& x, const Vec2& uv, const Mat2& W, const Vec3& p_W) {
   Projection pr;
-  if (!project(x, vision.camera, p_W, uv, 0.0, &pr)) return Mat3::Zero();
+  if (!project(x, vision.camera, p_W, uv, 0.0, &pr, ProjectionJacobians::kPoint)) return Mat3::Zero();
   const Mat23 J = W * pr.J_point / vision.sigma;
   return J.transpose() * J;
 }

@@ -18,7 +18,9 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 bool projectionRows(const VisionOptions& vo, const NavState& x, const Observation& o, const Vec3& p,
                     double min_depth, Vec2* r, Mat26* Jp = nullptr, Mat23* Jl = nullptr) {
   Projection pr;
-  if (!project(x, vo.camera, p, o.uv, min_depth, &pr, Jp != nullptr)) return false;
+  if (!project(x, vo.camera, p, o.uv, min_depth, &pr,
+               Jp ? ProjectionJacobians::kPoseAndPoint : ProjectionJacobians::kNone))
+    return false;
   const Mat2 Wo = (1.0 / vo.sigma) * o.W;
   *r = Wo * pr.r;
   if (Jp) {

@@ -85,7 +85,7 @@ bool refinePoint(const std::vector<const NavState*>& poses, const std::vector<Ve
     Mat3 H = Mat3::Zero();
     Vec3 g = Vec3::Zero();
     for (std::size_t k = 0; k < poses.size(); ++k) {
-      if (!project(*poses[k], cam, p, uv[k], min_depth, &pr)) return false;
+      if (!project(*poses[k], cam, p, uv[k], min_depth, &pr, ProjectionJacobians::kPoint)) return false;
       const Mat2 Wk = W ? (*W)[k] : Mat2::Identity();
       const Vec2 r = Wk * pr.r;
       const Mat23 J = Wk * pr.J_point;

@@ -88,12 +88,15 @@ TEST(Projection, JacobiansMatchCentralDifferences) {
       Vec3 dp = Vec3::Zero();
       if (c < 6) d[c] = h; else dp[c - 6] = h;
       Projection a, b;
-      project(x.retract(d), cam, pW + dp, uv, 0.01, &a, false);
-      project(x.retract(-d), cam, pW - dp, uv, 0.01, &b, false);
+      project(x.retract(d), cam, pW + dp, uv, 0.01, &a, ProjectionJacobians::kNone);
+      project(x.retract(-d), cam, pW - dp, uv, 0.01, &b, ProjectionJacobians::kNone);
       Jn.col(c) = (a.r - b.r) / (2 * h);
     }
     EXPECT_LT((Jn.leftCols<6>() - pr.J_pose).cwiseAbs().maxCoeff(), 1e-7);
     EXPECT_LT((Jn.rightCols<3>() - pr.J_point).cwiseAbs().maxCoeff(), 1e-7);
+    Projection q;  // the point's Jacobian alone: the same numbers
+    ASSERT_TRUE(project(x, cam, pW, uv, 0.01, &q, ProjectionJacobians::kPoint));
+    EXPECT_TRUE(q.J_point == pr.J_point && q.r == pr.r);
   }
 }
 

@@ -23,9 +23,13 @@ inline Vec3 pointInCamera(const NavState& x, const CameraExtrinsics& cam, const 
   return cam.R_BC.transpose() * (x.R.transpose() * (p_W - x.p) - cam.t_BC);
 }
 
+// Which Jacobians project() fills (the others are left unset): triangulation needs the point's only.
+enum class ProjectionJacobians { kNone, kPoint, kPoseAndPoint };
+
 // Returns false (and leaves *out's Jacobians unset) if the point is not in front of the camera by
 // more than min_depth: cheirality is reported to the caller, never divided through.
 bool project(const NavState& x, const CameraExtrinsics& cam, const Vec3& p_W, const Vec2& uv,
-             double min_depth, Projection* out, bool jacobians = true);
+             double min_depth, Projection* out,
+             ProjectionJacobians jacobians = ProjectionJacobians::kPoseAndPoint);
 
 }  // namespace previo
