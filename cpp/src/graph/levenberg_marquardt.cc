@@ -403,7 +403,9 @@ SolveReport solve(Problem& problem, const SolverOptions& o) {
 }
 
 double linearizeDense(Problem& problem, Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  // Nothing is factored: the dense path's pattern, without the sparse path's symbolic analysis.
   SolverOptions o;
+  o.dense_max_dim = std::numeric_limits<int>::max();
   Linearizer lin(problem, o);
   const double cost = lin.linearize();
   *H = lin.reduced(g).dense();
@@ -415,12 +417,10 @@ Eigen::MatrixXd marginalCovariance(Problem& problem, const std::vector<int>& key
   lin.linearize();
   Eigen::VectorXd g;
   BlockSystem& sys = lin.reduced(&g);
-  Eigen::MatrixXd cols;
-  if (!sys.inverseColumns(keyframes, &cols))
+  Eigen::MatrixXd C;
+  if (!sys.marginal(keyframes, &C))
     throw std::runtime_error("marginalCovariance: the information matrix is singular (gauge not fixed?)");
-  Eigen::MatrixXd C(15 * keyframes.size(), 15 * keyframes.size());
-  for (std::size_t a = 0; a < keyframes.size(); ++a) C.middleRows<15>(15 * a) = cols.middleRows<15>(15 * keyframes[a]);
-  return 0.5 * (C + C.transpose());
+  return C;
 }
 
 }  // namespace previo
