@@ -48,6 +48,12 @@ def _traj(xs, t):
     return Trajectory(t, np.array([x.p for x in xs]), rot_to_quat(np.array([x.R for x in xs])))
 
 
+def _rms_distance(xs, ys) -> float:
+    """RMS distance [m] between the positions of two keyframe state lists (no alignment: the same graph)."""
+    d = np.array([x.p for x in xs]) - np.array([y.p for y in ys])
+    return float(np.sqrt((d**2).sum(axis=1).mean()))
+
+
 class Isam2Run:
     """gtsam ISAM2 (Cholesky, relinearize threshold 0.1) on the keyframe stream, one update per keyframe
     (`update(k)`, k = 0, 1, ...). vision="projection": a landmark enters (with its point from `landmarks`
@@ -262,9 +268,11 @@ def main(argv=None) -> int:
               f"{ot.sum():8.2f} {ate(_traj(hist, t_kf), gt).rmse * 100:9.3f} {ate(_traj(causal, t_kf), gt).rmse * 100:9.3f} {ratio}")
         if args.converged and not failed:
             runs[1].s.converge()
-            conv = [h.x for h in runs[1].s.history()]
-            print(f"converged {vision}/{model}: ISAM2 {ate(_traj(runs[0].converged(), t_kf), gt).rmse * 100:.3f} cm, "
+            conv, g_final, g_conv = [h.x for h in runs[1].s.history()], runs[0].estimate(), runs[0].converged()
+            print(f"converged {vision}/{model}: ISAM2 {ate(_traj(g_conv, t_kf), gt).rmse * 100:.3f} cm, "
                   f"previo {ate(_traj(conv, t_kf), gt).rmse * 100:.3f} cm")
+            print(f"final estimate to its graph's MAP {vision}/{model} (RMS over keyframe positions): "
+                  f"ISAM2 {_rms_distance(g_final, g_conv) * 100:.3f} cm, previo {_rms_distance(hist, conv) * 100:.3f} cm")
 
     for model, vision in (("landmark", "projection"), ("structureless", "smart")):
         if (vision == "smart" and args.no_smart) or args.no_batch:

@@ -132,7 +132,8 @@ def parse_incremental_isam2(out: str) -> dict:
     final` and `previo IncrementalSmoother, <model>  median p95 total final causal ratio ratio` ->
     isam2_{vision}_{med,p95,total,ate}, previo_{model}_{med,p95,total,ate,causal}, ratio_{model}_{med,p95}
     (times in ms and s, ATE in cm); with --converged also the lines `converged <vision>/<model>: ISAM2 A cm,
-    previo B cm` -> isam2_{vision}_map, previo_{model}_map."""
+    previo B cm` -> isam2_{vision}_map, previo_{model}_map, and `final estimate to its graph's MAP
+    <vision>/<model> (...): ISAM2 A cm, previo B cm` -> isam2_{vision}_to_map, previo_{model}_to_map."""
     v: dict = {}
     num = r"\s+([\d.]+)"
     for m in re.finditer(rf"^gtsam ISAM2, (\w+) factors{num * 4}\s*$", out, re.MULTILINE):
@@ -143,6 +144,9 @@ def parse_incremental_isam2(out: str) -> dict:
         v[f"ratio_{m.group(1)}_med"], v[f"ratio_{m.group(1)}_p95"] = float(m.group(7)), float(m.group(8))
     for m in re.finditer(r"^converged (\w+)/(\w+): ISAM2 ([\d.]+) cm, previo ([\d.]+) cm\s*$", out, re.MULTILINE):
         v[f"isam2_{m.group(1)}_map"], v[f"previo_{m.group(2)}_map"] = float(m.group(3)), float(m.group(4))
+    for m in re.finditer(r"^final estimate to its graph's MAP (\w+)/(\w+) \([^)]*\): ISAM2 ([\d.]+) cm, previo ([\d.]+) cm\s*$",
+                         out, re.MULTILINE):
+        v[f"isam2_{m.group(1)}_to_map"], v[f"previo_{m.group(2)}_to_map"] = float(m.group(3)), float(m.group(4))
     return v
 
 

@@ -59,6 +59,7 @@ def test_incremental_parsers_read_the_bench_tables():
     assert "previo_structureless_med" not in values("incremental-reobserved")  # run with --no-smart
     reobserved = values("incremental-reobserved")  # run with --converged: both graphs' MAP
     assert 0 < reobserved["isam2_projection_map"] < 1 and 0 < reobserved["previo_landmark_map"] < 1
+    assert 0 < reobserved["isam2_projection_to_map"] < 1 and 0 < reobserved["previo_landmark_to_map"] < 1
 
 
 def test_rewrite_fills_stamps_and_keeps_the_template():
