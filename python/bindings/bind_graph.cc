@@ -323,6 +323,7 @@ void bindGraph(nb::module_& m) {
   nb::class_<IncrementalOptions>(m, "IncrementalOptions")
       .def(nb::init<>())
       .def_rw("relinearize_threshold", &IncrementalOptions::relinearize_threshold)
+      .def_rw("reobserved_relinearize_threshold", &IncrementalOptions::reobserved_relinearize_threshold)
       .def_rw("wildfire_threshold", &IncrementalOptions::wildfire_threshold)
       .def_rw("passes", &IncrementalOptions::passes)
       .def_rw("zero_velocity_sigma", &IncrementalOptions::zero_velocity_sigma)

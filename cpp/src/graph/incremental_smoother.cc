@@ -26,6 +26,8 @@ IncrementalSmoother::IncrementalSmoother(const VisionOptions& vision, const Incr
     : vision_(vision), opt_(options) {
   if (!(options.relinearize_threshold >= 0.0))
     throw std::invalid_argument("IncrementalOptions.relinearize_threshold must be >= 0");
+  if (!(options.reobserved_relinearize_threshold >= 0.0))
+    throw std::invalid_argument("IncrementalOptions.reobserved_relinearize_threshold must be >= 0");
   if (!(options.wildfire_threshold >= 0.0)) throw std::invalid_argument("IncrementalOptions.wildfire_threshold must be >= 0");
   if (options.passes < 1) throw std::invalid_argument("IncrementalOptions.passes must be >= 1");
   if (options.cached_keyframes < 0) throw std::invalid_argument("IncrementalOptions.cached_keyframes must be >= 0");
@@ -227,9 +229,9 @@ int IncrementalSmoother::relinearize(double tol, bool whole_run, const std::vect
       kfs.insert(k);
     }
   }
-  auto relinearizePoint = [&](int id, Track& tr) {
+  auto relinearizePoint = [&](int id, Track& tr, double threshold) {
     const Eigen::VectorXd& s = tree_.step(tr.point);
-    if (s.cwiseAbs().maxCoeff() > tol) {
+    if (s.cwiseAbs().maxCoeff() > threshold) {
       tr.theta += s;
       tree_.clearStep(tr.point);
       pts.insert(id);
@@ -237,13 +239,14 @@ int IncrementalSmoother::relinearize(double tol, bool whole_run, const std::vect
   };
   const int first_node = k0 > 0 ? pose_node_[k0] : 0;
   for (auto it = point_track_.lower_bound(first_node); it != point_track_.end(); ++it)
-    relinearizePoint(it->second, tracks_[it->second]);
-  // An older point that the new keyframe sees again: its clique is in this update's top anyway, and so
-  // are its views' cliques, mostly (docs/incremental_smoothing.md, "Relinearization").
+    relinearizePoint(it->second, tracks_[it->second], tol);
+  // An older point that the new keyframe sees again: its clique is in this update's top anyway, but its
+  // old views' cliques join it (docs/incremental_smoothing.md, "Relinearization").
   if (seen_now)
     for (const auto& o : *seen_now) {
       auto f = tracks_.find(o.first);
-      if (f != tracks_.end() && f->second.point >= 0 && f->second.point < first_node) relinearizePoint(f->first, f->second);
+      if (f != tracks_.end() && f->second.point >= 0 && f->second.point < first_node)
+        relinearizePoint(f->first, f->second, std::max(tol, opt_.reobserved_relinearize_threshold));
     }
   std::set<int> factors, landmarks(pts.begin(), pts.end());
   for (int k : kfs) {

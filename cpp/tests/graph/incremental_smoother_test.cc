@@ -360,9 +360,10 @@ TEST(IncrementalSmoother, RejectsBadInputAsTheFixedLagSmootherDoes) {
 }
 
 // Each landmark seen for 6 keyframes and again 40 keyframes later, with a cache horizon of 5 keyframes:
-// the update that sees an old point again relinearizes it when its step exceeds the threshold, so the
-// estimate after the last update stays near its graph's batch solution. Measured: 2.5 cm from it at most
-// (9.6 cm when only the horizon's own points were relinearized).
+// the update that sees an old point again relinearizes it when its step exceeds the threshold (here
+// 0.05 m), so the estimate after the last update stays near its graph's batch solution. Measured: 2.5
+// cm from it at most (4.2 cm with the default 0.1 m; 9.6 cm when only the horizon's own points were
+// relinearized).
 TEST(IncrementalSmoother, AnOldPointSeenAgainIsRelinearizedByTheUpdateThatSeesIt) {
   const int K = 120, L = 160;
   const Sim s = simulate(K, L, 3.0);
@@ -371,6 +372,7 @@ TEST(IncrementalSmoother, AnOldPointSeenAgainIsRelinearizedByTheUpdateThatSeesIt
   vo.model = VisionModel::kLandmark;
   IncrementalOptions io;
   io.cached_keyframes = 5;
+  io.reobserved_relinearize_threshold = io.relinearize_threshold;  // 0.05
   IncrementalSmoother f(vo, io);
   f.initialize(0.0, s.truth[0], priorCov(), obs[0]);
   for (int k = 1; k < K; ++k) f.addKeyframe(0.1 * k, s.pims[k - 1], obs[k]);
@@ -380,6 +382,8 @@ TEST(IncrementalSmoother, AnOldPointSeenAgainIsRelinearizedByTheUpdateThatSeesIt
   double err = 0.0;
   for (std::size_t k = 0; k < last.size(); ++k) err = std::max(err, (last[k].x.nav.p - batch[k].x.nav.p).norm());
   EXPECT_LT(err, 0.05);
+  io.reobserved_relinearize_threshold = -1.0;
+  EXPECT_THROW(IncrementalSmoother(vo, io), std::invalid_argument);
 }
 
 }  // namespace

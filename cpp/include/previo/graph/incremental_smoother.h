@@ -26,6 +26,10 @@ struct IncrementalOptions {
   // Fluid relinearization: a keyframe or point whose step exceeds this in any tangent component (rad, m,
   // m/s, bias units) is relinearized at its estimate.
   double relinearize_threshold = 0.05;
+  // An older point (first seen before the cache horizon below) that the new keyframe sees again is
+  // relinearized when its step exceeds this [m]: its factors on old views are replaced with it, which
+  // re-eliminates those views' cliques, so only a larger step is worth it.
+  double reobserved_relinearize_threshold = 0.1;
   // Partial back-substitution: below the re-eliminated cliques, a clique is solved again only when a
   // separator variable's step changed by more than this (0: the whole tree every update).
   double wildfire_threshold = 1e-3;
