@@ -400,7 +400,8 @@ double IncrementalSmoother::recentCost(int keyframes) const {
       for (const Observation& o : tr.l.obs) {
         if (o.keyframe != k) continue;
         Projection pr;
-        if (!project(x[k].nav, vision_.camera, p, o.uv, vision_.triangulation.min_depth, &pr)) continue;
+        if (!project(x[k].nav, vision_.camera, p, o.uv, vision_.triangulation.min_depth, &pr, ProjectionJacobians::kNone))
+          continue;
         c += 0.5 * vision_.loss.rho(((1.0 / vision_.sigma) * o.W * pr.r).squaredNorm());
       }
     }
