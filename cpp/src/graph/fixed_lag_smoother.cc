@@ -55,9 +55,13 @@ void FixedLagSmoother::initialize(double t, const KeyframeState& x0, const Mat15
   window_.push_back({next_id_++, t, x0});
   causal_.push_back(window_.back());
   addTrackObservations(window_.back().id, obs, whitening);
-  prior_ = LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)};
-  window_prior_.reset();
+  setPrior(LinearPrior{{0}, {x0}, Eigen::MatrixXd(llt.solve(Mat15::Identity())), Eigen::VectorXd::Zero(15)});
   have_latest_cov_ = false;
+}
+
+void FixedLagSmoother::setPrior(LinearPrior prior) {
+  prior_ = std::move(prior);
+  window_prior_.reset();
 }
 
 Problem FixedLagSmoother::buildProblem(bool only_oldest) const {
@@ -183,8 +187,7 @@ void FixedLagSmoother::marginalizeOldest() {
   np.H = 0.5 * (Hrr + Hrr.transpose());
   np.b = gr;
   projectPositiveSemidefinite(&np);
-  prior_ = std::move(np);
-  window_prior_.reset();
+  setPrior(std::move(np));
 
   for (auto it = tracks_.begin(); it != tracks_.end();) {
     auto& obs = it->second;
@@ -224,8 +227,7 @@ void FixedLagSmoother::resetWindow(const KeyframeState& x) {
   Vec15 s;
   s << Vec3::Constant(opt_.reset_sigma_rot), Vec3::Constant(opt_.reset_sigma_pos), Vec3::Constant(opt_.reset_sigma_vel),
       Vec3::Constant(opt_.reset_sigma_acc_bias), Vec3::Constant(opt_.reset_sigma_gyro_bias);
-  prior_ = LinearPrior{{last.id}, {x}, Eigen::MatrixXd(s.cwiseAbs2().cwiseInverse().asDiagonal()), Eigen::VectorXd::Zero(15)};
-  window_prior_.reset();
+  setPrior(LinearPrior{{last.id}, {x}, Eigen::MatrixXd(s.cwiseAbs2().cwiseInverse().asDiagonal()), Eigen::VectorXd::Zero(15)});
 }
 
 std::vector<KeyframeEstimate> FixedLagSmoother::history() const {

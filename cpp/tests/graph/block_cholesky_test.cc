@@ -52,6 +52,15 @@ void fill(const RandomSystem& s, int K, double damp, std::mt19937* rng, BlockSys
     }
 }
 
+// The same random values into a dense-path and a sparse-path system; rng then moves past them.
+void fillBoth(const RandomSystem& s, int K, std::mt19937* rng, BlockSystem* dense, BlockSystem* sparse) {
+  for (BlockSystem* sys : {dense, sparse}) {
+    std::mt19937 r = *rng;
+    fill(s, K, 1e-2, &r, sys);
+  }
+  rng->discard(1000);
+}
+
 // y = H x from the stored upper blocks (no dense matrix, for large systems).
 Eigen::VectorXd multiply(const BlockSystem& sys, const Eigen::VectorXd& x) {
   Eigen::VectorXd y = Eigen::VectorXd::Zero(x.size());
@@ -81,12 +90,7 @@ TEST(BlockCholesky, SparseSolveAndInverseColumnsAgreeWithDenseLLT) {
   for (int K : {1, 2, 5, 17, 40}) {
     const RandomSystem s = randomSystem(K, 4, K / 3, &rng);
     BlockSystem dense(K, s.pairs, 1 << 30, s.pose_pairs), sparse(K, s.pairs, 0, s.pose_pairs);
-    const std::mt19937 values = rng;
-    for (auto* sys : {&dense, &sparse}) {
-      std::mt19937 r = values;
-      fill(s, K, 1e-2, &r, sys);
-    }
-    rng.discard(1000);
+    fillBoth(s, K, &rng, &dense, &sparse);
     Eigen::VectorXd rhs(15 * K), damping(15 * K), xd, xs;
     for (int i = 0; i < rhs.size(); ++i) {
       rhs[i] = n(rng);
@@ -118,12 +122,7 @@ TEST(BlockCholesky, MarginalIsTheKeyframesBlockOfTheInverse) {
   for (int K : {1, 2, 6, 20}) {
     const RandomSystem s = randomSystem(K, 4, K / 3, &rng);
     BlockSystem dense(K, s.pairs, 1 << 30, s.pose_pairs), sparse(K, s.pairs, 0, s.pose_pairs);
-    const std::mt19937 values = rng;
-    for (auto* sys : {&dense, &sparse}) {
-      std::mt19937 r = values;
-      fill(s, K, 1e-2, &r, sys);
-    }
-    rng.discard(1000);
+    fillBoth(s, K, &rng, &dense, &sparse);
     std::vector<std::vector<int>> sets{{K - 1}};
     if (K > 1) sets.push_back({K - 2, K - 1});
     if (K > 2) sets.push_back({0, K - 1});

@@ -220,13 +220,19 @@ TEST(BlockSystem, SparseAndDenseSolvesAgree) {
   EXPECT_LT((H * xs - rhs).norm(), 1e-8 * rhs.norm());
 }
 
-TEST(Covariance, MarginalCovarianceIsTheInverseOfTheReducedInformation) {
+// A solved 10-keyframe problem and its reduced information matrix H at the solution.
+Problem solvedWithInformation(VisionModel model, Eigen::MatrixXd* H) {
   const Sim s = simulate(10, 40, 1.0);
-  Problem p = buildProblem(s, VisionModel::kLandmark, 0.0);
+  Problem p = buildProblem(s, model, 0.0);
   solve(p);
-  Eigen::MatrixXd H;
   Eigen::VectorXd g;
-  linearizeDense(p, &H, &g);
+  linearizeDense(p, H, &g);
+  return p;
+}
+
+TEST(Covariance, MarginalCovarianceIsTheInverseOfTheReducedInformation) {
+  Eigen::MatrixXd H;
+  Problem p = solvedWithInformation(VisionModel::kLandmark, &H);
   const Eigen::MatrixXd C = marginalCovariance(p, {3, 9});
   const Eigen::MatrixXd Hinv = H.inverse();
   const Mat15 C33 = Hinv.block(45, 45, 15, 15), C39 = Hinv.block(45, 135, 15, 15);
@@ -237,12 +243,8 @@ TEST(Covariance, MarginalCovarianceIsTheInverseOfTheReducedInformation) {
 // The latest keyframes' marginal (the fixed-lag smoother's latestCovariance) is read off the trailing
 // block of the dense Cholesky factor; the reference is the same block of H^-1 by a full LLT solve.
 TEST(Covariance, MarginalOfTheLatestKeyframesIsTheirBlockOfTheInverse) {
-  const Sim s = simulate(10, 40, 1.0);
-  Problem p = buildProblem(s, VisionModel::kStructureless, 0.0);
-  solve(p);
   Eigen::MatrixXd H;
-  Eigen::VectorXd g;
-  linearizeDense(p, &H, &g);
+  Problem p = solvedWithInformation(VisionModel::kStructureless, &H);
   const Eigen::MatrixXd Hinv = H.llt().solve(Eigen::MatrixXd::Identity(H.rows(), H.cols()));
   const int n = p.numKeyframes();
   for (const std::vector<int>& kfs : {std::vector<int>{n - 1}, std::vector<int>{n - 2, n - 1}}) {

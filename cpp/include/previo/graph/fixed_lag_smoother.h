@@ -112,6 +112,7 @@ class FixedLagSmoother {
   // latest keyframe only) and returns false.
   bool solveWindow(const KeyframeState& fallback, FixedLagUpdate* up);
   void marginalizeOldest();
+  void setPrior(LinearPrior prior);
   void resetWindow(const KeyframeState& x);
 
   VisionOptions vision_;
@@ -131,7 +132,7 @@ class FixedLagSmoother {
   std::set<int> stationary_;  // window keyframe ids with a zero-velocity factor
   // Prior over keyframe ids (keys are ids, not window positions), and the same with its keys as window
   // positions, shared by the problems built until the prior or the window's first keyframe changes
-  // (reset where prior_ is set).
+  // (both set by setPrior).
   LinearPrior prior_;
   mutable std::shared_ptr<const LinearPrior> window_prior_;
   std::vector<KeyframeEstimate> done_, causal_;
