@@ -324,20 +324,50 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
     }
   };
   using ConstRef = Eigen::Ref<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
+  // Adds H (or, with assign, writes it: the blocks it covers are then not read) at the runs of `nodes`.
   auto scatter = [&](const std::vector<int>& nodes, const ConstRef& H, const Eigen::Ref<const Eigen::VectorXd>& rhs,
-                     double sign) {
+                     double sign, bool assign) {
     makeRuns(nodes);
     // H's lower triangle is read: the block of runs (r, q) is H(r, q) below the diagonal, else H(q, r)^T.
     for (const Run& r : runs_) {
       for (const Run& q : runs_) {
         if (q.dst >= r.dst) continue;  // F's lower triangle only
-        if (r.src > q.src)
-          F.block(r.dst, q.dst, r.len, q.len) += H.block(r.src, q.src, r.len, q.len);
+        auto Frq = F.block(r.dst, q.dst, r.len, q.len);
+        if (r.src > q.src && assign)
+          Frq = H.block(r.src, q.src, r.len, q.len);
+        else if (r.src > q.src)
+          Frq += H.block(r.src, q.src, r.len, q.len);
+        else if (assign)
+          Frq = H.block(q.src, r.src, q.len, r.len).transpose();
         else
-          F.block(r.dst, q.dst, r.len, q.len) += H.block(q.src, r.src, q.len, r.len).transpose();
+          Frq += H.block(q.src, r.src, q.len, r.len).transpose();
       }
-      F.block(r.dst, r.dst, r.len, r.len).triangularView<Eigen::Lower>() += H.block(r.src, r.src, r.len, r.len);
+      auto Frr = F.block(r.dst, r.dst, r.len, r.len).triangularView<Eigen::Lower>();
+      if (assign)
+        Frr = H.block(r.src, r.src, r.len, r.len);
+      else
+        Frr += H.block(r.src, r.src, r.len, r.len);
       b.segment(r.dst, r.len) += sign * rhs.segment(r.src, r.len);
+    }
+  };
+  // Zeroes F's lower triangle but for the blocks that scatter(nodes, ...) covers: in a column of run q,
+  // the rows of q from the diagonal on and those of every run after q.
+  auto zeroUncovered = [&](const std::vector<int>& nodes) {
+    makeRuns(nodes);
+    std::sort(runs_.begin(), runs_.end(), [](const Run& x, const Run& y) { return x.dst < y.dst; });
+    const int nr = static_cast<int>(runs_.size());
+    auto zeroGapsFrom = [&](int j, int from, int k) {  // rows from `from` on, outside runs k, k + 1, ...
+      for (; k < nr; from = runs_[k].dst + runs_[k].len, ++k)
+        if (runs_[k].dst > from) F.col(j).segment(from, runs_[k].dst - from).setZero();
+      if (from < D) F.col(j).segment(from, D - from).setZero();
+    };
+    int k = 0;  // the first run that ends after column j
+    for (int j = 0; j < D; ++j) {
+      while (k < nr && runs_[k].dst + runs_[k].len <= j) ++k;
+      if (k < nr && runs_[k].dst <= j)
+        zeroGapsFrom(j, runs_[k].dst + runs_[k].len, k + 1);
+      else
+        F.col(j).tail(D - j).setZero();
     }
   };
   // A low-rank factor, H = blockdiag(D) - W W^T: its blocks are formed where they are added.
@@ -355,19 +385,31 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       b.segment(r.dst, r.len) -= f.g.segment(r.src, r.len);
     }
   };
+  // The largest child's U is written into the block rather than added to zeros: the block's largest
+  // share is a memory pass less (docs/incremental_smoothing.md, "Dense kernels").
+  int largest = -1;
+  for (int ch : c.children)
+    if (largest < 0 || cliques_[ch].ns > cliques_[largest].ns) largest = ch;
   auto assemble = [&] {
-    for (int j = 0; j < D; ++j) F.col(j).tail(D - j).setZero();
     b.setZero();
+    if (largest >= 0) {
+      const Clique& q = cliques_[largest];
+      zeroUncovered(q.separator);
+      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0, true);
+    } else {
+      for (int j = 0; j < D; ++j) F.col(j).tail(D - j).setZero();
+    }
     for (int h : c.factors) {
       const HessianFactor& f = factors_[h].f;
       if (f.H.size() == 0 && !f.D.empty())
         scatterLowRank(f);
       else
-        scatter(f.nodes, f.H, f.g, -1.0);
+        scatter(f.nodes, f.H, f.g, -1.0, false);
     }
     for (int ch : c.children) {
+      if (ch == largest) continue;
       const Clique& q = cliques_[ch];
-      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0);
+      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0, false);
     }
   };
   assemble();

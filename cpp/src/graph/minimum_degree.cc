@@ -23,15 +23,25 @@ void MinimumDegree::addClique(const std::vector<int>& nodes) {
     for (std::size_t j = 0; j < i; ++j) addEdge(nodes[i], nodes[j]);
 }
 
+namespace {
+
+// The bits that row r and mask m share. On x86-64 it is compiled a second time for the POPCNT
+// instruction and picked by the CPU at load time (the baseline's popcount is a library call).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("popcnt", "default")))
+#endif
+long long sharedBits(const std::uint64_t* r, const std::uint64_t* m, int words) {
+  long long k = 0;
+  for (int w = 0; w < words; ++w) k += __builtin_popcountll(r[w] & m[w]);
+  return k;
+}
+
+}  // namespace
+
 long long MinimumDegree::degree(int i) {
   const std::uint64_t* r = row(i);
   long long d = 0;
-  for (std::size_t c = 0; c < weights_.size(); ++c) {
-    const std::uint64_t* m = masks_.data() + c * words_;
-    long long k = 0;
-    for (int w = 0; w < words_; ++w) k += __builtin_popcountll(r[w] & m[w]);
-    d += k * weights_[c];
-  }
+  for (std::size_t c = 0; c < weights_.size(); ++c) d += sharedBits(r, masks_.data() + c * words_, words_) * weights_[c];
   return d;
 }
 
