@@ -150,14 +150,13 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
   touched_list_.clear();
   if (!top.empty())
     roots_.erase(std::remove_if(roots_.begin(), roots_.end(), [&](int c) { return affected[c] != 0; }), roots_.end());
-  spare_.clear();
   for (int c : top) {
     releaseBlock(std::move(cliques_[c].block));
     cliques_[c] = Clique();
     free_cliques_.push_back(c);
   }
   if (V.empty()) {
-    spare_.clear();
+    keepSpares(0);
     return stats;
   }
 
@@ -262,7 +261,7 @@ EliminationStats BayesTree::eliminate(const std::vector<int>& last, const std::v
     cached_.resize(keep);
     for (int c : cached_) cliques_[c].listed = true;
   }
-  spare_.clear();
+  keepSpares(static_cast<std::size_t>(stats.max_dim) * stats.max_dim);
   stats.cliques = static_cast<int>(fresh.size());
   stats.nodes = n;
   stats.factors = static_cast<int>(F.size());
@@ -282,6 +281,15 @@ BayesTree::Block BayesTree::takeBlock(std::size_t size) {
   spare_[best] = std::move(spare_.back());
   spare_.pop_back();
   return b;
+}
+
+void BayesTree::keepSpares(std::size_t largest) {
+  // The next update's top is mostly this one's again: up to twice this update's largest block stays
+  // for it, the largest spares first.
+  std::sort(spare_.begin(), spare_.end(), [](const Block& a, const Block& b) { return a.capacity > b.capacity; });
+  std::size_t kept = 0, total = 0;
+  while (kept < spare_.size() && total + spare_[kept].capacity <= 2 * largest) total += spare_[kept++].capacity;
+  spare_.resize(kept);
 }
 
 void BayesTree::releaseBlock(Block&& b) {

@@ -166,8 +166,10 @@ class BayesTree {
   std::vector<int> order_pos_;  // scratch: elimination position of a node during eliminate()
   std::vector<int> offset_;     // scratch: offset of a node in the clique being assembled
   MinimumDegree ordering_;      // scratch: the ordering of the top (eliminate)
-  // Blocks freed during eliminate() for the cliques eliminated after them (emptied at its end).
+  // Blocks freed during eliminate() for the cliques eliminated after them; at its end, up to twice
+  // the size of its largest block stays for the next update (keepSpares).
   std::vector<Block> spare_;
+  void keepSpares(std::size_t largest);
   Block takeBlock(std::size_t size);
   void releaseBlock(Block&& b);
   struct Run {
