@@ -536,11 +536,8 @@ Eigen::MatrixXd BayesTree::rootMarginal(const std::vector<int>& nodes) const {
   if (!inRoot(nodes)) throw std::logic_error("BayesTree::rootMarginal: the nodes are not frontal nodes of one root clique");
   const Clique& c = cliques_[clique_of_[nodes.front()]];
   const int nf = c.nf;
-  const BlockView L = c.L();
-  const Eigen::MatrixXd Rinv = L.triangularView<Eigen::Lower>().transpose().solve(Eigen::MatrixXd::Identity(nf, nf));
-  const Eigen::MatrixXd cov = Rinv * Rinv.transpose();
-  std::vector<int> at;
-  int d = 0;
+  std::vector<int> at;  // each node's offset among the root's frontals
+  int d = 0, first = nf;
   for (int v : nodes) {
     int o = 0;
     for (int f : c.frontals) {
@@ -548,19 +545,21 @@ Eigen::MatrixXd BayesTree::rootMarginal(const std::vector<int>& nodes) const {
       o += dim_[f];
     }
     at.push_back(o);
+    first = std::min(first, o);
     d += dim_[v];
   }
-  Eigen::MatrixXd out(d, d);
-  int oi = 0;
-  for (std::size_t i = 0; i < nodes.size(); ++i) {
-    int oj = 0;
-    for (std::size_t j = 0; j < nodes.size(); ++j) {
-      out.block(oi, oj, dim_[nodes[i]], dim_[nodes[j]]) = cov.block(at[i], at[j], dim_[nodes[i]], dim_[nodes[j]]);
-      oj += dim_[nodes[j]];
-    }
-    oi += dim_[nodes[i]];
-  }
-  return out;
+  // The root's information is L L^T, so the covariance is L^-T L^-1, and its block on the nodes is
+  // X^T X with X = L^-1 E (E: their identity columns). E has no rows above the first node's offset, so
+  // X is the trailing block of L from there solved on E: for the newest keyframe, eliminated last, a
+  // 15 x 15 solve however large the root.
+  const int t = nf - first;
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(t, d);
+  for (std::size_t i = 0, col = 0; i < nodes.size(); col += dim_[nodes[i]], ++i)
+    X.block(at[i] - first, col, dim_[nodes[i]], dim_[nodes[i]]).setIdentity();
+  c.L().bottomRightCorner(t, t).triangularView<Eigen::Lower>().solveInPlace(X);
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(d, d);
+  out.selfadjointView<Eigen::Lower>().rankUpdate(X.transpose());
+  return out.selfadjointView<Eigen::Lower>();
 }
 
 }  // namespace previo

@@ -78,7 +78,7 @@ std::size_t checkAgainstDense(int scale, int cache_horizon, int every = 1) {
     alive.push_back(true);
     handles.push_back(t.addFactor(fs.back()));
   };
-  int partial = 0;
+  int partial = 0, checked = 0, joint = 0;
   for (int k = 0; k < 40; ++k) {
     chain.push_back(t.addNode((k % 2 ? 9 : 6) * scale));
     if (k == 0) add({chain[0]});
@@ -105,6 +105,7 @@ std::size_t checkAgainstDense(int scale, int cache_horizon, int every = 1) {
     EXPECT_EQ(st.regularized, 0);
     t.solve(0.0);
     if (k % every != 0 && k != 39) continue;
+    ++checked;
     const Dense D = assemble(t, fs, alive);
     const Eigen::LLT<Eigen::MatrixXd> llt(D.H);
     EXPECT_EQ(llt.info(), Eigen::Success);
@@ -119,7 +120,20 @@ std::size_t checkAgainstDense(int scale, int cache_horizon, int every = 1) {
     const Eigen::MatrixXd cols = llt.solve(Eigen::MatrixXd::Identity(D.H.rows(), D.H.cols()).middleCols(D.off[chain[k]], dk));
     const auto cov = cols.middleRows(D.off[chain[k]], dk);
     EXPECT_LT((t.rootMarginal({chain[k]}) - cov).norm(), 1e-8 * cov.norm());
+    // Two nodes of the root, the newest first: the joint block, in that order.
+    if (k > 0 && t.inRoot({chain[k - 1], chain[k]})) {
+      ++joint;
+      const int dp = t.dim(chain[k - 1]);
+      const Eigen::MatrixXd both = llt.solve(Eigen::MatrixXd::Identity(D.H.rows(), D.H.cols()));
+      Eigen::MatrixXd ref(dk + dp, dk + dp);
+      const int ok = D.off[chain[k]], op = D.off[chain[k - 1]];
+      ref << both.block(ok, ok, dk, dk), both.block(ok, op, dk, dp), both.block(op, ok, dp, dk), both.block(op, op, dp, dp);
+      const Eigen::MatrixXd got = t.rootMarginal({chain[k], chain[k - 1]});
+      EXPECT_LT((got - ref).norm(), 1e-8 * ref.norm()) << "after update " << k;
+      EXPECT_EQ((got - got.transpose()).cwiseAbs().maxCoeff(), 0.0);
+    }
   }
+  EXPECT_GE(3 * joint, checked);  // the previous chain node is often in the root too (32 of 40, 4 of 9)
   EXPECT_GT(partial, 30);  // most updates re-eliminate only the top of the tree
   return t.storedValues();
 }
