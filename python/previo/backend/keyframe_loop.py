@@ -22,6 +22,7 @@ import numpy as np
 from previo._core import FixedLagOptions, FixedLagSmoother, IncrementalOptions, IncrementalSmoother, KeyframeState
 from previo.backend.keyframes import ImuStream, pixel_whitening
 from previo.backend.standstill import interval_at_rest, median_disparity
+from previo.imu import PreintegratedImu
 
 
 @dataclass
@@ -127,6 +128,10 @@ class KeyframeLoop:
         self.smoother: FixedLagSmoother | IncrementalSmoother | None = None
         self.update_time_s: list[float] = []  # wall time of each add_keyframe (solve + marginalization)
         self.reports: list = []
+        # Until the smoother changes: the latest keyframe's copy, and the last preintegration from it,
+        # (t_ns, pim) (the pipeline propagates to a frame for the front-end, then refines or adds it).
+        self._latest: KeyframeState | None = None
+        self._pim: tuple[int, PreintegratedImu] | None = None
 
     # ----------------------------------------------------------------------------------------------
     def start(self, t_ns: int, x0: KeyframeState, P0: np.ndarray, ids: np.ndarray, xn: np.ndarray,
@@ -138,6 +143,7 @@ class KeyframeLoop:
         self._done = ([], [])
         self.monitor = monitor
         sm.initialize(t_ns * 1e-9, x0, np.asarray(P0, float), ids, xn, self.whitening(xn))
+        self._changed()
         self.t_kf, self.last_kf = int(t_ns), (int(t_ns), ids, xn)  # last_kf, still_anchor: (t_ns, ids, xn)
         self.still_anchor = self.last_kf if at_rest and self.standstill is not None else None
         self.refine_failed = False  # the window's covariance was singular once (one event per keyframe)
@@ -145,8 +151,22 @@ class KeyframeLoop:
 
     @property
     def latest(self) -> KeyframeState:
-        """The latest keyframe's estimate (a copy)."""
-        return _copy(self._sm().latest.x)
+        """The latest keyframe's estimate (a copy, made once per smoother update)."""
+        if self._latest is None:
+            sm = self._sm()
+            self._latest = _copy(sm.latest.x)
+        return self._latest
+
+    def _changed(self) -> None:
+        """The smoother's window changed: the latest keyframe's copy and its preintegration are stale."""
+        self._latest, self._pim = None, None
+
+    def _preintegrated(self, t_ns: int) -> PreintegratedImu:
+        """The IMU from the latest keyframe to t_ns at its bias (the last one is kept)."""
+        if self._pim is None or self._pim[0] != t_ns:
+            x = self.latest
+            self._pim = (t_ns, self.imu.preintegrate(self.params, self.t_kf, t_ns, x.bias_acc, x.bias_gyro))
+        return self._pim[1]
 
     def whitening(self, xn: np.ndarray) -> np.ndarray | None:
         """Per-observation whitening: the pixel noise through the lens distortion (None: no camera)."""
@@ -155,23 +175,29 @@ class KeyframeLoop:
     def propagate(self, t_ns: int) -> KeyframeState:
         """The latest keyframe's estimate IMU-propagated to t_ns."""
         x = self.latest
-        return x if t_ns == self.t_kf else self.imu.propagate(self.params, x, self.t_kf, t_ns)
+        if t_ns == self.t_kf:
+            return x
+        R, p, v = self._preintegrated(t_ns).predict(x.R, x.p, x.v, x.bias_acc, x.bias_gyro)  # as ImuStream.propagate
+        return KeyframeState(R, p, v, x.bias_acc, x.bias_gyro)
 
     # ----------------------------------------------------------------------------------------------
     def add_keyframe(self, t_ns: int, ids: np.ndarray, xn: np.ndarray):
         """Adds a keyframe (zero-velocity when at rest; a motion onset releases the last ones); returns the
         smoother's update. Raises the smoother's ValueError / RuntimeError."""
         sm = self._sm()
-        x = sm.latest.x
         still = self._at_rest(t_ns, ids, xn)
-        pim = self.imu.preintegrate(self.params, self.t_kf, t_ns, x.bias_acc, x.bias_gyro)
+        pim = self._preintegrated(t_ns)
         start = time.perf_counter()
-        up = sm.add_keyframe(t_ns * 1e-9, pim, ids, xn, self.whitening(xn), stationary=still)
+        try:
+            up = sm.add_keyframe(t_ns * 1e-9, pim, ids, xn, self.whitening(xn), stationary=still)
+        finally:
+            self._changed()
         self.update_time_s.append(time.perf_counter() - start)
         self.reports.append(up.report)
         if not still and self.still_anchor is not None and self.standstill is not None:  # motion onset: the last
             back = self.standstill.onset_lookback_s  # keyframes may have moved
             released = sm.release_stationary(t_ns * 1e-9 - back)
+            self._changed()
             self.event(t_ns, "motion_onset", f"after {(t_ns - self.still_anchor[0]) * 1e-9:.2f} s at rest; zero-velocity "
                        f"factors of {released} keyframe(s) of the last {back} s released")
         if still and self.still_anchor is None:
@@ -202,6 +228,7 @@ class KeyframeLoop:
         fresh = make_smoother(self.vision, self.options)
         fresh.initialize(t_ns * 1e-9, x, 0.5 * (P + P.T), ids, xn, self.whitening(xn))
         self.smoother = fresh
+        self._changed()
         self.event(t_ns, "smoother_restart", f"{sm.num_keyframes} keyframes in the incremental smoother: it continues "
                    "in a new one from the latest estimate and its marginal (landmarks seen before are not tied to "
                    "the new part)")
@@ -213,11 +240,8 @@ class KeyframeLoop:
         window's covariance is singular (event refine_skipped). Raises the smoother's ValueError."""
         x, cov = None, None
         if refine and t_ns != self.t_kf:
-            sm = self._sm()
-            k = sm.latest.x
-            pim = self.imu.preintegrate(self.params, self.t_kf, t_ns, k.bias_acc, k.bias_gyro)
             try:
-                r = sm.refine_frame(pim, ids, xn, self.whitening(xn))
+                r = self._sm().refine_frame(self._preintegrated(t_ns), ids, xn, self.whitening(xn))
                 x, cov = _copy(r.x), np.array(r.covariance)
             except RuntimeError as e:
                 if not self.refine_failed:
@@ -234,6 +258,7 @@ class KeyframeLoop:
         incremental smoother is first relinearized to convergence, so that the smoothed states are the
         MAP of the whole run (IncrementalSmoother.converge)."""
         sm, self.smoother = self._sm(), None
+        self._changed()
         hist, causal = _finish(sm)
         done, self._done = self._done, ([], [])
         return done[0] + hist, done[1] + causal
