@@ -13,6 +13,7 @@ coordinates near 750 round at ~1e-13 px, and points that never get below it run 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -28,6 +29,12 @@ def homogeneous(x: np.ndarray) -> np.ndarray:
     h = np.ones((len(x), 3))
     h[:, :2] = x
     return h
+
+
+def row_norms(x: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(x, axis=1) of a real (N, k) array, the same values (in its dtype), without its ~3 us
+    of Python per call."""
+    return np.sqrt(np.add.reduce(x * x, axis=1))
 
 
 def median(x) -> float:
@@ -86,7 +93,15 @@ class CameraPoints:
 
     @property
     def K(self) -> np.ndarray:
-        return self.model.K
+        return self._cv[0]
+
+    @cached_property
+    def _cv(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(K, distortion, zero 3-vector) as read-only arrays for OpenCV, made once (the model is fixed)."""
+        arrays = (self.model.K, np.asarray(self.model.distortion, dtype=np.float64), np.zeros(3))
+        for a in arrays:
+            a.setflags(write=False)
+        return arrays
 
     @property
     def focal(self) -> float:
@@ -98,11 +113,11 @@ class CameraPoints:
         px = np.ascontiguousarray(pixels, dtype=np.float64).reshape(-1, 1, 2)
         if px.shape[0] == 0:
             return np.zeros((0, 2))
-        D = np.asarray(self.model.distortion)
+        K, D, _ = self._cv
         if self.model.distortion_model == "equidistant":
-            out = cv2.fisheye.undistortPoints(px, self.K, D, criteria=_CRITERIA_RAD)
+            out = cv2.fisheye.undistortPoints(px, K, D, criteria=_CRITERIA_RAD)
         elif self.model.distortion_model == "radial-tangential":
-            out = cv2.undistortPoints(px, self.K, D, criteria=_CRITERIA_PX)
+            out = cv2.undistortPoints(px, K, D, criteria=_CRITERIA_PX)
         else:
             fu, fv, cu, cv = self.intrinsics
             return (px.reshape(-1, 2) - (cu, cv)) / (fu, fv)
@@ -121,12 +136,11 @@ class CameraPoints:
         P = np.ascontiguousarray(points_c, dtype=np.float64).reshape(-1, 1, 3)
         if P.shape[0] == 0:
             return np.zeros((0, 2))
-        D = np.asarray(self.model.distortion)
-        zero = np.zeros(3)
+        K, D, zero = self._cv
         if self.model.distortion_model == "equidistant":
-            out, _ = cv2.fisheye.projectPoints(P, zero, zero, self.K, D)
+            out, _ = cv2.fisheye.projectPoints(P, zero, zero, K, D)
         else:
-            out, _ = cv2.projectPoints(P, zero, zero, self.K, D if D.size else None)
+            out, _ = cv2.projectPoints(P, zero, zero, K, D if D.size else None)
         return out.reshape(-1, 2)
 
     def pixel_jacobian(self, normalized) -> np.ndarray:
@@ -135,13 +149,12 @@ class CameraPoints:
         the derivative with respect to the point."""
         xn = np.ascontiguousarray(normalized, dtype=np.float64).reshape(-1, 2)
         P = homogeneous(xn).reshape(-1, 1, 3)
-        D = np.asarray(self.model.distortion)
-        zero = np.zeros(3)
+        K, D, zero = self._cv
         if self.model.distortion_model == "equidistant":  # columns: f (2), c (2), k (4), rvec (3), tvec (3), skew
-            _, jac = cv2.fisheye.projectPoints(P, zero, zero, self.K, D)
+            _, jac = cv2.fisheye.projectPoints(P, zero, zero, K, D)
             cols = slice(11, 13)
         else:  # columns: rvec (3), tvec (3), f (2), c (2), distortion
-            _, jac = cv2.projectPoints(P, zero, zero, self.K, D if D.size else None)
+            _, jac = cv2.projectPoints(P, zero, zero, K, D if D.size else None)
             cols = slice(3, 5)
         return np.asarray(jac)[:, cols].reshape(-1, 2, 2)
 

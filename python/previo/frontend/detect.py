@@ -13,6 +13,8 @@ import numpy as np
 
 from previo.frontend.config import FrontendConfig
 
+_NEIGHBOURS = np.array([-1, 0, 1])  # a cell and its neighbours along one axis
+
 
 class CornerDetector:
     def __init__(self, config: FrontendConfig, resolution: tuple[int, int]):
@@ -90,10 +92,9 @@ class CornerDetector:
         blocked = np.zeros(self._occ_shape, bool)
         if len(existing):
             ex = (existing // md).astype(int)
-            for dy in (-1, 0, 1):
-                for dx in (-1, 0, 1):
-                    blocked[np.clip(ex[:, 1] + dy, 0, self._occ_shape[0] - 1),
-                            np.clip(ex[:, 0] + dx, 0, self._occ_shape[1] - 1)] = True
+            rows = np.clip(ex[:, 1, None] + _NEIGHBOURS, 0, self._occ_shape[0] - 1)  # (N, 3) each
+            cols = np.clip(ex[:, 0, None] + _NEIGHBOURS, 0, self._occ_shape[1] - 1)
+            blocked[rows[:, :, None], cols[:, None, :]] = True
         occ = (pts // md).astype(int)
         free = ~blocked[occ[:, 1], occ[:, 0]]
         pts, occ = pts[free], occ[free]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from previo.frontend.camera_points import homogeneous, median
+from previo.frontend.camera_points import homogeneous, median, row_norms
 from previo.frontend.config import FrontendConfig
 
 
@@ -42,7 +42,7 @@ class KeyframeSelector:
             b = homogeneous(ref) @ self._R_kf_cur
             front = b[:, 2] > 1e-6
             ref = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], ref)
-        return self.focal * median(np.linalg.norm(xn[i_cur] - ref, axis=1)), ratio
+        return self.focal * median(row_norms(xn[i_cur] - ref)), ratio
 
     def decide(self, t_ns: int, ids: np.ndarray, xn: np.ndarray, reset: bool) -> tuple[bool, str, float]:
         """(is_keyframe, reason, parallax_px) for the current frame's tracks."""

@@ -67,13 +67,14 @@ class LandmarkMap:
         self.slot = np.zeros(0, np.int64)  # each point's slot in the store
         self._store: np.ndarray | None = None  # (capacity, levels, TILE, TILE) float32
         self._free = np.zeros(0, np.int64)  # slots of removed points
-        self._row: dict[int, int] = {}
+        self._sorted = np.zeros(0, np.int64)  # the ids sorted, and the row of each (rows)
+        self._sorted_rows = np.zeros(0, np.int64)
 
     def __len__(self) -> int:
         return len(self.ids)
 
     def __contains__(self, lid) -> bool:
-        return int(lid) in self._row
+        return bool(self.rows([int(lid)])[0] >= 0)
 
     def add_keyframe(self, t_ns: int, R_WC, p_WC) -> int:
         k = self._next_kf
@@ -87,7 +88,7 @@ class LandmarkMap:
         ids = np.asarray(ids, np.int64).ravel()
         if kf not in self.keyframes:
             raise ValueError(f"LandmarkMap.add: unknown keyframe {kf}")
-        dup = [int(i) for i in ids if int(i) in self._row]
+        dup = ids[self.rows(ids) >= 0].tolist()
         if dup:
             raise ValueError(f"LandmarkMap.add: ids already in the map: {dup[:5]}")
         n = len(ids)
@@ -105,7 +106,11 @@ class LandmarkMap:
         self.slot = np.concatenate((self.slot, self._slots(n, np.asarray(tiles).shape[1:])))
         assert self._store is not None  # _slots made room
         self._store[self.slot[base:]] = tiles
-        self._row.update(zip(ids.tolist(), range(base, base + n)))
+        self._index()
+
+    def _index(self) -> None:
+        self._sorted_rows = np.argsort(self.ids, kind="stable")
+        self._sorted = self.ids[self._sorted_rows]
 
     def _slots(self, n: int, tile_shape: tuple) -> np.ndarray:
         """n free slots of the tile store (removed points' first), growing it when needed."""
@@ -127,8 +132,11 @@ class LandmarkMap:
 
     def rows(self, ids) -> np.ndarray:
         """Row of each id, -1 where the id is not in the map."""
-        get = self._row.get
-        return np.array([get(i, -1) for i in np.asarray(ids).ravel().tolist()], np.int64)
+        ids = np.asarray(ids, np.int64).ravel()
+        if len(self._sorted) == 0:
+            return np.full(len(ids), -1, np.int64)
+        at = np.minimum(np.searchsorted(self._sorted, ids), len(self._sorted) - 1)
+        return np.where(self._sorted[at] == ids, self._sorted_rows[at], -1)
 
     def update_points(self, ids, X) -> int:
         """Replace the 3D points of known ids (e.g. by the back-end's refined estimates); unknown ids and
@@ -164,7 +172,7 @@ class LandmarkMap:
         for name in ("ids", "X", "kf", "ref_px", "ref_level", "ref_c", "n_obs", "t_first_ns", "n_found",
                      "n_failed", "slot"):
             setattr(self, name, getattr(self, name)[keep])
-        self._row = dict(zip(self.ids.tolist(), range(len(self.ids))))
+        self._index()
         used = set(np.unique(self.kf).tolist())
         for k in [k for k in self.keyframes if k not in used]:
             del self.keyframes[k]

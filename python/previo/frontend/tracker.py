@@ -27,7 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from previo.frontend.camera_points import CameraPoints, homogeneous, median
+from previo.frontend.camera_points import CameraPoints, homogeneous, median, row_norms
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.image_align import sparse_align
@@ -406,12 +406,12 @@ class Frontend:
         ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
         stats.lost_klt = int(np.count_nonzero(~ok))
         if np.any(ok):
-            stats.prediction_px = median(np.linalg.norm(cur[ok] - guess0[ok], axis=1))
+            stats.prediction_px = median(row_norms(cur[ok] - guess0[ok]))
         idx = np.flatnonzero(ok)
         if len(idx):
             back, st_b, _ = cv2.calcOpticalFlowPyrLK(img, self._good_img, cur[idx], prev[idx].copy(),
                                                      **(self._klt_back if R is not None else self._klt))
-            err = np.linalg.norm(back.reshape(-1, 2) - prev[idx], axis=1)
+            err = row_norms(back.reshape(-1, 2) - prev[idx])
             fb = st_b.ravel().astype(bool) & (err < cfg.fb_threshold_px)
             stats.rejected_fb = int(np.count_nonzero(~fb))
             idx = idx[fb]
@@ -464,7 +464,7 @@ class Frontend:
             comp = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], x0)
         else:
             comp = x0
-        flow_px = self.cam.focal * median(np.linalg.norm(x1 - comp, axis=1))
+        flow_px = self.cam.focal * median(row_norms(x1 - comp))
         if flow_px < cfg.low_parallax_px:
             M, mask = cv2.findHomography(x0, x1, cv2.RANSAC, thr, maxIters=500, confidence=cfg.ransac_confidence)
             model = "H"
@@ -486,7 +486,7 @@ class Frontend:
             J1 = self.cam.pixel_jacobian(x1)
             p = h0 @ M.T
             r = p[:, :2] / p[:, 2:] - x1
-            err = np.linalg.norm(np.einsum("nij,nj->ni", J1, r), axis=1)
+            err = row_norms(np.einsum("nij,nj->ni", J1, r))
         else:  # both images' Jacobians in one call (OpenCV's are per point: the same values)
             J = self.cam.pixel_jacobian(np.concatenate((x1, x0)))
             err = np.maximum(_line_distance_px(h0 @ M.T, h1, J[:len(x1)]), _line_distance_px(h1 @ M, h0, J[len(x1):]))
