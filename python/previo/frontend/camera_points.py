@@ -25,9 +25,10 @@ _CRITERIA_RAD = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)  #
 
 
 def homogeneous(x: np.ndarray) -> np.ndarray:
-    """(N, 2) -> (N, 3) with a last column of ones (np.c_ costs ~10 us of Python per call)."""
-    h = np.ones((len(x), 3))
+    """(N, 2) -> (N, 3) with a last column of ones (np.c_ costs ~10 us of Python per call, np.ones ~1 us)."""
+    h = np.empty((len(x), 3))
     h[:, :2] = x
+    h[:, 2] = 1.0
     return h
 
 
@@ -40,7 +41,8 @@ def row_norms(x: np.ndarray) -> np.ndarray:
 def median(x) -> float:
     """np.median of a 1-D array or list of finite numbers, the same value, without its ~10 us of Python
     per call."""
-    s = np.sort(np.asarray(x, dtype=np.float64))
+    s = np.array(x, dtype=np.float64)  # a copy, sorted in place (np.sort's Python wrapper costs ~2 us)
+    s.sort()
     n = len(s)
     return float("nan") if n == 0 else float(0.5 * (s[(n - 1) // 2] + s[n // 2]))
 

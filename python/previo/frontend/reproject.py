@@ -105,6 +105,6 @@ def neighbour_pixels(cam, X_W: np.ndarray, R_ref: np.ndarray, ref_c: np.ndarray,
     P = patch_plane_points(X_W, R_ref, ref_c, xn, R_cur, p_cur).reshape(3 * K, 3)
     front = P[:, 2] > 1e-3
     uv = np.full((3 * K, 2), np.nan)
-    if np.any(front):
+    if front.any():
         uv[front] = cam.project(P[front])
     return uv.reshape(K, 3, 2)

@@ -42,6 +42,8 @@ from previo.frontend.patch_align import (
 from previo.frontend.reproject import Reprojector
 from previo.frontend.stereo import StereoMatcher
 
+_I3 = np.eye(3)
+
 
 @dataclass
 class FrameStats:
@@ -108,7 +110,7 @@ def _predict(cam: CameraPoints, xn: np.ndarray, px: np.ndarray, R_prev_cur: np.n
     b = homogeneous(xn) @ R_prev_cur  # rows: (R^T b)^T
     front = b[:, 2] > 0.1
     pred = px.astype(np.float64)  # a new array
-    if np.any(front):
+    if front.any():
         p = cam.project(b[front])
         inside = cam.in_image(p)
         idx = np.flatnonzero(front)[inside]
@@ -211,7 +213,7 @@ class Frontend:
         if rotation_hint is None:
             return None
         R = np.asarray(rotation_hint, dtype=float)
-        if R.shape != (3, 3) or not np.all(np.isfinite(R)) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6:
+        if R.shape != (3, 3) or not np.isfinite(R).all() or np.abs(R @ R.T - _I3).max() > 1e-6:
             raise ValueError("rotation_hint must be a finite 3x3 rotation matrix R_{C_prev C_cur}")
         return R
 
@@ -220,7 +222,7 @@ class Frontend:
         if pose is None:
             return None
         T = np.asarray(pose, dtype=float)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)) or np.abs(T[:3, :3] @ T[:3, :3].T - np.eye(3)).max() > 1e-6:
+        if T.shape != (4, 4) or not np.isfinite(T).all() or np.abs(T[:3, :3] @ T[:3, :3].T - _I3).max() > 1e-6:
             raise ValueError("pose must be a finite 4x4 rigid transform T_WC (camera pose in the world)")
         return T[:3, :3], T[:3, 3]
 
@@ -381,7 +383,7 @@ class Frontend:
         guess = _predict(self.cam, self._xn, self._px, R_cp.T)
         Pc = P_prev @ R_cp.T + t_cp
         front = Pc[:, 2] > 0.1
-        if np.any(front):
+        if front.any():
             uv = self.cam.project(Pc[front])
             inside = self.cam.in_image(uv)
             guess[have[front][inside]] = uv[inside].astype(np.float32)
@@ -405,7 +407,7 @@ class Frontend:
         cur = cur.reshape(-1, 2)
         ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
         stats.lost_klt = int(np.count_nonzero(~ok))
-        if np.any(ok):
+        if ok.any():
             stats.prediction_px = median(row_norms(cur[ok] - guess0[ok]))
         idx = np.flatnonzero(ok)
         if len(idx):
