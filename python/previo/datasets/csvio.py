@@ -13,7 +13,6 @@ from contextlib import contextmanager
 from itertools import islice
 
 import numpy as np
-from tqdm import tqdm
 
 from previo.datasets.errors import DatasetError, short_repr
 
@@ -29,6 +28,32 @@ def progress_bars(on: bool):
         yield
     finally:
         _BARS["on"] = before
+
+
+class _NoBar:
+    """What a disabled tqdm bar does: iterates its iterable, ignores updates."""
+
+    def __init__(self, iterable=None):
+        self._iterable = () if iterable is None else iterable
+
+    def __iter__(self):
+        return iter(self._iterable)
+
+    def update(self, n: float = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def progress_bar(iterable=None, disable: bool = False, **kwargs):
+    """tqdm(iterable, **kwargs), or a stand-in when disabled: tqdm is imported only for a bar that is shown
+    (its import is ~20 ms of the CPU of a `previo run --quiet`, docs/measurements/frontend_speed.md)."""
+    if disable:
+        return _NoBar(iterable)
+    from tqdm import tqdm
+
+    return tqdm(iterable, **kwargs)
 
 
 CHUNK_ROWS = 200_000  # lines parsed at a time: bounded memory on hour-long streams
@@ -121,8 +146,8 @@ def read_table(path, fields: list[str], optional_from: int | None = None, allow_
     A header line starting with '#' is skipped; a first line that is not numeric is treated as a header too.
     """
     total = os.path.getsize(path) if os.path.exists(path) else 0
-    bar = tqdm(total=total, unit="B", unit_scale=True, desc=f"reading {os.path.basename(os.fspath(path))}",
-               disable=total < PROGRESS_BYTES or not _BARS["on"], leave=False)
+    bar = progress_bar(total=total, unit="B", unit_scale=True, desc=f"reading {os.path.basename(os.fspath(path))}",
+                       disable=total < PROGRESS_BYTES or not _BARS["on"], leave=False)
     chunks = list(row_chunks(path, fields, optional_from, bar.update))
     bar.close()
     if not chunks:
@@ -226,8 +251,8 @@ def write_table(path, header: str, t_ns: np.ndarray, values: np.ndarray, blank_n
     big = len(t_ns) * (values.shape[1] + 1) * 18 > PROGRESS_BYTES  # ~18 characters a cell
     with open(path, "w", encoding="utf-8") as f:
         f.write("#" + header + "\n")
-        for r0 in tqdm(rows, desc=f"writing {os.path.basename(os.fspath(path))}", unit="chunk", disable=not (big and _BARS["on"]),
-                       leave=False):
+        for r0 in progress_bar(rows, desc=f"writing {os.path.basename(os.fspath(path))}", unit="chunk",
+                               disable=not (big and _BARS["on"]), leave=False):
             f.writelines(_format_rows(t_ns[r0:r0 + WRITE_ROWS], values[r0:r0 + WRITE_ROWS], blank_nan, int_cols))
 
 

@@ -17,7 +17,6 @@ import os
 import warnings
 
 import numpy as np
-from tqdm import tqdm
 
 from previo.datasets.calibration import (
     Calibration,
@@ -26,7 +25,7 @@ from previo.datasets.calibration import (
     write_camera_yaml,
     write_imu_yaml,
 )
-from previo.datasets.csvio import read_text
+from previo.datasets.csvio import progress_bar, read_text
 from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError, DatasetWarning
 from previo.datasets.frames import Frames
@@ -147,7 +146,7 @@ def write_euroc(dataset: Dataset, out, progress: bool = False) -> str:
     cam0/data.csv list). Returns the mav0 path. Floats are written so that load_euroc reads them back exactly."""
     mav0 = os.path.join(os.fspath(out), "mav0")
     os.makedirs(mav0, exist_ok=True)
-    bar = tqdm(total=4, desc="writing", unit="stream", disable=not progress, leave=False)
+    bar = progress_bar(total=4, desc="writing", unit="stream", disable=not progress, leave=False)
     with open(os.path.join(mav0, "body.yaml"), "w", encoding="utf-8") as f:
         f.write("%YAML:1.0\ncomment: previo body frame = IMU frame (imu0 T_BS = identity)\n")
     cal = dataset.calibration

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
+from previo.datasets.csvio import progress_bar
 from previo.datasets.dataset import Dataset
 from previo.datasets.errors import DatasetError
 from previo.datasets.frames import Frames
@@ -69,8 +69,8 @@ def load_rosbag(path, imu_topic: str = IMU_TOPIC, image_topic: str | None = IMAG
         n = sum(c.msgcount for c in imu_conns)
         t = np.empty(n, np.int64)
         v = np.empty((n, 6))
-        for k, (conn, log_ns, raw) in enumerate(tqdm(reader.messages(connections=imu_conns), total=n, desc="imu",
-                                                     disable=not progress, leave=False)):
+        for k, (conn, log_ns, raw) in enumerate(progress_bar(reader.messages(connections=imu_conns), total=n, desc="imu",
+                                                             disable=not progress, leave=False)):
             m: Any = reader.deserialize(raw, conn.msgtype)
             t[k] = _stamp_ns(m, log_ns)
             w, a = m.angular_velocity, m.linear_acceleration
@@ -174,7 +174,7 @@ def write_rosbag(dataset: Dataset, path, ros1: bool = True, imu_topic: str = IMU
     with writer:
         conn = writer.add_connection(imu_topic, Imu.__msgtype__, typestore=ts)
         imu = dataset.imu
-        for k in tqdm(range(len(imu)), desc="imu -> bag", disable=not progress, leave=False):
+        for k in progress_bar(range(len(imu)), desc="imu -> bag", disable=not progress, leave=False):
             t = int(imu.t_ns[k])
             g, a = imu.gyro[k], imu.acc[k]
             msg = Imu(header=header(t, k, "imu0"), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
@@ -185,7 +185,7 @@ def write_rosbag(dataset: Dataset, path, ros1: bool = True, imu_topic: str = IMU
         fr = dataset.frames
         if fr is not None and fr.has_images:
             conn = writer.add_connection(image_topic, Image.__msgtype__, typestore=ts)
-            for i in tqdm(range(len(fr)), desc="images -> bag", disable=not progress, leave=False):
+            for i in progress_bar(range(len(fr)), desc="images -> bag", disable=not progress, leave=False):
                 img = np.ascontiguousarray(fr.image(i))
                 if img.dtype != np.uint8 or img.ndim != 2:
                     raise ValueError(f"frame {i}: only 2-D uint8 (mono8) images can be written, got "
