@@ -36,6 +36,9 @@ class CornerDetector:
         cfg = self.cfg
         pts: list[np.ndarray] = []
         resp: list[np.ndarray] = []
+        kps_all: list = []  # FAST: the buckets' keypoints, converted in one call after the loop
+        origins: list[tuple[int, int]] = []  # each bucket's ROI origin, and its keypoint count
+        counts: list[int] = []
         for b in buckets:
             r, c = divmod(int(b), cfg.grid_cols)
             x0, x1 = c * self.width // cfg.grid_cols, (c + 1) * self.width // cfg.grid_cols
@@ -43,14 +46,18 @@ class CornerDetector:
             roi = image[y0:y1, x0:x1]
             if cfg.detector == "fast":
                 kps = self._fast.detect(roi)
-                if kps:
-                    pts.append(np.asarray(cv2.KeyPoint_convert(kps)) + np.array((x0, y0), np.float32))  # type: ignore[attr-defined]
-                    resp.append(np.array([k.response for k in kps]))
+                kps_all.extend(kps)
+                origins.append((x0, y0))
+                counts.append(len(kps))
             else:
                 q = cv2.goodFeaturesToTrack(roi, 4 * self.quota, cfg.gftt_quality, cfg.min_distance)
                 if q is not None:
                     pts.append(np.asarray(q).reshape(-1, 2) + np.array((x0, y0), np.float32))
                     resp.append(-np.arange(len(q), dtype=float))  # returned sorted by quality
+        if kps_all:  # ROI pixels + the ROI's origin, in float32 as per bucket
+            at = np.repeat(np.array(origins, np.float32), counts, axis=0)
+            pts.append(np.asarray(cv2.KeyPoint_convert(kps_all)) + at)  # type: ignore[attr-defined]
+            resp.append(np.array([k.response for k in kps_all]))
         if not pts:
             return np.zeros((0, 2), np.float32), np.zeros(0)
         all_pts, all_resp = np.concatenate(pts).astype(np.float32), np.concatenate(resp)

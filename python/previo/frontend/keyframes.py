@@ -15,6 +15,19 @@ from previo.frontend.camera_points import homogeneous, median, row_norms
 from previo.frontend.config import FrontendConfig
 
 
+def _shared(order: np.ndarray, sorted_ids: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (into the keyframe's ids, into ids) of the ids both hold, in increasing id order: what
+    np.intersect1d(kf_ids, ids, assume_unique=True, return_indices=True) returns, from the keyframe's
+    argsort `order` and sorted ids, without its concatenation and sort of both arrays every frame."""
+    if len(sorted_ids) == 0 or len(ids) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    cur = np.argsort(ids, kind="stable")
+    cur_sorted = ids[cur]
+    at = np.minimum(np.searchsorted(cur_sorted, sorted_ids), len(ids) - 1)
+    hit = cur_sorted[at] == sorted_ids
+    return order[hit], cur[at[hit]]
+
+
 class KeyframeSelector:
     def __init__(self, config: FrontendConfig, focal: float):
         self.cfg = config
@@ -23,6 +36,8 @@ class KeyframeSelector:
         self._ids = np.zeros(0, np.int64)
         self._xn = np.zeros((0, 2))
         self._R_kf_cur: np.ndarray | None = np.eye(3)
+        self._order = np.zeros(0, np.int64)  # argsort of _ids, and _ids in that order (_shared)
+        self._sorted = np.zeros(0, np.int64)
 
     def add_rotation(self, R_prev_cur) -> None:
         """Accumulate R_{C_kf C_cur} frame by frame; None (no hint) disables compensation until the next keyframe."""
@@ -33,7 +48,7 @@ class KeyframeSelector:
 
     def parallax(self, ids: np.ndarray, xn: np.ndarray) -> tuple[float, float]:
         """(median parallax [px], fraction of the keyframe's tracks still alive)."""
-        _, i_kf, i_cur = np.intersect1d(self._ids, ids, assume_unique=True, return_indices=True)
+        i_kf, i_cur = _shared(self._order, self._sorted, ids)
         ratio = len(i_kf) / len(self._ids) if len(self._ids) else 1.0  # a featureless keyframe loses nothing
         if len(i_kf) == 0:
             return 0.0, ratio
@@ -60,4 +75,6 @@ class KeyframeSelector:
             else:
                 return False, "", par
         self._t, self._ids, self._xn, self._R_kf_cur = t_ns, ids.copy(), xn.copy(), np.eye(3)
+        self._order = np.argsort(self._ids, kind="stable")
+        self._sorted = self._ids[self._order]
         return True, reason, par

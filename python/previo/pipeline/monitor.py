@@ -7,9 +7,10 @@ swapped images)."""
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
-import numpy as np
+from previo.frontend.camera_points import median
 
 RUN = 5  # keyframe updates in the median
 LIMIT = 4.0  # normalized cost per residual
@@ -29,7 +30,7 @@ class ConsistencyMonitor:
         value = 2.0 * final_cost / m if m else float("nan")
         self.history.append((int(t_ns), value))
         self.values.append(value)
-        med = float(np.median(self.values))
+        med = math.nan if any(math.isnan(v) for v in self.values) else median(self.values)  # as np.median
         if len(self.values) == RUN and med > LIMIT and not self.alarmed:
             self.alarmed = True
             return (f"the window's normalized cost (median of the last {RUN} keyframes) is {med:.1f} > {LIMIT:g}: "
