@@ -176,7 +176,7 @@ class CameraModel:
         if self.resolution is None:
             return np.ones(uv.shape[0], bool)
         w, h = self.resolution
-        return (uv[:, 0] >= border) & (uv[:, 0] <= w - 1 - border) & (uv[:, 1] >= border) & (uv[:, 1] <= h - 1 - border)
+        return ((uv >= border) & (uv <= (w - 1 - border, h - 1 - border))).all(axis=1)
 
 
 # EuRoC cam0 (VI-Sensor MT9M034) of cam0/sensor.yaml, and its T_BS (the camera pose in the body frame).

@@ -15,26 +15,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from previo.frontend.camera_points import homogeneous, row_norms
+
 
 def triangulate(R0: np.ndarray, p0: np.ndarray, xn0: np.ndarray, R1: np.ndarray, p1: np.ndarray, xn1: np.ndarray,
                 min_angle: float, max_error: float) -> tuple[np.ndarray, np.ndarray]:
     """Midpoint triangulation of bearings xn0 (K, 2) seen from cameras (R0 (K, 3, 3), p0 (K, 3)) and xn1
     from (R1, p1) (one camera). Returns world points (K, 3) and a mask: rays at least min_angle [rad]
     apart, the point in front of both cameras (depth > 0.1 m) and within max_error [rad] of both rays."""
-    d0 = np.einsum("kij,kj->ki", R0, np.c_[xn0, np.ones(len(xn0))])
-    d1 = np.c_[xn1, np.ones(len(xn1))] @ np.asarray(R1).T
-    d0 /= np.linalg.norm(d0, axis=1, keepdims=True)
-    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
-    b = np.sum(d0 * d1, axis=1)
+    d0 = np.einsum("kij,kj->ki", R0, homogeneous(xn0))
+    d1 = homogeneous(xn1) @ np.asarray(R1).T
+    d0 /= row_norms(d0)[:, None]
+    d1 /= row_norms(d1)[:, None]
+    b = (d0 * d1).sum(axis=1)
     w = p0 - p1
-    d, e = np.sum(d0 * w, axis=1), np.sum(d1 * w, axis=1)
+    d, e = (d0 * w).sum(axis=1), (d1 * w).sum(axis=1)
     den = np.maximum(1.0 - b * b, 1e-12)
     s, t = (b * e - d) / den, (e - b * d) / den
     X = 0.5 * (p0 + s[:, None] * d0 + p1 + t[:, None] * d1)
     ok = (b <= np.cos(min_angle)) & (s > 0.1) & (t > 0.1)
     for c, dr in ((p0, d0), (p1, d1)):
         v = X - c
-        cos = np.sum(v * dr, axis=1) / np.maximum(np.linalg.norm(v, axis=1), 1e-12)
+        cos = (v * dr).sum(axis=1) / np.maximum(row_norms(v), 1e-12)
         ok &= cos >= np.cos(max_error)
     return X, ok
 

@@ -286,7 +286,7 @@ class Frontend:
 
         # Identical to the previous image: a sparse grid of pixels first (almost every moving frame differs
         # there), the whole image only when those agree.
-        frozen = (self._last_raw is not None and np.array_equal(img[::16, ::16], self._last_raw[::16, ::16])
+        frozen = (self._last_raw is not None and bool((img[::16, ::16] == self._last_raw[::16, ::16]).all())
                   and cv2.norm(img, self._last_raw, cv2.NORM_INF) == 0)
         self._last_raw = img.copy()
         _, std = cv2.meanStdDev(img)
