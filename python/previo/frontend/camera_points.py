@@ -105,7 +105,7 @@ class CameraPoints:
             a.setflags(write=False)
         return arrays
 
-    @property
+    @cached_property
     def focal(self) -> float:
         """Mean focal length [px]: converts pixel thresholds to normalized units."""
         return 0.5 * (self.intrinsics[0] + self.intrinsics[1])

@@ -104,7 +104,8 @@ def neighbour_pixels(cam, X_W: np.ndarray, R_ref: np.ndarray, ref_c: np.ndarray,
     xn = cam.pixel_to_normalized(np.concatenate((ref_px, ref_px + (step, 0.0), ref_px + (0.0, step))))
     P = patch_plane_points(X_W, R_ref, ref_c, xn, R_cur, p_cur).reshape(3 * K, 3)
     front = P[:, 2] > 1e-3
-    uv = np.full((3 * K, 2), np.nan)
+    uv = np.empty((3 * K, 2))
+    uv.fill(np.nan)
     if front.any():
         uv[front] = cam.project(P[front])
     return uv.reshape(K, 3, 2)

@@ -489,7 +489,8 @@ class Frontend:
             p = h0 @ M.T
             r = p[:, :2] / p[:, 2:] - x1
             err = row_norms(np.einsum("nij,nj->ni", J1, r))
-        else:  # both images' Jacobians in one call (OpenCV's are per point: the same values)
+        else:  # both images' Jacobians and distances in one call each (per point: the same values)
             J = self.cam.pixel_jacobian(np.concatenate((x1, x0)))
-            err = np.maximum(_line_distance_px(h0 @ M.T, h1, J[:len(x1)]), _line_distance_px(h1 @ M, h0, J[len(x1):]))
+            d = _line_distance_px(np.concatenate((h0 @ M.T, h1 @ M)), np.concatenate((h1, h0)), J)
+            err = np.maximum(d[:len(x1)], d[len(x1):])
         return err < self.cfg.ransac_threshold_px
