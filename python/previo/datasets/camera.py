@@ -176,7 +176,7 @@ class CameraModel:
         if self.resolution is None:
             return np.ones(uv.shape[0], bool)
         w, h = self.resolution
-        return ((uv >= border) & (uv <= (w - 1 - border, h - 1 - border))).all(axis=1)
+        return np.logical_and.reduce((uv >= border) & (uv <= (w - 1 - border, h - 1 - border)), axis=1)
 
 
 # EuRoC cam0 (VI-Sensor MT9M034) of cam0/sensor.yaml, and its T_BS (the camera pose in the body frame).
