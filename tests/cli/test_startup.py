@@ -44,3 +44,12 @@ def test_help_and_version_load_nothing_heavy(argv):
 def test_a_subcommand_still_gets_its_own_options():
     out, _ = loaded(["reproduce", "--help"])
     assert "martinelli-ekf" in out and "liu-table1" in out
+
+
+def test_the_run_command_and_the_pipeline_do_not_import_tqdm():
+    """Progress bars import tqdm only when shown (previo.datasets.csvio.progress_bar): ~20 ms of a run's start."""
+    code = "import sys, previo.commands.run, previo.pipeline; print('tqdm' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False,
+                       env=dict(os.environ, PYTHONPATH=str(pathlib.Path(previo.__file__).parents[1])))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"
