@@ -13,6 +13,8 @@ import numpy as np
 
 from previo.frontend.config import FrontendConfig
 
+_NEIGHBOURS = np.array([-1, 0, 1])  # a cell and its neighbours along one axis
+
 
 class CornerDetector:
     def __init__(self, config: FrontendConfig, resolution: tuple[int, int]):
@@ -34,6 +36,9 @@ class CornerDetector:
         cfg = self.cfg
         pts: list[np.ndarray] = []
         resp: list[np.ndarray] = []
+        kps_all: list = []  # FAST: the buckets' keypoints, converted in one call after the loop
+        origins: list[tuple[int, int]] = []  # each bucket's ROI origin, and its keypoint count
+        counts: list[int] = []
         for b in buckets:
             r, c = divmod(int(b), cfg.grid_cols)
             x0, x1 = c * self.width // cfg.grid_cols, (c + 1) * self.width // cfg.grid_cols
@@ -41,14 +46,18 @@ class CornerDetector:
             roi = image[y0:y1, x0:x1]
             if cfg.detector == "fast":
                 kps = self._fast.detect(roi)
-                if kps:
-                    pts.append(np.asarray(cv2.KeyPoint_convert(kps)) + np.array((x0, y0), np.float32))  # type: ignore[attr-defined]
-                    resp.append(np.array([k.response for k in kps]))
+                kps_all.extend(kps)
+                origins.append((x0, y0))
+                counts.append(len(kps))
             else:
                 q = cv2.goodFeaturesToTrack(roi, 4 * self.quota, cfg.gftt_quality, cfg.min_distance)
                 if q is not None:
                     pts.append(np.asarray(q).reshape(-1, 2) + np.array((x0, y0), np.float32))
                     resp.append(-np.arange(len(q), dtype=float))  # returned sorted by quality
+        if kps_all:  # ROI pixels + the ROI's origin, in float32 as per bucket
+            at = np.repeat(np.array(origins, np.float32), counts, axis=0)
+            pts.append(np.asarray(cv2.KeyPoint_convert(kps_all)) + at)  # type: ignore[attr-defined]
+            resp.append(np.array([k.response for k in kps_all]))
         if not pts:
             return np.zeros((0, 2), np.float32), np.zeros(0)
         all_pts, all_resp = np.concatenate(pts).astype(np.float32), np.concatenate(resp)
@@ -90,10 +99,9 @@ class CornerDetector:
         blocked = np.zeros(self._occ_shape, bool)
         if len(existing):
             ex = (existing // md).astype(int)
-            for dy in (-1, 0, 1):
-                for dx in (-1, 0, 1):
-                    blocked[np.clip(ex[:, 1] + dy, 0, self._occ_shape[0] - 1),
-                            np.clip(ex[:, 0] + dx, 0, self._occ_shape[1] - 1)] = True
+            rows = np.clip(ex[:, 1, None] + _NEIGHBOURS, 0, self._occ_shape[0] - 1)  # (N, 3) each
+            cols = np.clip(ex[:, 0, None] + _NEIGHBOURS, 0, self._occ_shape[1] - 1)
+            blocked[rows[:, :, None], cols[:, None, :]] = True
         occ = (pts // md).astype(int)
         free = ~blocked[occ[:, 1], occ[:, 0]]
         pts, occ = pts[free], occ[free]

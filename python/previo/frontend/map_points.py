@@ -15,26 +15,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from previo.frontend.camera_points import homogeneous, row_norms
+
 
 def triangulate(R0: np.ndarray, p0: np.ndarray, xn0: np.ndarray, R1: np.ndarray, p1: np.ndarray, xn1: np.ndarray,
                 min_angle: float, max_error: float) -> tuple[np.ndarray, np.ndarray]:
     """Midpoint triangulation of bearings xn0 (K, 2) seen from cameras (R0 (K, 3, 3), p0 (K, 3)) and xn1
     from (R1, p1) (one camera). Returns world points (K, 3) and a mask: rays at least min_angle [rad]
     apart, the point in front of both cameras (depth > 0.1 m) and within max_error [rad] of both rays."""
-    d0 = np.einsum("kij,kj->ki", R0, np.c_[xn0, np.ones(len(xn0))])
-    d1 = np.c_[xn1, np.ones(len(xn1))] @ np.asarray(R1).T
-    d0 /= np.linalg.norm(d0, axis=1, keepdims=True)
-    d1 /= np.linalg.norm(d1, axis=1, keepdims=True)
-    b = np.sum(d0 * d1, axis=1)
+    d0 = np.einsum("kij,kj->ki", R0, homogeneous(xn0))
+    d1 = homogeneous(xn1) @ np.asarray(R1).T
+    d0 /= row_norms(d0)[:, None]
+    d1 /= row_norms(d1)[:, None]
+    b = (d0 * d1).sum(axis=1)
     w = p0 - p1
-    d, e = np.sum(d0 * w, axis=1), np.sum(d1 * w, axis=1)
+    d, e = (d0 * w).sum(axis=1), (d1 * w).sum(axis=1)
     den = np.maximum(1.0 - b * b, 1e-12)
     s, t = (b * e - d) / den, (e - b * d) / den
     X = 0.5 * (p0 + s[:, None] * d0 + p1 + t[:, None] * d1)
     ok = (b <= np.cos(min_angle)) & (s > 0.1) & (t > 0.1)
     for c, dr in ((p0, d0), (p1, d1)):
         v = X - c
-        cos = np.sum(v * dr, axis=1) / np.maximum(np.linalg.norm(v, axis=1), 1e-12)
+        cos = (v * dr).sum(axis=1) / np.maximum(row_norms(v), 1e-12)
         ok &= cos >= np.cos(max_error)
     return X, ok
 
@@ -67,13 +69,14 @@ class LandmarkMap:
         self.slot = np.zeros(0, np.int64)  # each point's slot in the store
         self._store: np.ndarray | None = None  # (capacity, levels, TILE, TILE) float32
         self._free = np.zeros(0, np.int64)  # slots of removed points
-        self._row: dict[int, int] = {}
+        self._sorted = np.zeros(0, np.int64)  # the ids sorted, and the row of each (rows)
+        self._sorted_rows = np.zeros(0, np.int64)
 
     def __len__(self) -> int:
         return len(self.ids)
 
     def __contains__(self, lid) -> bool:
-        return int(lid) in self._row
+        return bool(self.rows([int(lid)])[0] >= 0)
 
     def add_keyframe(self, t_ns: int, R_WC, p_WC) -> int:
         k = self._next_kf
@@ -87,7 +90,7 @@ class LandmarkMap:
         ids = np.asarray(ids, np.int64).ravel()
         if kf not in self.keyframes:
             raise ValueError(f"LandmarkMap.add: unknown keyframe {kf}")
-        dup = [int(i) for i in ids if int(i) in self._row]
+        dup = ids[self.rows(ids) >= 0].tolist()
         if dup:
             raise ValueError(f"LandmarkMap.add: ids already in the map: {dup[:5]}")
         n = len(ids)
@@ -105,7 +108,11 @@ class LandmarkMap:
         self.slot = np.concatenate((self.slot, self._slots(n, np.asarray(tiles).shape[1:])))
         assert self._store is not None  # _slots made room
         self._store[self.slot[base:]] = tiles
-        self._row.update(zip(ids.tolist(), range(base, base + n)))
+        self._index()
+
+    def _index(self) -> None:
+        self._sorted_rows = np.argsort(self.ids, kind="stable")
+        self._sorted = self.ids[self._sorted_rows]
 
     def _slots(self, n: int, tile_shape: tuple) -> np.ndarray:
         """n free slots of the tile store (removed points' first), growing it when needed."""
@@ -127,8 +134,11 @@ class LandmarkMap:
 
     def rows(self, ids) -> np.ndarray:
         """Row of each id, -1 where the id is not in the map."""
-        get = self._row.get
-        return np.array([get(i, -1) for i in np.asarray(ids).ravel().tolist()], np.int64)
+        ids = np.asarray(ids, np.int64).ravel()
+        if len(self._sorted) == 0:
+            return np.full(len(ids), -1, np.int64)
+        at = np.minimum(np.searchsorted(self._sorted, ids), len(self._sorted) - 1)
+        return np.where(self._sorted[at] == ids, self._sorted_rows[at], -1)
 
     def update_points(self, ids, X) -> int:
         """Replace the 3D points of known ids (e.g. by the back-end's refined estimates); unknown ids and
@@ -164,7 +174,7 @@ class LandmarkMap:
         for name in ("ids", "X", "kf", "ref_px", "ref_level", "ref_c", "n_obs", "t_first_ns", "n_found",
                      "n_failed", "slot"):
             setattr(self, name, getattr(self, name)[keep])
-        self._row = dict(zip(self.ids.tolist(), range(len(self.ids))))
+        self._index()
         used = set(np.unique(self.kf).tolist())
         for k in [k for k in self.keyframes if k not in used]:
             del self.keyframes[k]

@@ -27,7 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from previo.frontend.camera_points import CameraPoints, homogeneous, median
+from previo.frontend.camera_points import CameraPoints, homogeneous, median, row_norms
 from previo.frontend.config import FrontendConfig
 from previo.frontend.detect import CornerDetector
 from previo.frontend.image_align import sparse_align
@@ -41,6 +41,8 @@ from previo.frontend.patch_align import (
 )
 from previo.frontend.reproject import Reprojector
 from previo.frontend.stereo import StereoMatcher
+
+_I3 = np.eye(3)
 
 
 @dataclass
@@ -108,7 +110,7 @@ def _predict(cam: CameraPoints, xn: np.ndarray, px: np.ndarray, R_prev_cur: np.n
     b = homogeneous(xn) @ R_prev_cur  # rows: (R^T b)^T
     front = b[:, 2] > 0.1
     pred = px.astype(np.float64)  # a new array
-    if np.any(front):
+    if front.any():
         p = cam.project(b[front])
         inside = cam.in_image(p)
         idx = np.flatnonzero(front)[inside]
@@ -211,7 +213,7 @@ class Frontend:
         if rotation_hint is None:
             return None
         R = np.asarray(rotation_hint, dtype=float)
-        if R.shape != (3, 3) or not np.all(np.isfinite(R)) or np.abs(R @ R.T - np.eye(3)).max() > 1e-6:
+        if R.shape != (3, 3) or not np.isfinite(R).all() or np.abs(R @ R.T - _I3).max() > 1e-6:
             raise ValueError("rotation_hint must be a finite 3x3 rotation matrix R_{C_prev C_cur}")
         return R
 
@@ -220,7 +222,7 @@ class Frontend:
         if pose is None:
             return None
         T = np.asarray(pose, dtype=float)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)) or np.abs(T[:3, :3] @ T[:3, :3].T - np.eye(3)).max() > 1e-6:
+        if T.shape != (4, 4) or not np.isfinite(T).all() or np.abs(T[:3, :3] @ T[:3, :3].T - _I3).max() > 1e-6:
             raise ValueError("pose must be a finite 4x4 rigid transform T_WC (camera pose in the world)")
         return T[:3, :3], T[:3, 3]
 
@@ -284,7 +286,7 @@ class Frontend:
 
         # Identical to the previous image: a sparse grid of pixels first (almost every moving frame differs
         # there), the whole image only when those agree.
-        frozen = (self._last_raw is not None and np.array_equal(img[::16, ::16], self._last_raw[::16, ::16])
+        frozen = (self._last_raw is not None and bool((img[::16, ::16] == self._last_raw[::16, ::16]).all())
                   and cv2.norm(img, self._last_raw, cv2.NORM_INF) == 0)
         self._last_raw = img.copy()
         _, std = cv2.meanStdDev(img)
@@ -381,7 +383,7 @@ class Frontend:
         guess = _predict(self.cam, self._xn, self._px, R_cp.T)
         Pc = P_prev @ R_cp.T + t_cp
         front = Pc[:, 2] > 0.1
-        if np.any(front):
+        if front.any():
             uv = self.cam.project(Pc[front])
             inside = self.cam.in_image(uv)
             guess[have[front][inside]] = uv[inside].astype(np.float32)
@@ -405,13 +407,13 @@ class Frontend:
         cur = cur.reshape(-1, 2)
         ok = st.ravel().astype(bool) & self.cam.in_image(cur, border=1.0)
         stats.lost_klt = int(np.count_nonzero(~ok))
-        if np.any(ok):
-            stats.prediction_px = median(np.linalg.norm(cur[ok] - guess0[ok], axis=1))
+        if ok.any():
+            stats.prediction_px = median(row_norms(cur[ok] - guess0[ok]))
         idx = np.flatnonzero(ok)
         if len(idx):
             back, st_b, _ = cv2.calcOpticalFlowPyrLK(img, self._good_img, cur[idx], prev[idx].copy(),
                                                      **(self._klt_back if R is not None else self._klt))
-            err = np.linalg.norm(back.reshape(-1, 2) - prev[idx], axis=1)
+            err = row_norms(back.reshape(-1, 2) - prev[idx])
             fb = st_b.ravel().astype(bool) & (err < cfg.fb_threshold_px)
             stats.rejected_fb = int(np.count_nonzero(~fb))
             idx = idx[fb]
@@ -464,7 +466,7 @@ class Frontend:
             comp = np.where(front[:, None], b[:, :2] / np.where(front, b[:, 2], 1.0)[:, None], x0)
         else:
             comp = x0
-        flow_px = self.cam.focal * median(np.linalg.norm(x1 - comp, axis=1))
+        flow_px = self.cam.focal * median(row_norms(x1 - comp))
         if flow_px < cfg.low_parallax_px:
             M, mask = cv2.findHomography(x0, x1, cv2.RANSAC, thr, maxIters=500, confidence=cfg.ransac_confidence)
             model = "H"
@@ -486,8 +488,9 @@ class Frontend:
             J1 = self.cam.pixel_jacobian(x1)
             p = h0 @ M.T
             r = p[:, :2] / p[:, 2:] - x1
-            err = np.linalg.norm(np.einsum("nij,nj->ni", J1, r), axis=1)
-        else:  # both images' Jacobians in one call (OpenCV's are per point: the same values)
+            err = row_norms(np.einsum("nij,nj->ni", J1, r))
+        else:  # both images' Jacobians and distances in one call each (per point: the same values)
             J = self.cam.pixel_jacobian(np.concatenate((x1, x0)))
-            err = np.maximum(_line_distance_px(h0 @ M.T, h1, J[:len(x1)]), _line_distance_px(h1 @ M, h0, J[len(x1):]))
+            d = _line_distance_px(np.concatenate((h0 @ M.T, h1 @ M)), np.concatenate((h1, h0)), J)
+            err = np.maximum(d[:len(x1)], d[len(x1):])
         return err < self.cfg.ransac_threshold_px
