@@ -26,8 +26,8 @@ void MinimumDegree::addClique(const std::vector<int>& nodes) {
 namespace {
 
 // The bits that row r and mask m share. On x86-64 it is compiled a second time for the POPCNT
-// instruction and picked by the CPU at load time (the baseline's popcount is a library call).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// instruction and picked by the CPU at load time (glibc's ifunc; the baseline's popcount is a library call).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__GLIBC__)
 __attribute__((target_clones("popcnt", "default")))
 #endif
 long long sharedBits(const std::uint64_t* r, const std::uint64_t* m, int words) {
