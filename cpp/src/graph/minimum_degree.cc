@@ -41,7 +41,8 @@ long long sharedBits(const std::uint64_t* r, const std::uint64_t* m, int words) 
 long long MinimumDegree::degree(int i) {
   const std::uint64_t* r = row(i);
   long long d = 0;
-  for (std::size_t c = 0; c < weights_.size(); ++c) d += sharedBits(r, masks_.data() + c * words_, words_) * weights_[c];
+  for (std::size_t c = 0; c < weights_.size(); ++c)
+    d += sharedBits(r, masks_.data() + c * words_, words_) * weights_[c];
   return d;
 }
 

@@ -127,7 +127,8 @@ std::size_t checkAgainstDense(int scale, int cache_horizon, int every = 1) {
       const Eigen::MatrixXd both = llt.solve(Eigen::MatrixXd::Identity(D.H.rows(), D.H.cols()));
       Eigen::MatrixXd ref(dk + dp, dk + dp);
       const int ok = D.off[chain[k]], op = D.off[chain[k - 1]];
-      ref << both.block(ok, ok, dk, dk), both.block(ok, op, dk, dp), both.block(op, ok, dp, dk), both.block(op, op, dp, dp);
+      ref << both.block(ok, ok, dk, dk), both.block(ok, op, dk, dp),  //
+          both.block(op, ok, dp, dk), both.block(op, op, dp, dp);
       const Eigen::MatrixXd got = t.rootMarginal({chain[k], chain[k - 1]});
       EXPECT_LT((got - ref).norm(), 1e-8 * ref.norm()) << "after update " << k;
       EXPECT_EQ((got - got.transpose()).cwiseAbs().maxCoeff(), 0.0);
