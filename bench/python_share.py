@@ -16,11 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
-import tempfile
 
-from run_budget import DEFAULT
+from run_budget import DEFAULT, child_passes, dataset_ready
 
 CV2_CALLS = ("calcOpticalFlowPyrLK", "findFundamentalMat", "findHomography", "projectPoints", "undistortPoints",
              "pyrDown", "meanStdDev", "norm", "KeyPoint_convert", "cvtColor")
@@ -101,18 +99,9 @@ def main() -> int:
     if args.child:
         child(*args.child)
         return 0
-    if not os.path.isdir(args.dataset):
-        print(f"no {args.dataset}: run `python bench/bench_pipeline.py --reobserve` first (it renders and caches it)")
+    if not dataset_ready(args.dataset):
         return 1
-    runs = []
-    with tempfile.TemporaryDirectory(prefix="python-share-") as tmp:
-        cfg = os.path.join(tmp, "config.yaml")
-        with open(cfg, "w") as f:
-            f.write(f"frontend: {{reobserve: {'true' if args.reobserve == 'on' else 'false'}}}\ninput: {{prefetch: false}}\n")
-        for _ in range(args.passes):
-            p = subprocess.run([sys.executable, __file__, "--child", args.dataset, cfg, os.path.join(tmp, "out")],
-                               check=True, capture_output=True, text=True)
-            runs.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    runs = child_passes(__file__, args.dataset, (args.reobserve,), args.passes)[args.reobserve]
     n = runs[0]["frames"]
     ms = {k: min(r["parts"][k] for r in runs) / n * 1e3 for k in runs[0]["parts"]}
     rest = {"front-end": min((r["parts"]["front-end"] - r["parts"]["of it compiled"]) for r in runs) / n * 1e3,

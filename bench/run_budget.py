@@ -33,6 +33,31 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
+def dataset_ready(dataset: str) -> bool:
+    """Whether the dataset folder exists (else says how to make the default one)."""
+    if os.path.isdir(dataset):
+        return True
+    print(f"no {dataset}: run `python bench/bench_pipeline.py --reobserve` first (it renders and caches it)")
+    return False
+
+
+def child_passes(script: str, dataset: str, reobserve: tuple[str, ...], passes: int) -> dict[str, list]:
+    """`passes` rounds of fresh `python script --child DATASET CONFIG OUT` processes, one per re-observation
+    setting ("off" / "on") in each round (input.prefetch off); each child's last stdout line, parsed as JSON,
+    listed per setting."""
+    runs: dict[str, list] = {name: [] for name in reobserve}
+    with tempfile.TemporaryDirectory(prefix="run-budget-") as tmp:
+        for _ in range(passes):
+            for name, done in runs.items():
+                cfg = os.path.join(tmp, f"{name}.yaml")
+                with open(cfg, "w") as f:
+                    f.write(f"frontend: {{reobserve: {'true' if name == 'on' else 'false'}}}\ninput: {{prefetch: false}}\n")
+                p = subprocess.run([sys.executable, script, "--child", dataset, cfg, os.path.join(tmp, "out")],
+                                   check=True, capture_output=True, text=True)
+                done.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    return runs
+
+
 def child(dataset: str, config: str, out: str) -> None:
     """One instrumented `previo run`; prints the parts' CPU seconds and the frame count as JSON."""
     # What previo.cli does for `run` before numpy loads (here the patched modules load it first).
@@ -83,19 +108,9 @@ def main() -> int:
     if args.child:
         child(*args.child)
         return 0
-    if not os.path.isdir(args.dataset):
-        print(f"no {args.dataset}: run `python bench/bench_pipeline.py --reobserve` first (it renders and caches it)")
+    if not dataset_ready(args.dataset):
         return 1
-    runs: dict[str, list] = {"off": [], "on": []}
-    with tempfile.TemporaryDirectory(prefix="run-budget-") as tmp:
-        for _ in range(args.passes):
-            for name, passes in runs.items():
-                cfg = os.path.join(tmp, f"{name}.yaml")
-                with open(cfg, "w") as f:
-                    f.write(f"frontend: {{reobserve: {'true' if name == 'on' else 'false'}}}\ninput: {{prefetch: false}}\n")
-                p = subprocess.run([sys.executable, __file__, "--child", args.dataset, cfg, os.path.join(tmp, "out")],
-                                   check=True, capture_output=True, text=True)
-                passes.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    runs = child_passes(__file__, args.dataset, ("off", "on"), args.passes)
     n = runs["on"][0]["frames"]
     seconds = n / 20.0
     print(f"{args.dataset}: {n} frames ({seconds:g} s at 20 Hz), least of {args.passes} processes each; "
