@@ -13,19 +13,16 @@ import numpy as np
 
 from previo.frontend.camera_points import homogeneous, median, row_norms
 from previo.frontend.config import FrontendConfig
+from previo.frontend.id_index import lookup, sorted_index
 
 
 def _shared(order: np.ndarray, sorted_ids: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Indices (into the keyframe's ids, into ids) of the ids both hold, in increasing id order: what
     np.intersect1d(kf_ids, ids, assume_unique=True, return_indices=True) returns, from the keyframe's
-    argsort `order` and sorted ids, without its concatenation and sort of both arrays every frame."""
-    if len(sorted_ids) == 0 or len(ids) == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    cur = np.argsort(ids, kind="stable")
-    cur_sorted = ids[cur]
-    at = np.minimum(np.searchsorted(cur_sorted, sorted_ids), len(ids) - 1)
-    hit = cur_sorted[at] == sorted_ids
-    return order[hit], cur[at[hit]]
+    argsort `order` and sorted ids."""
+    found = lookup(sorted_index(ids), sorted_ids)
+    hit = found >= 0
+    return order[hit], found[hit]
 
 
 class KeyframeSelector:
@@ -36,8 +33,7 @@ class KeyframeSelector:
         self._ids = np.zeros(0, np.int64)
         self._xn = np.zeros((0, 2))
         self._R_kf_cur: np.ndarray | None = np.eye(3)
-        self._order = np.zeros(0, np.int64)  # argsort of _ids, and _ids in that order (_shared)
-        self._sorted = np.zeros(0, np.int64)
+        self._sorted, self._order = sorted_index(self._ids)  # for _shared
 
     def add_rotation(self, R_prev_cur) -> None:
         """Accumulate R_{C_kf C_cur} frame by frame; None (no hint) disables compensation until the next keyframe."""
@@ -75,6 +71,5 @@ class KeyframeSelector:
             else:
                 return False, "", par
         self._t, self._ids, self._xn, self._R_kf_cur = t_ns, ids.copy(), xn.copy(), np.eye(3)
-        self._order = np.argsort(self._ids, kind="stable")
-        self._sorted = self._ids[self._order]
+        self._sorted, self._order = sorted_index(self._ids)
         return True, reason, par

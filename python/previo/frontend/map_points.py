@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from previo.frontend.camera_points import homogeneous, row_norms
+from previo.frontend.id_index import lookup, sorted_index
 
 
 def triangulate(R0: np.ndarray, p0: np.ndarray, xn0: np.ndarray, R1: np.ndarray, p1: np.ndarray, xn1: np.ndarray,
@@ -69,8 +70,7 @@ class LandmarkMap:
         self.slot = np.zeros(0, np.int64)  # each point's slot in the store
         self._store: np.ndarray | None = None  # (capacity, levels, TILE, TILE) float32
         self._free = np.zeros(0, np.int64)  # slots of removed points
-        self._sorted = np.zeros(0, np.int64)  # the ids sorted, and the row of each (rows)
-        self._sorted_rows = np.zeros(0, np.int64)
+        self._index = sorted_index(self.ids)  # for rows
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -108,11 +108,7 @@ class LandmarkMap:
         self.slot = np.concatenate((self.slot, self._slots(n, np.asarray(tiles).shape[1:])))
         assert self._store is not None  # _slots made room
         self._store[self.slot[base:]] = tiles
-        self._index()
-
-    def _index(self) -> None:
-        self._sorted_rows = np.argsort(self.ids, kind="stable")
-        self._sorted = self.ids[self._sorted_rows]
+        self._index = sorted_index(self.ids)
 
     def _slots(self, n: int, tile_shape: tuple) -> np.ndarray:
         """n free slots of the tile store (removed points' first), growing it when needed."""
@@ -134,11 +130,7 @@ class LandmarkMap:
 
     def rows(self, ids) -> np.ndarray:
         """Row of each id, -1 where the id is not in the map."""
-        ids = np.asarray(ids, np.int64).ravel()
-        if len(self._sorted) == 0:
-            return np.full(len(ids), -1, np.int64)
-        at = np.minimum(np.searchsorted(self._sorted, ids), len(self._sorted) - 1)
-        return np.where(self._sorted[at] == ids, self._sorted_rows[at], -1)
+        return lookup(self._index, ids)
 
     def update_points(self, ids, X) -> int:
         """Replace the 3D points of known ids (e.g. by the back-end's refined estimates); unknown ids and
@@ -174,7 +166,7 @@ class LandmarkMap:
         for name in ("ids", "X", "kf", "ref_px", "ref_level", "ref_c", "n_obs", "t_first_ns", "n_found",
                      "n_failed", "slot"):
             setattr(self, name, getattr(self, name)[keep])
-        self._index()
+        self._index = sorted_index(self.ids)
         used = set(np.unique(self.kf).tolist())
         for k in [k for k in self.keyframes if k not in used]:
             del self.keyframes[k]
