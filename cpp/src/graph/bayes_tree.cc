@@ -332,10 +332,8 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
     }
   };
   using ConstRef = Eigen::Ref<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
-  // Adds H (or, with assign, writes it: the blocks it covers are then not read) at the runs of `nodes`.
-  auto scatter = [&](const std::vector<int>& nodes, const ConstRef& H, const Eigen::Ref<const Eigen::VectorXd>& rhs,
-                     double sign, bool assign) {
-    makeRuns(nodes);
+  // Adds H (or, with assign, writes it: the blocks it covers are then not read) at runs_, in any order.
+  auto scatterRuns = [&](const ConstRef& H, const Eigen::Ref<const Eigen::VectorXd>& rhs, double sign, bool assign) {
     // H's lower triangle is read: the block of runs (r, q) is H(r, q) below the diagonal, else H(q, r)^T.
     for (const Run& r : runs_) {
       for (const Run& q : runs_) {
@@ -358,10 +356,14 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       b.segment(r.dst, r.len) += sign * rhs.segment(r.src, r.len);
     }
   };
-  // Zeroes F's lower triangle but for the blocks that scatter(nodes, ...) covers: in a column of run q,
-  // the rows of q from the diagonal on and those of every run after q.
-  auto zeroUncovered = [&](const std::vector<int>& nodes) {
+  auto scatter = [&](const std::vector<int>& nodes, const ConstRef& H, const Eigen::Ref<const Eigen::VectorXd>& rhs,
+                     double sign) {
     makeRuns(nodes);
+    scatterRuns(H, rhs, sign, false);
+  };
+  // Zeroes F's lower triangle but for the blocks that scatterRuns covers (runs_ sorted here): in a column
+  // of run q, the rows of q from the diagonal on and those of every run after q.
+  auto zeroUncovered = [&] {
     std::sort(runs_.begin(), runs_.end(), [](const Run& x, const Run& y) { return x.dst < y.dst; });
     const int nr = static_cast<int>(runs_.size());
     auto zeroGapsFrom = [&](int j, int from, int k) {  // rows from `from` on, outside runs k, k + 1, ...
@@ -402,8 +404,9 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
     b.setZero();
     if (largest >= 0) {
       const Clique& q = cliques_[largest];
-      zeroUncovered(q.separator);
-      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0, true);
+      makeRuns(q.separator);
+      zeroUncovered();
+      scatterRuns(q.U(), q.b.tail(q.ns), 1.0, true);
     } else {
       for (int j = 0; j < D; ++j) F.col(j).tail(D - j).setZero();
     }
@@ -412,12 +415,12 @@ void BayesTree::eliminateClique(Clique& c, EliminationStats* stats) {
       if (f.H.size() == 0 && !f.D.empty())
         scatterLowRank(f);
       else
-        scatter(f.nodes, f.H, f.g, -1.0, false);
+        scatter(f.nodes, f.H, f.g, -1.0);
     }
     for (int ch : c.children) {
       if (ch == largest) continue;
       const Clique& q = cliques_[ch];
-      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0, false);
+      scatter(q.separator, q.U(), q.b.tail(q.ns), 1.0);
     }
   };
   assemble();
