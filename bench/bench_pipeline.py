@@ -35,6 +35,7 @@ import time
 
 import cv2
 import numpy as np
+from previo.datasets.png import read_image
 from previo.eval import ate, load_trajectory
 from previo.frontend import FrontendConfig
 from previo.pipeline import (
@@ -103,12 +104,12 @@ def uncompressed_copy(mav0: str, out: str) -> str:
 
 
 def decode_ms(paths: list[str], passes: int) -> float:
-    """Least over passes of the CPU ms per image of cv2.imread (as the pipeline reads them)."""
+    """Least over passes of the CPU ms per image of previo's reader (read_image, as the pipeline reads them)."""
     best = float("inf")
     for _ in range(passes):
         c0 = time.process_time()
         for p in paths:
-            cv2.imread(p, cv2.IMREAD_UNCHANGED)
+            read_image(p)
         best = min(best, (time.process_time() - c0) / len(paths) * 1e3)
     return best
 
@@ -148,7 +149,7 @@ def speed(args) -> None:
           "cpu/fr the whole run, source the image source alone (decoding + gyro hint + front-end), rest = "
           "back-end, loop and run set-up/output. Raw PNG: the same images re-encoded uncompressed, no filter. "
           "Targets: front <= 4 ms, RTF >= 10x on one core; OpenVINS ~4x.")
-    print("PNG decoding, CPU ms per image (cv2.imread): " + ", ".join(f"{n} {v:.2f}" for n, v in dec))
+    print("PNG decoding, CPU ms per image (previo read_image; bench/bench_png_decode.py compares readers): " + ", ".join(f"{n} {v:.2f}" for n, v in dec))
 
 
 def _online_final(frames, smoothed, ref, onset_s: float) -> tuple:
@@ -231,7 +232,7 @@ def reobserve(args) -> None:
                 print(f"{png:>10s} {name:>9s} {len(t):6d} {int(kf.sum()):4d} {dec:6.2f} {med(t[:, 2]):6.2f} "
                       f"{med(t[:, 4]):6.2f} {data_s / wall:6.1f}x {data_s / cpu:6.1f}x {cpu / len(t) * 1e3:6.2f} "
                       f"{proc:6.2f}s {data_s / proc:7.1f}x {e.rmse:7.4f}", flush=True)
-    print("decode: CPU ms per PNG (cv2.imread); front, whole: median ms per frame; RTF run / cpu = sensor s / wall or "
+    print("decode: CPU ms per PNG (previo read_image); front, whole: median ms per frame; RTF run / cpu = sensor s / wall or "
           "process CPU s of the best in-process run (run_dataset; set-up and output included, interpreter start-up and "
           "imports not); cpu/fr: its CPU ms per frame; process: user + system CPU s of the best whole `previo run` "
           "process (start-up, imports and output included), RTF proc = sensor s / that. Targets: front <= 3 ms, "

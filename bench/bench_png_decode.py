@@ -3,12 +3,13 @@
     python bench/bench_png_decode.py [FOLDER] [--rounds 3]   (default: cam0/data of the EuRoC-texture
                                                               figure-eight of bench_pipeline.py --reobserve)
 
-Readers: cv2.imread as stored (IMREAD_UNCHANGED: what Frames.image does) and as 8-bit gray
-(IMREAD_GRAYSCALE), cv2.imdecode of the file's bytes (and reading the bytes alone), and, where they are
-installed (none is a dependency of previo), pyspng, imagecodecs (its libpng and libspng decoders) and
-Pillow. Each reader's pixels are first compared with Frames.image's, bit for bit, on every file; then the
-rounds run every reader over all files in turn, and the table gives per reader the least round's process
-CPU per image and its ratio to cv2.imread. Also: how the files are stored (zlib header, row filters).
+Readers: previo's (previo.datasets.png.read_image: what Frames.image does), cv2.imread as stored
+(IMREAD_UNCHANGED, the reference) and as 8-bit gray (IMREAD_GRAYSCALE), cv2.imdecode of the file's bytes (and
+reading the bytes alone), and, where they are installed (none is a dependency of previo), pyspng, imagecodecs
+(its libpng and libspng decoders) and Pillow. Each reader's pixels are first compared with cv2.imread's, bit
+for bit, on every file; then the rounds run every reader over all files in turn, and the table gives per
+reader the least round's process CPU per image and its ratio to cv2.imread. Also: how the files are stored
+(zlib header, row filters).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from collections import Counter
 
 import cv2
 import numpy as np
-from previo.datasets.frames import Frames
+from previo.datasets.png import read_image
 
 CACHE = os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache")
 DEFAULT = os.path.join(CACHE, "figure-eight_30_0_euroc-texture_euroc-png", "mav0", "cam0", "data")
@@ -36,7 +37,8 @@ def read_bytes(path: str) -> bytes:
 
 
 def readers() -> dict:
-    out = {"cv2.imread unchanged": lambda p: cv2.imread(p, cv2.IMREAD_UNCHANGED),
+    out = {"previo read_image": read_image,
+           "cv2.imread unchanged": lambda p: cv2.imread(p, cv2.IMREAD_UNCHANGED),
            "cv2.imread grayscale": lambda p: cv2.imread(p, cv2.IMREAD_GRAYSCALE),
            "read + cv2.imdecode": lambda p: cv2.imdecode(np.frombuffer(read_bytes(p), np.uint8), cv2.IMREAD_UNCHANGED),
            "read alone": read_bytes}
@@ -92,8 +94,7 @@ def main() -> int:
     if not paths:
         print(f"no PNG in {args.folder}: run `python bench/bench_pipeline.py --reobserve` first (it renders the default)")
         return 1
-    frames = Frames(np.arange(len(paths)), paths)
-    ref = [frames.image(i) for i in range(len(paths))]
+    ref = [cv2.imread(p, cv2.IMREAD_UNCHANGED) for p in paths]
     todo = readers()
     for name, read in todo.items():
         if name == "read alone":
@@ -101,7 +102,7 @@ def main() -> int:
         same = all(a.dtype == r.dtype and a.shape == r.shape and np.array_equal(a, r)
                    for a, r in ((read(p), r) for p, r in zip(paths, ref)))
         if not same:
-            raise SystemExit(f"{name}: pixels differ from Frames.image on {args.folder}")
+            raise SystemExit(f"{name}: pixels differ from cv2.imread's on {args.folder}")
     cpu: dict[str, list[float]] = {name: [] for name in todo}
     for _ in range(args.rounds):
         for name, read in todo.items():
@@ -110,7 +111,7 @@ def main() -> int:
                 read(p)
             cpu[name].append((time.process_time() - c0) / len(paths) * 1e3)
     print(f"{len(paths)} PNGs of {args.folder}: {storage(paths[0])}")
-    print(f"load (1 min) {os.getloadavg()[0]:.1f}; every reader's pixels bitwise equal to Frames.image's")
+    print(f"load (1 min) {os.getloadavg()[0]:.1f}; every reader's pixels bitwise equal to cv2.imread's")
     base = min(cpu["cv2.imread unchanged"])
     print(f"{'reader':>27} | {'CPU ms / image':>14} | {'/ imread':>8}")
     for name, v in cpu.items():

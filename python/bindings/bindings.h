@@ -9,4 +9,5 @@ void bindGraph(nanobind::module_& m);
 void bindInit(nanobind::module_& m);
 void bindLiu(nanobind::module_& m);
 void bindVision(nanobind::module_& m);
+void bindImage(nanobind::module_& m);
 }  // namespace previo::py

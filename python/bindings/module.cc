@@ -8,4 +8,5 @@ NB_MODULE(_core, m) {
   previo::py::bindInit(m);
   previo::py::bindLiu(m);
   previo::py::bindVision(m);
+  previo::py::bindImage(m);
 }

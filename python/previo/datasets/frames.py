@@ -1,7 +1,7 @@
 """Camera frames in memory: timestamps with images loaded lazily, on `image(i)`.
 
-Images come from files (EuRoC cam0/data/*.png, read with OpenCV as stored, 8-bit gray for EuRoC) or from a
-loader function (ROS bags). Simulated datasets have stamps but no images (`has_images` is False)."""
+Images come from files (EuRoC cam0/data/*.png, read as stored by previo.datasets.png: 8-bit gray for EuRoC)
+or from a loader function (ROS bags). Simulated datasets have stamps but no images (`has_images` is False)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from previo.datasets.errors import DatasetError
+from previo.datasets.png import read_image
 
 
 class Frames:
@@ -44,12 +45,7 @@ class Frames:
             return self._loader(i)
         if self.paths is None:
             raise DatasetError("<frames>", f"frame {i}: this dataset has no images (timestamps only)")
-        import cv2
-
         path = self.paths[i]
         if not os.path.exists(path):
             raise DatasetError(path, f"image of frame {i} (t = {self.t_ns[i]} ns) not found")
-        img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise DatasetError(path, f"image of frame {i} could not be decoded")
-        return img
+        return read_image(path, what=f"image of frame {i}")
