@@ -45,11 +45,11 @@ Bytes unfilterSpec(const Bytes& in, int rows, int n, int bpp) {
 TEST(PngRows, EveryFilterMatchesTheSpecification) {
   std::mt19937 rng(7);
   for (int bpp : {1, 2, 3, 4, 6, 8})
-    for (int pixels : {1, 2, 5, 64, 753}) {
-      const int n = pixels * bpp, rows = 23;
+    for (int pixels : {1, 2, 5, 31, 32, 33, 64, 100, 753}) {
+      const int n = pixels * bpp, rows = 41;  // five blocks of eight rows and one more
       Bytes in(static_cast<std::size_t>(rows) * (n + 1));
       for (int y = 0; y < rows; ++y) {
-        in[static_cast<std::size_t>(y) * (n + 1)] = static_cast<std::uint8_t>(y < 10 ? y % 5 : rng() % 5);
+        in[static_cast<std::size_t>(y) * (n + 1)] = static_cast<std::uint8_t>(y < 16 ? (y < 8 ? 4 : y % 5) : rng() % 5);
         // Small filtered values (real images' residuals) and full-range ones (Paeth's ties and wraps).
         for (int i = 0; i < n; ++i)
           in[static_cast<std::size_t>(y) * (n + 1) + 1 + i] = static_cast<std::uint8_t>(y % 2 ? rng() : rng() % 5);
