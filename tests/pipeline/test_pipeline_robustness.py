@@ -152,6 +152,23 @@ def test_unreadable_frame_stops_and_keeps_the_estimates(rendered_flight, tmp_pat
     assert os.path.exists(tmp_path / "states.csv")
 
 
+def test_truncated_png_stops_naming_the_file_and_keeps_the_estimates(rendered_flight, tmp_path):
+    run = open_dataset(rendered_flight)
+    ds = run.dataset
+    bad = int(np.searchsorted(ds.frames.t_ns, ds.frames.t_ns[0] + 5_500_000_000))
+    paths = list(ds.frames.paths)
+    cut = tmp_path / "cut.png"
+    data = open(paths[bad], "rb").read()
+    cut.write_bytes(data[: len(data) // 3])  # a copy cut off mid-file, as by a full disk
+    paths[bad] = str(cut)
+    ds.frames = Frames(ds.frames.t_ns, paths)
+    out = tmp_path / "out"
+    result, _ = run_dataset(run, out)
+    assert result.stopped is not None
+    assert f"{cut}: image of frame {bad} could not be decoded: truncated" in result.stopped
+    assert len(np.loadtxt(out / "trajectory.txt")) == bad
+
+
 def test_a_run_records_its_cpu_time_and_restores_opencv_threads(rendered_still, tmp_path):
     """The image source runs OpenCV on one thread and restores the caller's setting afterwards; run.json
     carries the loop's CPU time and the real-time factor from it (sensor s / CPU s)."""

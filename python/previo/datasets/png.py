@@ -61,16 +61,17 @@ def decode_gray_png(data: bytes, path: str = "<bytes>", what: str = "image") -> 
         if pos + 12 > len(data):
             raise bad(f"truncated: the chunk at byte {pos} is cut off (no IEND chunk)")
         length, kind = struct.unpack_from(">I4s", data, pos)
+        name = kind.decode("latin-1")
         end = pos + 12 + length
         if length > 0x7FFFFFFF or end > len(data):
-            raise bad(f"truncated: chunk {kind!r} at byte {pos} needs {length} bytes of data")
+            raise bad(f"truncated: chunk '{name}' at byte {pos} needs {length} bytes of data")
         body = view[pos + 8 : pos + 8 + length]
         if kind != b"IDAT":
             (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
             if zlib.crc32(body, zlib.crc32(kind)) != crc:
-                raise bad(f"chunk {kind.decode('latin-1')!r} at byte {pos} fails its CRC check")
+                raise bad(f"chunk '{name}' at byte {pos} fails its CRC check")
         if header is None and kind != b"IHDR":
-            raise bad(f"the first chunk is {kind!r}, not IHDR")
+            raise bad(f"the first chunk is '{name}', not IHDR")
         if kind == b"IHDR":
             if length != 13 or header is not None:
                 raise bad(f"IHDR chunk at byte {pos}: one of 13 bytes expected")
