@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 
 import numpy as np
 import pytest
@@ -158,7 +159,7 @@ def test_truncated_png_stops_naming_the_file_and_keeps_the_estimates(rendered_fl
     bad = int(np.searchsorted(ds.frames.t_ns, ds.frames.t_ns[0] + 5_500_000_000))
     paths = list(ds.frames.paths)
     cut = tmp_path / "cut.png"
-    data = open(paths[bad], "rb").read()
+    data = pathlib.Path(paths[bad]).read_bytes()
     cut.write_bytes(data[: len(data) // 3])  # a copy cut off mid-file, as by a full disk
     paths[bad] = str(cut)
     ds.frames = Frames(ds.frames.t_ns, paths)
