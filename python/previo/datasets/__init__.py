@@ -18,6 +18,7 @@ from previo.datasets.errors import DatasetError, DatasetWarning
 from previo.datasets.euroc import load_euroc, write_euroc
 from previo.datasets.frames import Frames
 from previo.datasets.imu import ImuData, read_euroc_imu, write_euroc_imu
+from previo.datasets.png import read_image
 from previo.datasets.rosbag import load_rosbag, write_rosbag
 from previo.datasets.tracks import (
                                          FrameObservations,
@@ -55,6 +56,7 @@ __all__ = [
                                          "read_camera_yaml",
                                          "read_euroc_groundtruth",
                                          "read_euroc_imu",
+                                         "read_image",
                                          "read_imu_yaml",
                                          "read_tracks",
                                          "read_tum",
