@@ -27,8 +27,9 @@ inline int predict(int a, int b, int c) {
   return 0;
 }
 
-// Columns [from, n) of one row. With one byte per pixel the left byte stays in a register: reading it
-// back from `out` would put a store-to-load round trip in the serial chain.
+// Columns [from, n) of one row; from is 0 but with one byte per pixel (the wavefront's heads and tails).
+// With one or two bytes per pixel (8- and 16-bit gray) the left bytes stay in registers: reading them
+// back from `out` would put a store-to-load round trip in the serial chains.
 template <PngFilter F>
 void rowFrom(const Byte* x, const Byte* up, Byte* out, std::size_t n, std::size_t bpp, std::size_t from) {
   std::size_t i = from;
@@ -40,6 +41,17 @@ void rowFrom(const Byte* x, const Byte* up, Byte* out, std::size_t n, std::size_
       a = static_cast<Byte>(x[i] + predict<F>(a, up[i], up[i - 1]));
       out[i] = a;
     }
+    return;
+  }
+  if (bpp == 2) {  // two chains, the pixel's high and low bytes, interleaved
+    Byte a0 = out[0], a1 = out[1];  // i == 2
+    for (; i + 1 < n; i += 2) {
+      a0 = static_cast<Byte>(x[i] + predict<F>(a0, up[i], up[i - 2]));
+      a1 = static_cast<Byte>(x[i + 1] + predict<F>(a1, up[i + 1], up[i - 1]));
+      out[i] = a0;
+      out[i + 1] = a1;
+    }
+    if (i < n) out[i] = static_cast<Byte>(x[i] + predict<F>(a0, up[i], up[i - 2]));
     return;
   }
   for (; i < n; ++i) out[i] = static_cast<Byte>(x[i] + predict<F>(out[i - bpp], up[i], up[i - bpp]));
@@ -172,9 +184,34 @@ bool wavefrontBlock(const Byte* filtered, const Byte* up, Byte* out, std::size_t
 }  // namespace
 
 int unfilterPngRows(const Byte* filtered, int rows, std::size_t row_bytes, int bpp, Byte* out) {
+  const std::size_t stride = row_bytes + 1;
+#if defined(__SSE2__)
+  // With several bytes per pixel, byte j of every pixel is a chain of its own (its left, up and up-left
+  // are byte j of the neighbouring pixels), so the image is bpp images of one byte per pixel, each with
+  // the rows' filter types: split, reversed by the wavefront, and interleaved back (16-bit gray).
+  const std::size_t width = row_bytes / static_cast<std::size_t>(bpp);
+  if (bpp > 1 && row_bytes % static_cast<std::size_t>(bpp) == 0 && width >= 2 * kChunk) {
+    std::vector<Byte> plane(static_cast<std::size_t>(rows) * (width + 1)), plane_out(static_cast<std::size_t>(rows) * width);
+    for (int j = 0; j < bpp; ++j) {
+      for (int y = 0; y < rows; ++y) {
+        const Byte* row = filtered + static_cast<std::size_t>(y) * stride;
+        Byte* p = plane.data() + static_cast<std::size_t>(y) * (width + 1);
+        p[0] = row[0];
+        for (std::size_t i = 0; i < width; ++i) p[1 + i] = row[1 + i * bpp + j];
+      }
+      const int bad = unfilterPngRows(plane.data(), rows, width, 1, plane_out.data());
+      if (bad >= 0) return bad;
+      for (int y = 0; y < rows; ++y) {
+        const Byte* p = plane_out.data() + static_cast<std::size_t>(y) * width;
+        Byte* o = out + static_cast<std::size_t>(y) * row_bytes;
+        for (std::size_t i = 0; i < width; ++i) o[i * bpp + j] = p[i];
+      }
+    }
+    return -1;
+  }
+#endif
   const std::vector<Byte> zero_row(row_bytes, 0);  // the row above the first (section 9.2)
   const Byte* up = zero_row.data();
-  const std::size_t stride = row_bytes + 1;
   int y = 0;
 #if defined(__SSE2__)
   if (bpp == 1 && row_bytes >= 2 * kChunk)
