@@ -2,6 +2,9 @@
 
     python bench/bench_png_decode.py [FOLDER] [--rounds 3]   (default: cam0/data of the EuRoC-texture
                                                               figure-eight of bench_pipeline.py --reobserve)
+    python bench/bench_png_decode.py --gray16 smooth|noisy   40 16-bit 512 x 512 images written by
+                                                              cv2.imwrite (TUM-VI's kind) in a temporary folder:
+                                                              blurred noise, plus 6 bits of white noise if noisy
 
 Readers: previo's (previo.datasets.png.read_image: what Frames.image does), cv2.imread as stored
 (IMREAD_UNCHANGED, the reference) and as 8-bit gray (IMREAD_GRAYSCALE), cv2.imdecode of the file's bytes (and
@@ -18,6 +21,7 @@ import argparse
 import glob
 import os
 import struct
+import tempfile
 import time
 import zlib
 from collections import Counter
@@ -89,13 +93,31 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("folder", nargs="?", default=DEFAULT)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--gray16", choices=("smooth", "noisy"), help="16-bit 512 x 512 images instead of FOLDER")
     args = ap.parse_args()
+    if args.gray16:
+        with tempfile.TemporaryDirectory(prefix="bench-png16-") as tmp:
+            rng = np.random.default_rng(0)
+            for i in range(40):
+                noise = rng.integers(0, 256, (512, 512), dtype=np.uint8)
+                img = cv2.GaussianBlur(noise, (5, 5), 1.5).astype(np.uint16) * 257
+                if args.gray16 == "noisy":
+                    img += rng.integers(0, 64, (512, 512), dtype=np.uint16)
+                cv2.imwrite(os.path.join(tmp, f"{i:03d}.png"), img.astype(np.uint16))
+            args.folder = tmp
+            return bench(args)
+    return bench(args)
+
+
+def bench(args) -> int:
     paths = sorted(glob.glob(os.path.join(args.folder, "*.png")))
     if not paths:
         print(f"no PNG in {args.folder}: run `python bench/bench_pipeline.py --reobserve` first (it renders the default)")
         return 1
     ref = [cv2.imread(p, cv2.IMREAD_UNCHANGED) for p in paths]
     todo = readers()
+    if args.gray16:
+        del todo["cv2.imread grayscale"]  # converts 16-bit samples to 8-bit
     for name, read in todo.items():
         if name == "read alone":
             continue

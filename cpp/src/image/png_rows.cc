@@ -181,6 +181,14 @@ bool wavefrontBlock(const Byte* filtered, const Byte* up, Byte* out, std::size_t
 }
 #endif
 
+// Whether any of the rows [y0, y1) uses Average or Paeth: rows of None, Sub and Up alone are cheap
+// enough one at a time (Sub is one add per byte), and the wavefront's transposes would cost more.
+bool needsWavefront(const Byte* filtered, std::size_t stride, int y0, int y1) {
+  for (int y = y0; y < y1; ++y)
+    if (filtered[static_cast<std::size_t>(y) * stride] >= static_cast<Byte>(PngFilter::kAverage)) return true;
+  return false;
+}
+
 }  // namespace
 
 int unfilterPngRows(const Byte* filtered, int rows, std::size_t row_bytes, int bpp, Byte* out) {
@@ -190,7 +198,8 @@ int unfilterPngRows(const Byte* filtered, int rows, std::size_t row_bytes, int b
   // are byte j of the neighbouring pixels), so the image is bpp images of one byte per pixel, each with
   // the rows' filter types: split, reversed by the wavefront, and interleaved back (16-bit gray).
   const std::size_t width = row_bytes / static_cast<std::size_t>(bpp);
-  if (bpp > 1 && row_bytes % static_cast<std::size_t>(bpp) == 0 && width >= 2 * kChunk) {
+  if (bpp > 1 && row_bytes % static_cast<std::size_t>(bpp) == 0 && width >= 2 * kChunk &&
+      needsWavefront(filtered, stride, 0, rows)) {
     std::vector<Byte> plane(static_cast<std::size_t>(rows) * (width + 1)), plane_out(static_cast<std::size_t>(rows) * width);
     for (int j = 0; j < bpp; ++j) {
       for (int y = 0; y < rows; ++y) {
@@ -217,6 +226,14 @@ int unfilterPngRows(const Byte* filtered, int rows, std::size_t row_bytes, int b
   if (bpp == 1 && row_bytes >= 2 * kChunk)
     for (; y + kLanes <= rows; y += kLanes) {
       Byte* o = out + static_cast<std::size_t>(y) * row_bytes;
+      if (!needsWavefront(filtered, stride, y, y + kLanes)) {
+        for (int k = 0; k < kLanes; ++k) {
+          const Byte* row = filtered + static_cast<std::size_t>(y + k) * stride;
+          if (!unfilterRow(row[0], row + 1, up, o + k * row_bytes, row_bytes, 1, 0)) return y + k;
+          up = o + k * row_bytes;
+        }
+        continue;
+      }
       if (!wavefrontBlock(filtered + y * stride, up, o, row_bytes)) break;  // the rows below name the bad one
       up = o + (kLanes - 1) * row_bytes;
     }

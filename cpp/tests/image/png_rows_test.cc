@@ -49,7 +49,9 @@ TEST(PngRows, EveryFilterMatchesTheSpecification) {
       const int n = pixels * bpp, rows = 41;  // five blocks of eight rows and one more
       Bytes in(static_cast<std::size_t>(rows) * (n + 1));
       for (int y = 0; y < rows; ++y) {
-        in[static_cast<std::size_t>(y) * (n + 1)] = static_cast<std::uint8_t>(y < 16 ? (y < 8 ? 4 : y % 5) : rng() % 5);
+        // Blocks of eight rows: all Paeth, every type, only None / Sub / Up (no wavefront), random.
+        const int type = y < 8 ? 4 : y < 16 ? y % 5 : y < 24 ? y % 3 : static_cast<int>(rng() % 5);
+        in[static_cast<std::size_t>(y) * (n + 1)] = static_cast<std::uint8_t>(type);
         // Small filtered values (real images' residuals) and full-range ones (Paeth's ties and wraps).
         for (int i = 0; i < n; ++i)
           in[static_cast<std::size_t>(y) * (n + 1) + 1 + i] = static_cast<std::uint8_t>(y % 2 ? rng() : rng() % 5);
