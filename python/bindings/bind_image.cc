@@ -13,8 +13,9 @@ using namespace nb::literals;
 namespace previo::py {
 
 namespace {
-nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>> unfilterPng(const nb::bytes& filtered, int rows, std::size_t row_bytes,
-                                                              int bpp) {
+using Rows = nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>>;
+
+Rows unfilterPng(const nb::bytes& filtered, int rows, std::size_t row_bytes, int bpp) {
   if (rows < 1 || row_bytes < 1 || bpp < 1 || bpp > 8)
     throw nb::value_error(("png_unfilter: rows " + std::to_string(rows) + ", row_bytes " + std::to_string(row_bytes) +
                            ", bpp " + std::to_string(bpp) + " (need rows, row_bytes >= 1 and 1 <= bpp <= 8)")
@@ -37,7 +38,7 @@ nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>> unfilterPng(const nb::bytes& f
                            " (0-4 are defined)")
                               .c_str());
   }
-  return nb::ndarray<nb::numpy, std::uint8_t, nb::ndim<2>>(out, {static_cast<std::size_t>(rows), row_bytes}, owner);
+  return Rows(out, {static_cast<std::size_t>(rows), row_bytes}, owner);
 }
 }  // namespace
 

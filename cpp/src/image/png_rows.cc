@@ -90,12 +90,14 @@ bool wavefrontBlock(const Byte* filtered, const Byte* up, Byte* out, std::size_t
     if (f > static_cast<Byte>(PngFilter::kPaeth)) return false;
     x[k] = filtered + k * (n + 1) + 1;
     o[k] = out + k * n;
-    sub[k] = f == 1 ? -1 : 0, upm[k] = f == 2 ? -1 : 0, avg[k] = f == 3 ? -1 : 0, paeth[k] = f == 4 ? -1 : 0;
+    const PngFilter type = static_cast<PngFilter>(f);  // the lane's predictor: all ones in its mask
+    sub[k] = type == PngFilter::kSub ? -1 : 0;
+    upm[k] = type == PngFilter::kUp ? -1 : 0;
+    avg[k] = type == PngFilter::kAverage ? -1 : 0;
+    paeth[k] = type == PngFilter::kPaeth ? -1 : 0;
   }
   // The head: row k up to column kChunk - k, so that step kChunk finds every lane's inputs.
-  for (int k = 0; k < kLanes; ++k) {
-    unfilterRow(filtered[k * (n + 1)], x[k], k ? o[k - 1] : up, o[k], kChunk - k, 1, 0);
-  }
+  for (int k = 0; k < kLanes; ++k) unfilterRow(filtered[k * (n + 1)], x[k], k ? o[k - 1] : up, o[k], kChunk - k, 1, 0);
   const __m128i m_sub = _mm_load_si128(reinterpret_cast<const __m128i*>(sub));
   const __m128i m_up = _mm_load_si128(reinterpret_cast<const __m128i*>(upm));
   const __m128i m_avg = _mm_load_si128(reinterpret_cast<const __m128i*>(avg));
@@ -200,7 +202,8 @@ int unfilterPngRows(const Byte* filtered, int rows, std::size_t row_bytes, int b
   const std::size_t width = row_bytes / static_cast<std::size_t>(bpp);
   if (bpp > 1 && row_bytes % static_cast<std::size_t>(bpp) == 0 && width >= 2 * kChunk &&
       needsWavefront(filtered, stride, 0, rows)) {
-    std::vector<Byte> plane(static_cast<std::size_t>(rows) * (width + 1)), plane_out(static_cast<std::size_t>(rows) * width);
+    std::vector<Byte> plane(static_cast<std::size_t>(rows) * (width + 1));
+    std::vector<Byte> plane_out(static_cast<std::size_t>(rows) * width);
     for (int j = 0; j < bpp; ++j) {
       for (int y = 0; y < rows; ++y) {
         const Byte* row = filtered + static_cast<std::size_t>(y) * stride;
