@@ -147,3 +147,32 @@ def test_image_data_of_another_size_goes_to_opencv_and_a_cut_stream_is_an_error(
     assert decode_gray_png(png(zlib.compress(filtered[:-1]))) is None
     _bad(tmp_path, png(zlib.compress(filtered)[:-4]), "ends before its zlib stream")
     np.testing.assert_array_equal(decode_gray_png(png(zlib.compress(filtered))), img)
+
+
+def test_damaged_files_give_an_error_or_opencv_never_another_exception(shared_data):
+    """Random byte flips, cuts and insertions in a real EuRoC frame and in a small written one (seeded):
+    each read ends in DatasetError, the hand-over to OpenCV (None) or an image, never anything else."""
+    import random
+
+    real = min((shared_data / "euroc").glob("*/mav0/cam0/data/*.png")).read_bytes()
+    small = _png(np.random.default_rng(4).integers(0, 256, (24, 40), dtype=np.uint8))
+    rng = random.Random(11)
+    outcomes = {"error": 0, "opencv": 0, "image": 0}
+    for n in range(400):
+        data = bytearray(real if n % 4 == 0 else small)
+        for _ in range(rng.randint(1, 6)):
+            i, op = rng.randrange(len(data)), rng.random()
+            if op < 0.6:
+                data[i] = rng.randrange(256)
+            elif op < 0.8:
+                del data[i:i + rng.randint(1, 300)]
+            else:
+                data[i:i] = bytes(rng.randrange(256) for _ in range(rng.randint(1, 40)))
+        try:
+            image = decode_gray_png(bytes(data), "damaged.png")
+        except DatasetError as e:
+            assert str(e).startswith("damaged.png:")
+            outcomes["error"] += 1
+            continue
+        outcomes["opencv" if image is None else "image"] += 1
+    assert outcomes["error"] > 300  # most damage is found (CRCs, zlib's Adler-32, the chunk structure)
