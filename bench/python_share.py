@@ -18,7 +18,7 @@ import json
 import os
 import sys
 
-from run_budget import DEFAULT, child_passes, dataset_ready
+from run_budget import child_arguments, child_passes, run_child_or_check
 
 CV2_CALLS = ("calcOpticalFlowPyrLK", "findFundamentalMat", "findHomography", "projectPoints", "undistortPoints",
              "pyrDown", "meanStdDev", "norm", "KeyPoint_convert", "cvtColor")
@@ -91,16 +91,11 @@ def child(dataset: str, config: str, out: str) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("dataset", nargs="?", default=DEFAULT)
-    ap.add_argument("--passes", type=int, default=3)
+    child_arguments(ap)
     ap.add_argument("--reobserve", choices=("off", "on"), default="on")
-    ap.add_argument("--child", nargs=3, metavar=("DATASET", "CONFIG", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.child:
-        child(*args.child)
-        return 0
-    if not dataset_ready(args.dataset):
-        return 1
+    if (code := run_child_or_check(args, child)) is not None:
+        return code
     runs = child_passes(__file__, args.dataset, (args.reobserve,), args.passes)[args.reobserve]
     n = runs[0]["frames"]
     ms = {k: min(r["parts"][k] for r in runs) / n * 1e3 for k in runs[0]["parts"]}

@@ -41,6 +41,23 @@ def dataset_ready(dataset: str) -> bool:
     return False
 
 
+def child_arguments(ap: argparse.ArgumentParser) -> None:
+    """The arguments of a script whose passes are child processes (child_passes): the dataset, --passes and
+    the hidden --child DATASET CONFIG OUT of one pass."""
+    ap.add_argument("dataset", nargs="?", default=DEFAULT)
+    ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--child", nargs=3, metavar=("DATASET", "CONFIG", "OUT"), help=argparse.SUPPRESS)
+
+
+def run_child_or_check(args, child) -> int | None:
+    """Runs the child pass when the process is one (--child), or says that the dataset is missing: the exit
+    code then, else None (the caller runs its passes)."""
+    if args.child:
+        child(*args.child)
+        return 0
+    return None if dataset_ready(args.dataset) else 1
+
+
 def child_passes(script: str, dataset: str, reobserve: tuple[str, ...], passes: int) -> dict[str, list]:
     """`passes` rounds of fresh `python script --child DATASET CONFIG OUT` processes, one per re-observation
     setting ("off" / "on") in each round (input.prefetch off); each child's last stdout line, parsed as JSON,
@@ -101,15 +118,10 @@ def child(dataset: str, config: str, out: str) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("dataset", nargs="?", default=DEFAULT)
-    ap.add_argument("--passes", type=int, default=3)
-    ap.add_argument("--child", nargs=3, metavar=("DATASET", "CONFIG", "OUT"), help=argparse.SUPPRESS)
+    child_arguments(ap)
     args = ap.parse_args()
-    if args.child:
-        child(*args.child)
-        return 0
-    if not dataset_ready(args.dataset):
-        return 1
+    if (code := run_child_or_check(args, child)) is not None:
+        return code
     runs = child_passes(__file__, args.dataset, ("off", "on"), args.passes)
     n = runs["on"][0]["frames"]
     seconds = n / 20.0
