@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import glob
 import os
-import struct
 import tempfile
 import time
 import zlib
@@ -28,7 +27,7 @@ from collections import Counter
 
 import cv2
 import numpy as np
-from previo.datasets.png import read_image
+from previo.datasets.png import read_chunks, read_image
 
 CACHE = os.environ.get("PREVIO_RENDER_CACHE", "/tmp/previo_render_cache")
 DEFAULT = os.path.join(CACHE, "figure-eight_30_0_euroc-texture_euroc-png", "mav0", "cam0", "data")
@@ -71,16 +70,10 @@ def readers() -> dict:
 
 def storage(path: str) -> str:
     """zlib header and the share of each row filter of one PNG (8-bit, one channel or more)."""
-    data, i, idat, ihdr = read_bytes(path), 8, b"", None
-    while i < len(data):
-        n, kind = struct.unpack(">I4s", data[i:i + 8])
-        if kind == b"IHDR":
-            ihdr = struct.unpack(">IIBB", data[i + 8:i + 18])
-        elif kind == b"IDAT":
-            idat += data[i + 8:i + 8 + n]
-        i += 12 + n
-    assert ihdr is not None, f"{path}: no IHDR chunk"
-    w, h, depth, color = ihdr
+    chunks = read_chunks(read_bytes(path), path)
+    assert chunks is not None and chunks.complete, f"{path}: not a PNG of the chunks previo knows"
+    w, h, depth, color = chunks.header[:4]
+    idat = b"".join(chunks.idat)
     channels = {0: 1, 2: 3, 4: 2, 6: 4}.get(color, 1)
     raw = zlib.decompress(idat)
     row = 1 + w * channels * depth // 8

@@ -4,7 +4,8 @@ EuRoC's and TUM-VI's cameras store 8- or 16-bit grayscale PNGs, barely compresse
 then its byte-serial reversal of the row filters. This reader parses the chunks, inflates the image data with
 zlib and reverses the filters in the compiled core (previo/image/png_rows.h), with the same array as
 OpenCV's (2-D uint8, or native-endian uint16 for 16-bit). Every other kind of PNG (colour, palette, fewer
-than 8 bits, interlaced, transparency, unknown chunks, other formats under a .png name) goes to OpenCV (docs/datasets.md, "Images").
+than 8 bits, interlaced, transparency, unknown chunks, other formats under a .png name) goes to OpenCV
+(docs/datasets.md, "Images").
 
 Malformed files raise DatasetError naming the file and what is wrong. The chunks' CRCs are checked, but for
 the image data's, whose integrity zlib checks with the stream's Adler-32 over the inflated bytes."""
@@ -14,6 +15,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from typing import NamedTuple
 
 import numpy as np
 
@@ -47,44 +49,60 @@ def read_image(path: str | os.PathLike, what: str = "image") -> np.ndarray:
     return image
 
 
-def decode_gray_png(data: bytes, path: str = "<bytes>", what: str = "image") -> np.ndarray | None:
-    """The grayscale image in the PNG `data`, or None when it is another kind of PNG (for OpenCV)."""
+class PngChunks(NamedTuple):
+    header: tuple[int, ...]  # IHDR: width, height, bit depth, colour type, compression, filter, interlace
+    idat: list[memoryview]  # the image data chunks, in order
+    complete: bool  # False: a chunk that this reader does not know came first, and the parse stopped there
 
-    def bad(why: str) -> DatasetError:
-        return DatasetError(path, f"{what} could not be decoded: {why}")
 
+def read_chunks(data: bytes, path: str = "<bytes>", what: str = "image") -> PngChunks | None:
+    """The IHDR fields and the image data chunks of the PNG `data` (None: not a PNG), the chunk structure
+    and every CRC but the image data's checked. Raises DatasetError "<what> could not be decoded: <why>"."""
     if not data.startswith(SIGNATURE):
-        return None  # not a PNG inside (a mislabelled JPEG, say): OpenCV reads what it can
+        return None
     view = memoryview(data)
     pos, header, idat = len(SIGNATURE), None, []
     while True:
         if pos + 12 > len(data):
-            raise bad(f"truncated: the chunk at byte {pos} is cut off (no IEND chunk)")
+            raise _bad(path, what, f"truncated: the chunk at byte {pos} is cut off (no IEND chunk)")
         length, kind = struct.unpack_from(">I4s", data, pos)
         name = kind.decode("latin-1")
         end = pos + 12 + length
         if length > 0x7FFFFFFF or end > len(data):
-            raise bad(f"truncated: chunk '{name}' at byte {pos} needs {length} bytes of data")
+            raise _bad(path, what, f"truncated: chunk '{name}' at byte {pos} needs {length} bytes of data")
         body = view[pos + 8 : pos + 8 + length]
         if kind != b"IDAT":
             (crc,) = struct.unpack_from(">I", data, pos + 8 + length)
             if zlib.crc32(body, zlib.crc32(kind)) != crc:
-                raise bad(f"chunk '{name}' at byte {pos} fails its CRC check")
+                raise _bad(path, what, f"chunk '{name}' at byte {pos} fails its CRC check")
         if header is None and kind != b"IHDR":
-            raise bad(f"the first chunk is '{name}', not IHDR")
+            raise _bad(path, what, f"the first chunk is '{name}', not IHDR")
         if kind == b"IHDR":
             if length != 13 or header is not None:
-                raise bad(f"IHDR chunk at byte {pos}: one of 13 bytes expected")
+                raise _bad(path, what, f"IHDR chunk at byte {pos}: one of 13 bytes expected")
             header = struct.unpack(">IIBBBBB", body)
         elif kind == b"IDAT":
             idat.append(body)
-        elif kind == b"IEND":
-            break
-        elif kind not in _IGNORED:
-            return None
+        elif kind == b"IEND" or kind not in _IGNORED:
+            assert header is not None  # IHDR came first
+            return PngChunks(header, idat, kind == b"IEND")
         pos = end
-    if header is None:
-        raise bad("no IHDR chunk")
+
+
+def _bad(path: str, what: str, why: str) -> DatasetError:
+    return DatasetError(path, f"{what} could not be decoded: {why}")
+
+
+def decode_gray_png(data: bytes, path: str = "<bytes>", what: str = "image") -> np.ndarray | None:
+    """The grayscale image in the PNG `data`, or None when it is another kind of PNG (for OpenCV)."""
+
+    def bad(why: str) -> DatasetError:
+        return _bad(path, what, why)
+
+    chunks = read_chunks(data, path, what)
+    if chunks is None or not chunks.complete:
+        return None  # not a PNG inside (a mislabelled JPEG, say), or a chunk beyond ours: OpenCV reads it
+    header, idat = chunks.header, chunks.idat
     width, height, depth, colour, compression, filtering, interlace = header
     if width == 0 or height == 0 or compression != 0 or filtering != 0 or interlace > 1:
         raise bad(
